@@ -18,9 +18,8 @@ import time
 import numpy as np
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.controllers.base import Observation
+from haic_mj.controllers.base import Observation, controller_params, make_controller
 from haic_mj.controllers.haic import HAIC, HAICParams, HAICSingle
-from haic_mj.controllers.registry import controller_params, make_controller
 from haic_mj.plants.unicycle import Unicycle
 
 

@@ -27,13 +27,165 @@ Every disturbance that fires is reported as an event (time, run, text).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar, Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 
 from haic_mj.frames import wrap_angle
+from haic_mj.params import Num, Pose, StrictModel
 
-#: Types that change the physics, so only the MuJoCo plant can take them.
-PHYSICS = frozenset({"push", "friction", "drivetrain", "caster"})
+# ---------------------------------------------------------------------------- parameters
+
+
+class DisturbanceParams(StrictModel):
+    """What every disturbance has: when it fires."""
+
+    at: Num = Field(0.0, ge=0, description="s of run time when it fires")
+
+
+class KidnapParams(DisturbanceParams):
+    """The robot is picked up and put down (both plants)."""
+
+    offset: Pose = (0.0, 0.0, 0.0)
+    spread: Pose = Field((0.0, 0.0, 0.0), description="± uniform jitter per run")
+
+
+class PushParams(DisturbanceParams):
+    """A force on the chassis for ``duration`` (MuJoCo); ``impulse`` = force × duration."""
+
+    duration: Num = Field(0.2, gt=0)
+    force: tuple[Num, Num] | None = None
+    impulse: tuple[Num, Num] | None = None
+    torque: Num = 0.0
+    frame: Literal["robot", "world"] = "robot"
+
+    @model_validator(mode="after")
+    def _one(self) -> PushParams:
+        if (self.force is None) == (self.impulse is None):
+            raise ValueError("give exactly one of force [N] or impulse [N·s]")
+        return self
+
+
+class GoalChangeParams(DisturbanceParams):
+    """The current attempt's goal moves (both plants)."""
+
+    goal: Pose
+
+
+class Patch(StrictModel):
+    center: tuple[Num, Num]
+    radius: Num = Field(gt=0)
+    friction: Num = Field(gt=0)
+
+
+class FrictionParams(DisturbanceParams):
+    """Floor friction scale, per-tyre friction, low-friction patches (MuJoCo)."""
+
+    scale: Num | None = Field(None, gt=0)
+    wheels: tuple[Num | None, Num | None] | None = None
+    patches: list[Patch] = Field(default_factory=list)
+
+    def describe(self) -> str:
+        parts = []
+        if self.scale:
+            parts.append(f"scale {self.scale}")
+        if self.wheels:
+            parts.append(f"wheels {self.wheels}")
+        if self.patches:
+            parts.append(f"{len(self.patches)} patch(es)")
+        return ", ".join(parts)
+
+
+class DrivetrainParams(DisturbanceParams):
+    """Per-wheel (left, right) breakaway torque, torque limit, gain scale (MuJoCo)."""
+
+    frictionloss: tuple[Num, Num] | None = None
+    torque_limit: tuple[Num, Num] | None = None
+    gain: tuple[Num, Num] | None = None
+
+    def describe(self) -> str:
+        items = (
+            ("frictionloss", self.frictionloss),
+            ("torque_limit", self.torque_limit),
+            ("gain", self.gain),
+        )
+        return ", ".join(f"{k} {v}" for k, v in items if v)
+
+
+class CasterParams(DisturbanceParams):
+    """A caster jammed by dirt (thesis 5-1) gets sliding friction (MuJoCo)."""
+
+    which: Literal["front", "rear"] = "front"
+    friction: Num = Field(0.5, gt=0)
+
+
+class SensorFaultParams(DisturbanceParams):
+    """What a real pose sensor adds, from ``at`` until ``until`` (both plants)."""
+
+    until: Num | None = None
+    noise: Num = Field(0.0, ge=0, description="extra variance on x, y, θ")
+    bias: Pose = (0.0, 0.0, 0.0)
+    outlier_prob: Num = Field(0.0, ge=0, le=1)
+    outlier_size: Num = Field(0.0, ge=0, description="std of an outlier's jump")
+    dropout_prob: Num = Field(0.0, ge=0, le=1, description="missing frame: hold the last")
+    latency: int = Field(0, ge=0, le=1000, description="control periods")
+
+    def describe(self) -> str:
+        parts = [f"{k} {v}" for k, v in (("noise", self.noise), ("outlier_prob", self.outlier_prob),
+                 ("dropout_prob", self.dropout_prob), ("latency", self.latency)) if v]  # fmt: skip
+        if any(self.bias):
+            parts.append(f"bias {tuple(self.bias)}")
+        return ", ".join(parts) or "none"
+
+    @model_validator(mode="after")
+    def _window(self) -> SensorFaultParams:
+        if self.until is not None and self.until <= self.at:
+            raise ValueError(f"until ({self.until}) must be after at ({self.at})")
+        return self
+
+
+# ---------------------------------------------------------------------------- components
+
+
+class _Component:
+    Params: ClassVar[type[DisturbanceParams]]
+    requires: ClassVar[frozenset[str]] = frozenset()
+    stage: ClassVar[str] = "world"
+
+
+class Kidnap(_Component):
+    Params = KidnapParams
+
+
+class Push(_Component):
+    Params = PushParams
+    requires = frozenset({"push"})
+
+
+class GoalChange(_Component):
+    Params = GoalChangeParams
+
+
+class Friction(_Component):
+    Params = FrictionParams
+    requires = frozenset({"friction"})
+
+
+class Drivetrain(_Component):
+    Params = DrivetrainParams
+    requires = frozenset({"drivetrain"})
+
+
+class Caster(_Component):
+    Params = CasterParams
+    requires = frozenset({"caster"})
+
+
+class SensorFault(_Component):
+    Params = SensorFaultParams
+    stage = "sensor"
+
 
 #: Periods of random numbers drawn at once per run (fixed, so streams are batch-independent).
 BLOCK = 256

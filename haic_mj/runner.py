@@ -25,12 +25,12 @@ from typing import Protocol
 
 import numpy as np
 
-from haic_mj.controllers.base import Observation
-from haic_mj.controllers.registry import is_batched, make_controller
+from haic_mj import registry
+from haic_mj.controllers.base import Observation, controller_class, make_controller
 from haic_mj.disturbances import DisturbanceSchedule, Event, SensorFaults
 from haic_mj.frames import to_goal_frame
 from haic_mj.metrics import AttemptMetrics, stage_cost, within_tolerance
-from haic_mj.scenario import MujocoPlant, Scenario, Variant
+from haic_mj.scenario import Scenario, Variant
 from haic_mj.sensors import PoseSensor
 
 #: Columns of runs.csv, in order (a contract: see README "Results directory").
@@ -57,21 +57,8 @@ def run_rng(seed: int, run: int, stream: int = 0) -> np.random.Generator:
 
 
 def make_plant(cfg):
-    """Build the plant a variant names (MuJoCo is imported only when asked for)."""
-    if isinstance(cfg, MujocoPlant):
-        from haic_mj.plants.mujoco_robot import MujocoRobot
-
-        kwargs = {
-            "floor_friction": cfg.floor_friction,
-            "drivetrain_resistance": cfg.drivetrain_resistance,
-            "wheel_frictionloss": cfg.wheel_frictionloss,
-        }
-        if cfg.scene:
-            kwargs["scene"] = cfg.scene
-        return MujocoRobot(**kwargs)
-    from haic_mj.plants.unicycle import Unicycle
-
-    return Unicycle(substeps=cfg.substeps)
+    """Build the plant a variant's ``plant`` section names (imported only when asked for)."""
+    return registry.get("plants", cfg.type).from_params(cfg)
 
 
 def preflight(scenario: Scenario) -> None:
@@ -91,9 +78,7 @@ def preflight(scenario: Scenario) -> None:
             continue
         seen.append(v.plant)
         try:
-            plant = make_plant(v.plant)
-            if isinstance(v.plant, MujocoPlant):
-                plant.substeps(scenario.model.dt)  # a whole number of physics steps
+            make_plant(v.plant).check_period(scenario.model.dt)
         except (FileNotFoundError, ValueError) as err:
             where = scenario.path or scenario.name
             raise ScenarioError(f"{where}: plant: {err}") from None
@@ -366,12 +351,12 @@ def plan_batches(
 ) -> list[tuple[int, np.ndarray]]:
     """Split variants × runs into batches for ``workers`` processes.
 
-    Batched numpy controllers (HAIC, AIC, polar) get one batch per variant, or a few to
-    feed the workers. Controllers that loop over runs (MPC) and MuJoCo plants gain nothing
-    from big batches, so each of their runs is a batch — the pool balances them, and each
-    finished run is written to disk at once. Runs in ``skip`` — ``(variant, run)`` pairs
-    already on disk — are left out (``--resume``); a variant with ``runs_every = n`` runs
-    only every n-th run.
+    Batched controllers on batched plants (HAIC, AIC, polar on the unicycle) get one batch
+    per variant, or a few to feed the workers. A controller or plant that loops over runs
+    (``batched = False``: MPC, MuJoCo) gains nothing from big batches, so each run is a
+    batch — the pool balances them, and each finished run is written to disk at once.
+    Runs in ``skip`` — ``(variant, run)`` pairs already on disk — are left out
+    (``--resume``); a variant with ``runs_every = n`` runs only every n-th run.
     """
     V = len(scenario.variants)
     batches = []
@@ -379,7 +364,8 @@ def plan_batches(
         todo = [r for r in scenario.variant_runs(variant) if (vi, r) not in skip]
         if not todo:
             continue
-        per_run = isinstance(variant.plant, MujocoPlant) or not is_batched(variant.controller)
+        plant_batched = registry.get("plants", variant.plant.type).batched
+        per_run = not (plant_batched and controller_class(variant.controller).batched)
         if per_run:
             n = len(todo)
         else:

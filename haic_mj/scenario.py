@@ -11,28 +11,33 @@ string, so the thesis' poses are written as the thesis writes them: ``"-sqrt(3)/
 
 from __future__ import annotations
 
-import ast
 import copy
+import functools
 import itertools
-import math
-import operator
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
 from pydantic import (
-    AllowInfNan,
     BaseModel,
-    BeforeValidator,
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
+    create_model,
     field_validator,
     model_validator,
 )
 
-from haic_mj.controllers.registry import CONTROLLERS, controller_params
+from haic_mj import registry
+from haic_mj.controllers.base import controller_params
+from haic_mj.expr import parse_number
+from haic_mj.params import Num, Pose
+from haic_mj.params import StrictModel as _Strict
+
+__all__ = ["Scenario", "ScenarioError", "Variant", "load_scenario", "parse_number"]
 
 # ---------------------------------------------------------------------------- errors
 
@@ -41,84 +46,7 @@ class ScenarioError(ValueError):
     """A scenario that cannot be run; ``str(err)`` is the one-line message for the user."""
 
 
-# ---------------------------------------------------------------------------- numbers
-
-_BINOPS = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.Pow: operator.pow,
-}
-_NAMES = {"pi": math.pi, "e": math.e}
-_FUNCS = {"sqrt": math.sqrt, "cos": math.cos, "sin": math.sin, "radians": math.radians}
-
-
-def _eval_expr(node: ast.AST) -> float:
-    if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
-        return float(node.value)
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
-        val = _eval_expr(node.operand)
-        return -val if isinstance(node.op, ast.USub) else val
-    if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-        return _BINOPS[type(node.op)](_eval_expr(node.left), _eval_expr(node.right))
-    if isinstance(node, ast.Name) and node.id in _NAMES:
-        return _NAMES[node.id]
-    if (
-        isinstance(node, ast.Call)
-        and isinstance(node.func, ast.Name)
-        and node.func.id in _FUNCS
-        and len(node.args) == 1
-        and not node.keywords
-    ):
-        return _FUNCS[node.func.id](_eval_expr(node.args[0]))
-    raise ValueError("not an arithmetic expression")
-
-
-def parse_number(value: Any) -> Any:
-    """Turn ``"-sqrt(3)/2"`` into a float; leave everything else to pydantic."""
-    if isinstance(value, str):
-        try:
-            return _eval_expr(ast.parse(value.strip(), mode="eval").body)
-        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as err:
-            raise ValueError(
-                f"a number or an expression of numbers, pi, sqrt(), + - * / ** (got {value!r})"
-            ) from err
-    return value
-
-
-#: A finite number: inf and nan would only fail later, mid-run.
-Num = Annotated[float, BeforeValidator(parse_number), AllowInfNan(False)]
-Pose = tuple[Num, Num, Num]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
-
-
 # ---------------------------------------------------------------------------- sections
-
-
-class UnicyclePlant(_Strict):
-    """The ideal unicycle of chapter 4 (``plants/unicycle.py``)."""
-
-    type: Literal["unicycle"] = "unicycle"
-    substeps: int = Field(1, ge=1, description="equal arcs per control period")
-
-
-class MujocoPlant(_Strict):
-    """The MuJoCo Cody model of chapter 5 (``plants/mujoco_robot.py``)."""
-
-    type: Literal["mujoco"]
-    scene: str | None = Field(None, description="MJCF scene; default models/cody/scene.xml")
-    floor_friction: Num | None = Field(None, gt=0, description="floor (= tyre) friction")
-    drivetrain_resistance: bool = True
-    wheel_frictionloss: Num | None = Field(
-        None, ge=0, description="wheel breakaway torque N·m (model default 0.05)"
-    )
-
-
-Plant = Annotated[UnicyclePlant | MujocoPlant, Field(discriminator="type")]
 
 
 class ArcStarts(_Strict):
@@ -250,8 +178,7 @@ class ControllerEntry(_Strict):
     @field_validator("type")
     @classmethod
     def _known(cls, v: str) -> str:
-        if v not in CONTROLLERS:
-            raise ValueError(f"unknown controller {v!r}; allowed: {', '.join(CONTROLLERS)}")
+        registry.get("controllers", v)  # ComponentError is a ValueError: reported at `type`
         return v
 
     @field_validator("grid")
@@ -263,7 +190,8 @@ class ControllerEntry(_Strict):
         return v
 
 
-GRID_SECTIONS = {"sensor": Sensor, "stop": Stop, "plant": MujocoPlant}
+#: Sections a scenario-wide grid may vary (``plant``: the scenario's plant's own model).
+GRID_SECTIONS: dict[str, Any] = {"sensor": Sensor, "stop": Stop, "plant": None}
 
 
 class ScenarioModel(_Strict):
@@ -271,7 +199,8 @@ class ScenarioModel(_Strict):
 
     name: str | None = None
     description: str
-    plant: Plant = Field(default_factory=UnicyclePlant)
+    #: The plant's parameters, validated by the plant's own model (:func:`typed_params`).
+    plant: Any = None
     dt: Num = Field(0.1, gt=0, description="control period T, seconds")
     controllers: list[ControllerEntry] = Field(min_length=1)
     grid: dict[str, list[Any]] = Field(
@@ -287,144 +216,26 @@ class ScenarioModel(_Strict):
     metrics: Metrics = Field(default_factory=Metrics)
     record: Record = Field(default_factory=Record)
     report: Report = Field(default_factory=Report)
-    disturbances: list[Disturbance] = Field(default_factory=list)
-    suite: dict[str, dict[str, list[Disturbance]]] = Field(
+    disturbances: list[Any] = Field(default_factory=list)
+    suite: dict[str, dict[str, list[Any]]] = Field(
         default_factory=dict, description="disturbance class -> level -> disturbances"
     )
 
     @field_validator("grid")
     @classmethod
-    def _grid_keys(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    def _grid_keys(cls, v: dict[str, list[Any]], info: ValidationInfo) -> dict[str, list[Any]]:
+        plant = info.data.get("plant")
+        sections = {**GRID_SECTIONS, "plant": type(plant) if plant is not None else None}
+        fields = {s: [f for f in m.model_fields if f != "type"] if m else []
+                  for s, m in sections.items()}  # fmt: skip
         for key, values in v.items():
             section, _, field = key.partition(".")
-            model = GRID_SECTIONS.get(section)
-            if model is None or field not in model.model_fields:
-                allowed = [f"{s}.{f}" for s, m in GRID_SECTIONS.items() for f in m.model_fields]
+            if field not in fields.get(section, []):
+                allowed = [f"{s}.{f}" for s, fs in fields.items() for f in fs]
                 raise ValueError(f"unknown grid key {key!r}; allowed: {', '.join(allowed)}")
             if not values:
                 raise ValueError(f"grid {key!r} needs at least one value")
         return v
-
-
-# ---------------------------------------------------------------------------- disturbances
-
-
-class _Dist(_Strict):
-    at: Num = Field(0.0, ge=0, description="s of run time when it fires")
-
-
-class Kidnap(_Dist):
-    """The robot is picked up and put down (both plants)."""
-
-    type: Literal["kidnap"]
-    offset: Pose = (0.0, 0.0, 0.0)
-    spread: Pose = Field((0.0, 0.0, 0.0), description="± uniform jitter per run")
-
-
-class Push(_Dist):
-    """A force on the chassis for ``duration`` (MuJoCo); ``impulse`` = force × duration."""
-
-    type: Literal["push"]
-    duration: Num = Field(0.2, gt=0)
-    force: tuple[Num, Num] | None = None
-    impulse: tuple[Num, Num] | None = None
-    torque: Num = 0.0
-    frame: Literal["robot", "world"] = "robot"
-
-    @model_validator(mode="after")
-    def _one(self) -> Push:
-        if (self.force is None) == (self.impulse is None):
-            raise ValueError("give exactly one of force [N] or impulse [N·s]")
-        return self
-
-
-class GoalChange(_Dist):
-    """The current attempt's goal moves (both plants)."""
-
-    type: Literal["goal_change"]
-    goal: Pose
-
-
-class Patch(_Strict):
-    center: tuple[Num, Num]
-    radius: Num = Field(gt=0)
-    friction: Num = Field(gt=0)
-
-
-class Friction(_Dist):
-    """Floor friction scale, per-tyre friction, low-friction patches (MuJoCo)."""
-
-    type: Literal["friction"]
-    scale: Num | None = Field(None, gt=0)
-    wheels: tuple[Num | None, Num | None] | None = None
-    patches: list[Patch] = Field(default_factory=list)
-
-    def describe(self) -> str:
-        parts = []
-        if self.scale:
-            parts.append(f"scale {self.scale}")
-        if self.wheels:
-            parts.append(f"wheels {self.wheels}")
-        if self.patches:
-            parts.append(f"{len(self.patches)} patch(es)")
-        return ", ".join(parts)
-
-
-class Drivetrain(_Dist):
-    """Per-wheel (left, right) breakaway torque, torque limit, gain scale (MuJoCo)."""
-
-    type: Literal["drivetrain"]
-    frictionloss: tuple[Num, Num] | None = None
-    torque_limit: tuple[Num, Num] | None = None
-    gain: tuple[Num, Num] | None = None
-
-    def describe(self) -> str:
-        items = (
-            ("frictionloss", self.frictionloss),
-            ("torque_limit", self.torque_limit),
-            ("gain", self.gain),
-        )
-        return ", ".join(f"{k} {v}" for k, v in items if v)
-
-
-class Caster(_Dist):
-    """A caster jammed by dirt (thesis 5-1) gets sliding friction (MuJoCo)."""
-
-    type: Literal["caster"]
-    which: Literal["front", "rear"] = "front"
-    friction: Num = Field(0.5, gt=0)
-
-
-class SensorFault(_Dist):
-    """What a real pose sensor adds, from ``at`` until ``until`` (both plants)."""
-
-    type: Literal["sensor"]
-    until: Num | None = None
-    noise: Num = Field(0.0, ge=0, description="extra variance on x, y, θ")
-    bias: Pose = (0.0, 0.0, 0.0)
-    outlier_prob: Num = Field(0.0, ge=0, le=1)
-    outlier_size: Num = Field(0.0, ge=0, description="std of an outlier's jump")
-    dropout_prob: Num = Field(0.0, ge=0, le=1, description="missing frame: hold the last")
-    latency: int = Field(0, ge=0, le=1000, description="control periods")
-
-    def describe(self) -> str:
-        parts = [f"{k} {v}" for k, v in (("noise", self.noise), ("outlier_prob", self.outlier_prob),
-                 ("dropout_prob", self.dropout_prob), ("latency", self.latency)) if v]  # fmt: skip
-        if any(self.bias):
-            parts.append(f"bias {tuple(self.bias)}")
-        return ", ".join(parts) or "none"
-
-    @model_validator(mode="after")
-    def _window(self) -> SensorFault:
-        if self.until is not None and self.until <= self.at:
-            raise ValueError(f"until ({self.until}) must be after at ({self.at})")
-        return self
-
-
-Disturbance = Annotated[
-    Kidnap | Push | GoalChange | Friction | Drivetrain | Caster | SensorFault,
-    Field(discriminator="type"),
-]
 
 
 # ---------------------------------------------------------------------------- resolved
@@ -443,7 +254,7 @@ class Variant(BaseModel):
     disturbances: tuple = ()
     disturbance: str = ""
     level: str = ""
-    plant: UnicyclePlant | MujocoPlant
+    plant: Any  # the plant's typed params model (``.type`` names the plant)
     sensor: Sensor
     stop: Stop
 
@@ -459,6 +270,11 @@ class Scenario(BaseModel):
     #: The mapping that was validated: ``extends`` merged, ``--set`` applied. Written to
     #: a results directory as a self-contained scenario.yaml, so ``--resume`` rebuilds it.
     raw: dict = {}
+
+    def __reduce__(self):
+        # The schema's component models are built per process (plugins, dotted paths), so
+        # a scenario travels to a worker as its mapping and is validated again there.
+        return (from_mapping, (self.raw, self.path))
 
     @property
     def name(self) -> str:
@@ -484,7 +300,18 @@ class Scenario(BaseModel):
 
     def resolved(self) -> dict[str, Any]:
         """The scenario as resolved (defaults filled in), for summary.json."""
-        return self.model.model_dump(mode="json")
+        return _type_first(self.model.model_dump(mode="json"))
+
+
+def _type_first(node: Any) -> Any:
+    """Put each component's ``type`` key first, where a reader looks for it."""
+    if isinstance(node, list):
+        return [_type_first(v) for v in node]
+    if not isinstance(node, dict):
+        return node
+    out = {"type": node["type"]} if "type" in node else {}
+    out.update({k: _type_first(v) for k, v in node.items() if k != "type"})
+    return out
 
 
 # ---------------------------------------------------------------------------- loading
@@ -530,33 +357,108 @@ def _where(path: Path | str, line: int | None) -> str:
     return f"{path}:{line}" if line else f"{path}"
 
 
-def _tag_map(*unions) -> dict[str, type[BaseModel]]:
-    """``type`` tag -> model of the members of discriminated unions (``Annotated[A | B, ...]``)."""
-    import typing
+@functools.cache
+def typed_params(kind: registry.Kind, name: str) -> type[BaseModel]:
+    """A component's parameter model with its ``type: name`` tag, as the schema holds it.
 
-    out = {}
-    for union in unions:
-        for member in typing.get_args(typing.get_args(union)[0]):
-            (tag,) = typing.get_args(member.model_fields["type"].annotation)
-            out[tag] = member
+    The component declares its parameters without the tag (``Kidnap.Params``); the
+    scenario's discriminated unions need it, so it is added here, once per name.
+
+    Raises:
+        ComponentError: unknown name, an import error, or a broken contract.
+    """
+    base = registry.get(kind, name).Params
+    return create_model(
+        base.__name__, __base__=base, __module__=base.__module__, type=(Literal[name], ...)
+    )
+
+
+class _Schema:
+    """The scenario model for the components one file names, and what its errors need.
+
+    Plants and disturbances are open sets (built-ins, entry points, dotted paths), so the
+    schema is built per file from the ``type`` values it holds; every built-in
+    disturbance is always a member, so a list item without a ``type`` is told what exists.
+    """
+
+    def __init__(self, plants: tuple[str, ...], dists: tuple[str, ...]):
+        plant_models = tuple(typed_params("plants", n) for n in plants)
+        dist_models = tuple(typed_params("disturbances", n) for n in dists)
+        P = Annotated[typing.Union[plant_models], Field(discriminator="type")]  # noqa: UP007
+        D = Annotated[typing.Union[dist_models], Field(discriminator="type")]  # noqa: UP007
+        default = typed_params("plants", "unicycle")
+        self.model: type[ScenarioModel] = create_model(
+            "ScenarioModel",
+            __base__=ScenarioModel,
+            plant=(P, Field(default_factory=lambda: default(type="unicycle"))),
+            disturbances=(list[D], Field(default_factory=list)),
+            suite=(
+                dict[str, dict[str, list[D]]],
+                Field(default_factory=dict, description="disturbance class -> level -> list"),
+            ),
+        )
+        starts = {typing.get_args(m.model_fields["type"].annotation)[0]: m
+                  for m in typing.get_args(typing.get_args(Starts)[0])}  # fmt: skip
+        #: Every tagged model: union tags in error locations, to list a model's keys.
+        self.tagged: dict[str, type[BaseModel]] = {
+            **starts,
+            **dict(zip(plants, plant_models, strict=True)),
+            **dict(zip(dists, dist_models, strict=True)),
+        }
+        self.dist_tags = set(dists)
+
+
+def _component_types(raw: dict) -> list[tuple[registry.Kind, tuple, str]]:
+    """Every ``(kind, location of its type key, name)`` a scenario mapping names."""
+    out: list[tuple[registry.Kind, tuple, str]] = []
+    plant = raw.get("plant")
+    if isinstance(plant, dict) and isinstance(plant.get("type"), str):
+        out.append(("plants", ("plant", "type"), plant["type"]))
+    places: list[tuple[tuple, Any]] = []
+    if isinstance(raw.get("disturbances"), list):
+        places += [(("disturbances", i), d) for i, d in enumerate(raw["disturbances"])]
+    suite = raw.get("suite")
+    if isinstance(suite, dict):
+        for c, levels in suite.items():
+            for lv, ds in levels.items() if isinstance(levels, dict) else ():
+                if isinstance(ds, list):
+                    places += [(("suite", c, lv, i), d) for i, d in enumerate(ds)]
+    for loc, d in places:
+        if isinstance(d, dict) and isinstance(d.get("type"), str):
+            out.append(("disturbances", (*loc, "type"), d["type"]))
     return out
 
 
-#: Every tagged model the schema has; the disturbance tags are also list items' tags.
-_TAGGED = _tag_map(Plant, Starts, Disturbance)
-_DIST_TAGS = set(_tag_map(Disturbance))
+def _schema_for(raw: dict, where) -> _Schema:
+    """Resolve every component the mapping names; an unknown one fails at its line."""
+    plants, dists = ["unicycle"], list(registry.names("disturbances"))
+    for kind, loc, name in _component_types(raw):
+        try:
+            typed_params(kind, name)
+        except registry.ComponentError as err:
+            raise ScenarioError(f"{where(loc)}: {_fmt_key(loc)}: {err}") from None
+        names = plants if kind == "plants" else dists
+        if name not in names:
+            names.append(name)
+    return _cached_schema(tuple(plants), tuple(dists))
+
+
+@functools.cache
+def _cached_schema(plants: tuple[str, ...], dists: tuple[str, ...]) -> _Schema:
+    return _Schema(plants, dists)
+
 
 #: Discriminated-union fields: pydantic puts the tag value after them in error locations.
 _UNION_FIELDS = {"plant", "starts", "disturbances"}
 
 
-def _clean_loc(loc: tuple) -> tuple:
+def _clean_loc(loc: tuple, schema: _Schema) -> tuple:
     """Drop pydantic's union-tag and function-validator entries from an error location."""
     out: list = []
     for i, part in enumerate(loc):
         if i > 0 and loc[i - 1] in _UNION_FIELDS and isinstance(part, str):
             continue  # the tag ('arc', 'poses', 'unicycle', 'mujoco')
-        if isinstance(part, str) and part in _DIST_TAGS and isinstance(loc[i - 1], int):
+        if isinstance(part, str) and part in schema.dist_tags and isinstance(loc[i - 1], int):
             continue  # a list of tagged unions: disturbances[0].kidnap.offset, suite ...[0]
         if isinstance(part, str) and "[" in part:
             continue  # 'function-after[...]' and similar
@@ -564,9 +466,9 @@ def _clean_loc(loc: tuple) -> tuple:
     return tuple(out)
 
 
-def _submodel(loc: tuple) -> type[BaseModel] | None:
+def _submodel(loc: tuple, schema: _Schema) -> type[BaseModel] | None:
     """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
-    model: Any = ScenarioModel
+    model: Any = schema.model
     for part in loc[:-1]:
         if isinstance(part, int):
             continue
@@ -580,8 +482,6 @@ def _submodel(loc: tuple) -> type[BaseModel] | None:
 
 
 def _model_in(annotation: Any) -> type[BaseModel] | None:
-    import typing
-
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return annotation
     for arg in typing.get_args(annotation):
@@ -591,23 +491,29 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
     return None
 
 
-def _tagged_model(raw_loc: tuple) -> type[BaseModel] | None:
+def _tagged_model(raw_loc: tuple, schema: _Schema) -> type[BaseModel] | None:
     """The union member an error is in, from the tag pydantic put in its location."""
     for part in reversed(raw_loc[:-1]):
-        if isinstance(part, str) and part in _TAGGED:
-            return _TAGGED[part]
+        if isinstance(part, str) and part in schema.tagged:
+            return schema.tagged[part]
     return None
 
 
-def _pydantic_message(err: dict, loc: tuple, raw_loc: tuple = ()) -> str:
+def _keys(model: type[BaseModel]) -> list[str]:
+    """A model's keys as a user writes them: ``type`` first."""
+    keys = list(model.model_fields)
+    return ["type", *(k for k in keys if k != "type")] if "type" in keys else keys
+
+
+def _pydantic_message(err: dict, loc: tuple, raw_loc: tuple, schema: _Schema) -> str:
     msg = err["msg"]
     for prefix in ("Value error, ", "Assertion failed, "):
         msg = msg.removeprefix(prefix)
     if loc and isinstance(loc[-1], str) and msg.startswith(f"{loc[-1]}: "):
         msg = msg[len(loc[-1]) + 2 :]
     if err["type"] == "extra_forbidden":
-        model = _tagged_model(raw_loc) or _submodel(loc)
-        allowed = f"; allowed: {', '.join(model.model_fields)}" if model else ""
+        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
+        allowed = f"; allowed: {', '.join(_keys(model))}" if model else ""
         return f"unknown key{allowed}"
     if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
         return "a pose needs exactly 3 numbers [x, y, theta]"
@@ -657,24 +563,50 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
         apply_override(raw, item)
     if raw.get("name") is None:
         raw["name"] = path.stem
+    return from_mapping(raw, path, lines, overrides)
+
+
+def from_mapping(
+    raw: dict,
+    path: str | Path | None = None,
+    lines: dict[tuple, int] | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> Scenario:
+    """Validate and resolve a scenario given as a mapping (``extends`` already merged).
+
+    ``path`` and ``lines`` only serve the error messages (and ``extends`` is not read
+    here); a mapping from Python code has neither, so its errors name ``<mapping>``.
+
+    Raises:
+        ScenarioError: one line naming the key and what is allowed.
+    """
+    where_path = Path(path) if path is not None else Path("<mapping>")
+    lines = lines or {}
+    raw = copy.deepcopy(raw)
+    schema = _schema_for(raw, lambda loc: _source(where_path, lines, loc, overrides))
     try:
-        model = ScenarioModel.model_validate(raw)
+        model = schema.model.model_validate(raw)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = _clean_loc(tuple(err["loc"]))
-        where = _source(path, lines, loc, overrides)
-        msg = _pydantic_message(err, loc, tuple(err["loc"]))
+        loc = _clean_loc(tuple(err["loc"]), schema)
+        where = _source(where_path, lines, loc, overrides)
+        msg = _pydantic_message(err, loc, tuple(err["loc"]), schema)
         raise ScenarioError(f"{where}: {_fmt_key(loc)}: {msg}") from None
     try:
-        _check_physics(model)
+        _check_capabilities(model)
         variants = resolve_variants(model)
     except _VariantError as err:
         msg = err.msg
         if err.loc and isinstance(err.loc[-1], str) and msg.startswith(f"{err.loc[-1]}: "):
             msg = msg[len(err.loc[-1]) + 2 :]
-        where = _source(path, lines, err.loc, overrides)
+        where = _source(where_path, lines, err.loc, overrides)
         raise ScenarioError(f"{where}: {_fmt_key(err.loc)}: {msg}") from None
-    return Scenario(path=path, model=model, variants=tuple(variants), raw=copy.deepcopy(raw))
+    return Scenario(
+        path=Path(path) if path is not None else None,
+        model=model,
+        variants=tuple(variants),
+        raw=raw,
+    )
 
 
 def _extend(path: Path, raw: dict, lines: dict, seen: tuple) -> dict:
@@ -804,19 +736,20 @@ def _fmt_value(v: Any) -> str:
     return str(v)
 
 
-def _check_physics(model: ScenarioModel) -> None:
-    """Physics disturbances need the MuJoCo plant; raise at the disturbance's location."""
-    if isinstance(model.plant, MujocoPlant):
-        return
-    from haic_mj.disturbances import PHYSICS
-
+def _check_capabilities(model: ScenarioModel) -> None:
+    """Each disturbance's ``requires`` must be among the plant's ``capabilities``."""
+    plant_type = model.plant.type
+    has = registry.get("plants", plant_type).capabilities
     places = [(("disturbances", i), d) for i, d in enumerate(model.disturbances)]
     places += [(("suite", c, lv, i), d) for c, levels in model.suite.items()
                for lv, ds in levels.items() for i, d in enumerate(ds)]  # fmt: skip
     for loc, d in places:
-        if d.type in PHYSICS:
+        missing = sorted(registry.get("disturbances", d.type).requires - has)
+        if missing:
             raise _VariantError(
-                (*loc, "type"), f"{d.type!r} changes the physics: it needs plant type mujoco"
+                (*loc, "type"),
+                f"{d.type!r} needs the plant capability {', '.join(map(repr, missing))}, which "
+                f"plant {plant_type!r} lacks (it has: {', '.join(sorted(has)) or 'none'})",
             )
 
 

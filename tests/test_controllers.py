@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 from haic_mj.controllers.aic import AIC, AICParams, BottomState, bottom_init, bottom_step
-from haic_mj.controllers.base import Observation
+from haic_mj.controllers.base import Observation, controller_params
 from haic_mj.controllers.haic import HAIC, HAICParams, top_step
-from haic_mj.controllers.registry import controller_params
 from haic_mj.plants.unicycle import Unicycle
 
 H = 1e-6

@@ -10,15 +10,11 @@ from haic_mj.disturbances import DisturbanceSchedule, SensorFaults
 from haic_mj.plants.mujoco_robot import MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_rng, run_scenario
-from haic_mj.scenario import (
-    Caster,
-    Drivetrain,
-    Friction,
-    Kidnap,
-    Push,
-    ScenarioError,
-    SensorFault,
-    load_scenario,
+from haic_mj.scenario import ScenarioError, load_scenario, typed_params
+
+Caster, Drivetrain, Friction, Kidnap, Push, SensorFault = (
+    typed_params("disturbances", name)
+    for name in ("caster", "drivetrain", "friction", "kidnap", "push", "sensor")
 )
 
 DT = 0.1
@@ -170,7 +166,7 @@ def test_goal_change_mid_run_moves_the_target():
 
 
 def test_physics_disturbance_on_the_unicycle_is_a_validation_error():
-    with pytest.raises(ScenarioError, match="needs plant type mujoco"):
+    with pytest.raises(ScenarioError, match="needs the plant capability 'push'"):
         load_scenario(
             SCENARIO_DIR / "aic_limit.yaml", ["disturbances=[{type: push, force: [1, 0]}]"]
         )

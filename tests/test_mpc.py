@@ -144,7 +144,7 @@ def test_signals_have_the_declared_names_and_shapes():
     ctrl.reset(Observation.first(z))
     ctrl.step(Observation.first(z))
     s = ctrl.signals()
-    assert tuple(s) == MPC.signal_names
+    assert tuple(s) == tuple(spec.name for spec in MPC.signal_specs)
     assert all(a.shape == (3,) for a in s.values())
     assert s["solver_ok"].dtype == bool and s["solver_iters"].dtype.kind == "i"
 

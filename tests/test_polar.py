@@ -117,7 +117,7 @@ def test_at_the_goal_it_stands_still():
     ctrl.reset(Observation.first(z))
     assert ctrl.step(Observation.first(z)) == pytest.approx(np.zeros((1, 2)))
     s = ctrl.signals()
-    assert tuple(s) == Polar.signal_names
+    assert tuple(s) == tuple(spec.name for spec in Polar.signal_specs)
     assert s["rho"][0] == 0.0
 
 

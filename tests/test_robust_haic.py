@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.controllers.base import Observation
+from haic_mj.controllers.base import Observation, controller_class, controller_params
 from haic_mj.controllers.haic import HAIC, HAICParams, HAICSingle, RobustHAICParams
-from haic_mj.controllers.registry import CONTROLLERS, controller_params
 from haic_mj.metrics import is_converged, stage_cost
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_scenario
@@ -94,7 +93,7 @@ def test_defaults_are_the_thesis_and_the_preset_turns_every_remedy_on():
 
 
 def test_robust_haic_is_a_scenario_controller():
-    assert CONTROLLERS["robust_haic"][1:] == ("HAIC", "RobustHAICParams")
+    assert controller_class("robust_haic").Params is RobustHAICParams
     p = controller_params("robust_haic", {"eps": "1/100"}, dt=0.1)
     assert isinstance(p, RobustHAICParams) and p.eps == 0.01 and p.hysteresis > 1
     p = controller_params("haic", {"hysteresis": 3, "continuous_o_T": True}, dt=0.1)

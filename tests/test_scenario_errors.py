@@ -36,7 +36,7 @@ CASES = {
     "disturbance_unknown_key": (
         OK + "disturbances:\n  - {type: kidnap, offest: [1, 0, 0]}\n",
         ":7: disturbances[0].offest: unknown key",
-        "allowed: at, type, offset, spread",
+        "allowed: type, at, offset, spread",
     ),
     "suite_location": (
         OK + "suite:\n  kid:\n    low:\n      - type: kidnap\n        at: -1\n",
@@ -51,7 +51,7 @@ CASES = {
     "physics_on_unicycle": (
         OK + "disturbances:\n  - {type: push, force: [1, 0]}\n",
         ":7: disturbances[0].type:",
-        "needs plant type mujoco",
+        "needs the plant capability 'push', which plant 'unicycle' lacks",
     ),
 }
 

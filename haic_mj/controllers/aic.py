@@ -34,6 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from haic_mj.controllers.base import Observation
+from haic_mj.signals import Panel, SignalSpec
 
 Vec3 = tuple[float, float, float]
 _ONES: Vec3 = (1.0, 1.0, 1.0)
@@ -162,6 +163,37 @@ def bottom_init(o: np.ndarray, u: np.ndarray) -> BottomState:
     )
 
 
+_AXES = ("mu_x", "mu_y", "mu_theta")
+
+
+def _per_axis(name: str, symbol: str, unit: str, doc: str, record: bool = True) -> SignalSpec:
+    """A goal-frame 3-vector plotted one axis per panel, as in Fig. 4-11."""
+    labels = tuple(f"{symbol}_{ax}" for ax in ("x", "y", "θ"))
+    return SignalSpec(name, (3,), unit, group=_AXES, labels=labels, record=record, doc=doc)
+
+
+#: The bottom layer's signals (module docstring), shared with HAIC.
+BOTTOM_SIGNALS: tuple[SignalSpec, ...] = (
+    SignalSpec("o", (3,), "m, m, rad", record=False, doc="observed pose (goal frame), (3-20)"),
+    _per_axis("o_p", "o'", "m/s, m/s, rad/s", "observed velocity, (3-20)"),
+    _per_axis("mu", "μ", "m, m, rad", "pose belief, (3-24)"),
+    _per_axis("mu_p", "μ'", "m/s, m/s, rad/s", "velocity belief, (3-24)"),
+    _per_axis("mu_pp", "μ''", "m/s², m/s², rad/s²", "acceleration belief, (3-24)"),
+    SignalSpec("u", (2,), "m/s, rad/s", record=False, doc="input for the next period, (3-26)"),
+    SignalSpec("F", (), "", group="free_energy", labels=("F",), doc="free energy, (3-22)"),
+)
+#: The observation drawn beside the beliefs, axis by axis (the loop records it).
+BOTTOM_OVERLAYS: tuple[SignalSpec, ...] = (
+    SignalSpec("obs_goal_frame", (3,), "m, m, rad", group=_AXES, labels=("o_x", "o_y", "o_θ")),
+)
+BOTTOM_PANELS: tuple[Panel, ...] = (
+    Panel("mu_x", "μ_x, μ'_x, μ''_x vs o_x, o'_x — Fig. 4-11"),
+    Panel("mu_y", "μ_y, μ'_y, μ''_y vs o_y, o'_y — Fig. 4-11"),
+    Panel("mu_theta", "μ_θ, μ'_θ, μ''_θ vs o_θ, o'_θ — Fig. 4-11"),
+    Panel("free_energy", "free energy F, F_T — (3-22), (3-34)"),
+)
+
+
 class AIC:
     """Plain AIC, thesis Algorithm 1: the bottom layer with ``μ_ref = 0``.
 
@@ -169,7 +201,11 @@ class AIC:
     is exactly zero (3-27, 3-28), which ``scenarios/aic_limit.yaml`` reproduces.
     """
 
-    signal_names: ClassVar[tuple[str, ...]] = ("o", "o_p", "mu", "mu_p", "mu_pp", "u", "F")
+    Params: ClassVar[type] = AICParams
+    batched: ClassVar[bool] = True
+    signal_specs: ClassVar[tuple[SignalSpec, ...]] = BOTTOM_SIGNALS
+    panels: ClassVar[tuple[Panel, ...]] = BOTTOM_PANELS
+    plot_overlays: ClassVar[tuple[SignalSpec, ...]] = BOTTOM_OVERLAYS
 
     def __init__(self, params: AICParams | None = None):
         self.params = params or AICParams()

@@ -21,10 +21,14 @@ error and not a silently ignored key.
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
+from pydantic import TypeAdapter, ValidationError
+
+from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 
 
 @dataclass(frozen=True)
@@ -53,10 +57,23 @@ class Observation:
 
 
 class Controller(Protocol):
-    """Structural type of every controller (see module docstring)."""
+    """Structural type of every controller (see module docstring).
 
-    #: Names of the arrays :meth:`signals` returns, in a fixed order.
-    signal_names: ClassVar[tuple[str, ...]]
+    ``Params``, ``batched`` and ``signal_specs`` are required (the registry checks them);
+    ``panels`` (titles of the plot groups its signals use), ``plot_overlays`` (loop signals
+    such as ``obs_goal_frame`` drawn in its panels) and ``reference_lines()`` (constants
+    drawn beside its signals) are optional.
+    """
+
+    #: The frozen parameter dataclass (or pydantic model) the controller is built with.
+    Params: ClassVar[type]
+    #: True when :meth:`step` computes a whole batch with array operations; False when it
+    #: loops over runs (MPC), so the runner gives each run its own batch.
+    batched: ClassVar[bool]
+    #: What :meth:`signals` returns, in its order.
+    signal_specs: ClassVar[tuple[SignalSpec, ...]]
+
+    def __init__(self, params: Any) -> None: ...
 
     def reset(self, obs: Observation) -> None: ...
 
@@ -106,3 +123,73 @@ def checked_pose(obs: Observation, batch: int | None = None) -> np.ndarray:
         )
     pose[:, 2] = wrap_angle(pose[:, 2])
     return pose
+
+
+def controller_class(name: str) -> type[Controller]:
+    """The class a scenario's controller ``type`` names (built-in, entry point, dotted path)."""
+    from haic_mj import registry
+
+    return registry.get("controllers", name)
+
+
+def panels(cls: type) -> tuple[Panel, ...]:
+    """The plot panels a component declares (none: each signal gets a default panel)."""
+    return tuple(getattr(cls, "panels", ()))
+
+
+def plot_overlays(cls: type) -> tuple[SignalSpec, ...]:
+    """The loop signals a controller wants drawn in its own panels."""
+    return tuple(getattr(cls, "plot_overlays", ()))
+
+
+def reference_lines(ctrl: Any) -> tuple[ReferenceLine, ...]:
+    """Constants a controller instance draws beside its signals (HAIC's ε)."""
+    fn = getattr(ctrl, "reference_lines", None)
+    return tuple(fn()) if fn is not None else ()
+
+
+def controller_params(name: str, values: dict[str, Any], dt: float) -> Any:
+    """Validate ``values`` into the frozen params dataclass of controller ``name``.
+
+    The control period ``T`` is the scenario's ``dt`` and cannot be set per controller,
+    so controller and runner can never disagree about it.
+
+    Raises:
+        ValueError: one line naming the bad key and what is allowed.
+    """
+    from haic_mj.expr import parse_number
+
+    params_cls = controller_class(name).Params
+    if "T" in values:
+        raise ValueError("T: the control period is the scenario's 'dt', not a controller key")
+    allowed = {f.name for f in dataclasses.fields(params_cls)} - {"T"}
+    unknown = sorted(set(values) - allowed)
+    if unknown:
+        raise ValueError(f"{unknown[0]}: unknown parameter; allowed: {', '.join(sorted(allowed))}")
+    hints = typing.get_type_hints(params_cls)
+    typed = {}
+    for key, value in values.items():
+        if _numeric(hints[key]):
+            try:
+                is_list = isinstance(value, list)
+                value = [parse_number(v) for v in value] if is_list else parse_number(value)
+            except ValueError as err:
+                raise ValueError(f"{key}: {err}") from None
+        try:
+            typed[key] = TypeAdapter(hints[key]).validate_python(value)
+        except ValidationError as err:
+            raise ValueError(f"{key}: {err.errors()[0]['msg']} (got {value!r})") from None
+    return make_params(params_cls, {**typed, "T": float(dt)})
+
+
+def _numeric(hint: Any) -> bool:
+    """True for float fields and tuples of floats: those accept ``"pi/2"``-style strings."""
+    if hint is float:
+        return True
+    args = typing.get_args(hint)
+    return bool(args) and all(a is float or a is Ellipsis for a in args)
+
+
+def make_controller(name: str, params: Any) -> Controller:
+    """Instantiate controller ``name`` (any name the registry resolves) with its ``params``."""
+    return controller_class(name)(params)

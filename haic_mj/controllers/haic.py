@@ -147,6 +147,9 @@ from typing import ClassVar
 import numpy as np
 
 from haic_mj.controllers.aic import (
+    BOTTOM_OVERLAYS,
+    BOTTOM_PANELS,
+    BOTTOM_SIGNALS,
     AICParams,
     BottomState,
     bottom_init,
@@ -154,6 +157,7 @@ from haic_mj.controllers.aic import (
     observed_velocity,
 )
 from haic_mj.controllers.base import Observation
+from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 
 #: Algorithm 2 line 6: keeps arctan finite when μ'_x = 0.
 ATAN_GUARD = 1e-5
@@ -297,13 +301,56 @@ def continuous_branch(o_T: np.ndarray, mu_r: np.ndarray, margin: float) -> np.nd
     return np.where(take, other, o_T)
 
 
+def _bottom(name: str) -> SignalSpec:
+    return next(s for s in BOTTOM_SIGNALS if s.name == name)
+
+
+def _scalar(name: str, unit: str, group: str, label: str, doc: str) -> SignalSpec:
+    return SignalSpec(name, (), unit, group=group, labels=(label,), doc=doc)
+
+
+#: HAIC's signals (module docstring's table), in the order :meth:`HAIC.signals` returns them.
+HAIC_SIGNALS: tuple[SignalSpec, ...] = (
+    *(_bottom(n) for n in ("o", "o_p", "mu", "mu_p", "mu_pp")),
+    _scalar("mu_r", "rad", "top", "μ_r", "reference-heading belief μ_{r,θ}, (3-35)"),
+    _scalar("mu_r_p", "rad/s", "top", "μ'_r", "its rate belief μ'_{r,θ}, (3-35)"),
+    _scalar("o_T", "rad", "top", "o_T", "top-layer observation arctan(μ'_y/μ'_x), Alg. 2 l.6"),
+    _scalar("n", "m/s", "n", "n", "n = |μ'_xy|, compared with ε, (3-36)"),
+    _scalar("sigma_oT_inv", "", "switch", "σ_oT⁻¹", "precision of o_T, (3-36)"),
+    _scalar("sigma_mur_inv", "", "switch", "σ_μr⁻¹", "precision of the heading prior, (3-36)"),
+    _bottom("u"),
+    _bottom("F"),
+    _scalar("F_T", "", "free_energy", "F_T", "top-layer free energy, (3-34)"),
+    _scalar("eps_eff", "m/s", "n", "ε_eff", "threshold n met this period, (3-36)"),
+    _scalar("n_spread", "m/s", "n", "n spread", "running RMS of n's second difference"),
+)
+#: Loop signals drawn in HAIC's panels: the observation per axis, θ beside μ_r.
+HAIC_OVERLAYS: tuple[SignalSpec, ...] = (
+    *BOTTOM_OVERLAYS,
+    SignalSpec("pose_goal_frame", (3,), "m, m, rad", group=(None, None, "top"),
+               labels=("x", "y", "θ")),
+)  # fmt: skip
+HAIC_PANELS: tuple[Panel, ...] = (
+    *BOTTOM_PANELS[:3],
+    Panel("top", "top layer μ_r vs o_T and θ — Fig. 4-7"),
+    Panel("n", "n = |μ'_xy| vs ε — (3-36), Fig. 4-14"),
+    Panel("switch", "σ_oT⁻¹ and σ_μr⁻¹ — Fig. 4-14..4-17"),
+    *BOTTOM_PANELS[3:],
+)
+
+
 class HAIC:
     """HAIC controller, batched over runs (see the module docstring for the signals)."""
 
-    signal_names: ClassVar[tuple[str, ...]] = (
-        "o", "o_p", "mu", "mu_p", "mu_pp", "mu_r", "mu_r_p", "o_T", "n",
-        "sigma_oT_inv", "sigma_mur_inv", "u", "F", "F_T", "eps_eff", "n_spread",
-    )  # fmt: skip
+    Params: ClassVar[type] = HAICParams
+    batched: ClassVar[bool] = True
+    signal_specs: ClassVar[tuple[SignalSpec, ...]] = HAIC_SIGNALS
+    panels: ClassVar[tuple[Panel, ...]] = HAIC_PANELS
+    plot_overlays: ClassVar[tuple[SignalSpec, ...]] = HAIC_OVERLAYS
+
+    def reference_lines(self) -> tuple[ReferenceLine, ...]:
+        """ε drawn beside n (3-36): the threshold the switch compares n with."""
+        return (ReferenceLine("n", "ε", float(self.params.eps)),)
 
     def __init__(self, params: HAICParams | None = None):
         self.params = params or HAICParams()
@@ -409,6 +456,15 @@ class HAIC:
 
     def signals(self) -> dict[str, np.ndarray]:
         return self._signals
+
+
+class RobustHAIC(HAIC):
+    """HAIC with every remedy on (:class:`RobustHAICParams`); scenario type ``robust_haic``."""
+
+    Params: ClassVar[type] = RobustHAICParams
+
+    def __init__(self, params: HAICParams | None = None):
+        super().__init__(params or RobustHAICParams())
 
 
 class HAICSingle:

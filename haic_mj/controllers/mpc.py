@@ -83,6 +83,7 @@ import casadi as ca
 import numpy as np
 
 from haic_mj.controllers.base import Observation, checked_pose
+from haic_mj.signals import Panel, SignalSpec
 
 #: IPOPT return status → the small integer recorded in ``solver_status``.
 #: Other codes: :data:`STATUS_NOT_SOLVED` (−1, after :meth:`MPC.reset`),
@@ -258,12 +259,21 @@ class MPC:
         params: the frozen hyperparameters (defaults: :class:`MPCParams`).
     """
 
-    signal_names: ClassVar[tuple[str, ...]] = (
-        "solver_ok",
-        "solver_iters",
-        "solver_status",
-        "solver_failures",
-        "cost",
+    Params: ClassVar[type] = MPCParams
+    #: The runs are solved one after another: big batches buy nothing.
+    batched: ClassVar[bool] = False
+    signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
+        SignalSpec("solver_ok", group="solver", doc="IPOPT status 0 or 1 (solved/acceptable)"),
+        SignalSpec("solver_iters", group="solver", doc="IPOPT iterations of this step's solve"),
+        SignalSpec("solver_status", group="solver", doc="IPOPT return status (STATUS_CODES)"),
+        SignalSpec("solver_failures", kind="counter", group="solver",
+                   doc="failed solves since reset; runs.csv counts them per attempt"),
+        SignalSpec("cost", group="cost_mpc", labels=("V_N",),
+                   doc="optimal value V_N(z(t)) of (M1), nan after a failed solve"),
+    )  # fmt: skip
+    panels: ClassVar[tuple[Panel, ...]] = (
+        Panel("solver", "IPOPT solver status per step"),
+        Panel("cost_mpc", "MPC optimal value V_N — (M1)"),
     )
 
     def __init__(self, params: MPCParams | None = None) -> None:

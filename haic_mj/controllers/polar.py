@@ -63,6 +63,7 @@ import numpy as np
 
 from haic_mj.controllers.base import Observation, checked_pose
 from haic_mj.frames import wrap_angle
+from haic_mj.signals import Panel, SignalSpec
 
 
 @dataclass(frozen=True)
@@ -171,7 +172,15 @@ class Polar:
         params: gains and limits (defaults: :class:`PolarParams`).
     """
 
-    signal_names: ClassVar[tuple[str, ...]] = ("rho", "alpha", "beta", "reversing")
+    Params: ClassVar[type] = PolarParams
+    batched: ClassVar[bool] = True
+    signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
+        SignalSpec("rho", unit="m", group="polar", labels=("ρ",), doc="distance to the goal, (P1)"),
+        SignalSpec("alpha", unit="rad", group="polar", labels=("α",), doc="bearing, (P2), (P5)"),
+        SignalSpec("beta", unit="rad", group="polar", labels=("β",), doc="heading error, (P3)"),
+        SignalSpec("reversing", group="polar", doc="True while driving backwards, (P5)"),
+    )
+    panels: ClassVar[tuple[Panel, ...]] = (Panel("polar", "polar coordinates ρ, α, β — (P1)-(P5)"),)
 
     def __init__(self, params: PolarParams | None = None) -> None:
         self.params = params if params is not None else PolarParams()

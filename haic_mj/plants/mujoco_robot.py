@@ -25,13 +25,17 @@ from __future__ import annotations
 import copy
 from os import PathLike
 from pathlib import Path
+from typing import ClassVar
 
 import mujoco
 import numpy as np
+from pydantic import Field
 
 from haic_mj import REPO_ROOT
 from haic_mj import constants as C
 from haic_mj.frames import wrap_angle
+from haic_mj.params import Num, StrictModel
+from haic_mj.signals import Panel, Reduction, SignalSpec
 
 #: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
 #: the ratio 1 − ground/rim measures the servo's and tyre's compliance, not slip (a wheel
@@ -94,6 +98,45 @@ def _resolve_scene(scene: str | PathLike[str] | None) -> Path:
     return path
 
 
+class MujocoParams(StrictModel):
+    """The MuJoCo Cody model of chapter 5 (scenario ``plant: {type: mujoco}``)."""
+
+    scene: str | None = Field(None, description="MJCF scene; default models/cody/scene.xml")
+    floor_friction: Num | None = Field(None, gt=0, description="floor (= tyre) friction")
+    drivetrain_resistance: bool = True
+    wheel_frictionloss: Num | None = Field(
+        None,
+        ge=0,
+        description="wheel breakaway torque N·m (model default 0.05)",
+        json_schema_extra={"unit": "N·m"},
+    )
+
+
+def _diag(name: str, unit: str, group: str, label: str, doc: str, *reduce: Reduction):
+    return SignalSpec(name, (), unit, group=group, labels=(label,), reduce=reduce, doc=doc)
+
+
+#: The diagnostics of :attr:`MujocoRobot.diagnostics`, in its order, and their runs.csv
+#: columns: mean and peak slip per wheel, peak lateral slip speed per attempt.
+MUJOCO_DIAGNOSTICS: tuple[SignalSpec, ...] = (
+    _diag("slip_left", "", "slip", "slip_left", "mean longitudinal slip ratio, left",
+          Reduction("slip_left_mean", "mean")),
+    _diag("slip_right", "", "slip", "slip_right", "mean longitudinal slip ratio, right",
+          Reduction("slip_right_mean", "mean")),
+    _diag("slip_left_peak", "", "plant", "slip_left_peak", "largest |slip| of the left wheel",
+          Reduction("slip_left_peak", "peak")),
+    _diag("slip_right_peak", "", "plant", "slip_right_peak", "largest |slip|, right wheel",
+          Reduction("slip_right_peak", "peak")),
+    _diag("lateral_slip", "m/s", "slip", "lateral_slip", "mean sideways speed of the axle"),
+    _diag("lateral_slip_peak", "m/s", "plant", "lateral_slip_peak", "largest sideways speed",
+          Reduction("lateral_slip_peak", "peak")),
+    _diag("wheel_speed_left", "rad/s", "wheels", "left", "mean wheel joint speed, left"),
+    _diag("wheel_speed_right", "rad/s", "wheels", "right", "mean wheel joint speed, right"),
+    _diag("saturated", "", "plant", "saturated", "1 if a wheel command was clipped"),
+    _diag("warnings", "", "plant", "warnings", "MuJoCo warnings since reset"),
+)  # fmt: skip
+
+
 class MujocoRobot:
     """Cody in MuJoCo, behind the Plant contract (see module docstring).
 
@@ -119,6 +162,30 @@ class MujocoRobot:
         wheel_speed_limit: ``(low, high)`` wheel-speed command range (rad/s), the servos'
             ``ctrlrange``; commands beyond it are clipped and flagged as ``saturated``.
     """
+
+    Params: ClassVar[type] = MujocoParams
+    #: Runs are stepped one after another in Python: big batches buy nothing.
+    batched: ClassVar[bool] = False
+    capabilities: ClassVar[frozenset[str]] = frozenset({"push", "friction", "drivetrain", "caster"})
+    diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = MUJOCO_DIAGNOSTICS
+    panels: ClassVar[tuple[Panel, ...]] = (
+        Panel("wheels", "wheel speeds (rad/s) — MuJoCo"),
+        Panel("slip", "wheel and lateral slip — MuJoCo"),
+        Panel("plant", "other plant diagnostics — MuJoCo"),
+    )
+
+    @classmethod
+    def from_params(cls, params: MujocoParams) -> MujocoRobot:
+        return cls(
+            params.scene or None,
+            floor_friction=params.floor_friction,
+            drivetrain_resistance=params.drivetrain_resistance,
+            wheel_frictionloss=params.wheel_frictionloss,
+        )
+
+    def check_period(self, T: float) -> None:
+        """ValueError unless ``T`` is a whole number of physics steps."""
+        self.substeps(T)
 
     def __init__(
         self,

@@ -16,13 +16,37 @@ disturbance can act inside a period.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
+from pydantic import Field
 
 from haic_mj.frames import wrap_angle
+from haic_mj.params import StrictModel
+from haic_mj.signals import SignalSpec
+
+
+class UnicycleParams(StrictModel):
+    """The ideal unicycle of chapter 4 (scenario ``plant: {type: unicycle}``)."""
+
+    substeps: int = Field(1, ge=1, description="equal arcs per control period")
 
 
 class Unicycle:
     """Exact-arc unicycle, ``B`` runs at once (the Plant contract of ``plants/base.py``)."""
+
+    Params: ClassVar[type] = UnicycleParams
+    batched: ClassVar[bool] = True
+    #: Only what every plant can do (place the robot: a kidnap); no physics to disturb.
+    capabilities: ClassVar[frozenset[str]] = frozenset()
+    diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = ()
+
+    @classmethod
+    def from_params(cls, params: UnicycleParams) -> Unicycle:
+        return cls(substeps=params.substeps)
+
+    def check_period(self, T: float) -> None:
+        """Any control period works: the arc is exact."""
 
     def __init__(self, substeps: int = 1):
         if substeps < 1:

@@ -54,7 +54,7 @@ import rerun.blueprint as rrb
 import yaml
 
 from haic_mj.runner import Results, simulate_batch
-from haic_mj.scenario import ArcStarts, MujocoPlant, Scenario
+from haic_mj.scenario import ArcStarts, Scenario
 from haic_mj.viz import DEFAULT_URL, slug
 
 APP_ID = "haic_mj"
@@ -318,7 +318,7 @@ def scene_geoms(plant) -> tuple[list[dict] | None, str | None]:
         ``(None, note)`` when the plant module or its ``geom_description`` is missing or
         fails: the recording then draws the robot as a box and an arrow, and says why.
     """
-    if not isinstance(plant, MujocoPlant):
+    if getattr(plant, "type", None) != "mujoco":
         return None, None
     try:
         describe = importlib.import_module("haic_mj.plants.mujoco_robot").geom_description
@@ -883,18 +883,17 @@ def expected_plots(scenario: Scenario, vi: int) -> list[str]:
     Built from the controller's ``signal_names`` (every controller class declares them)
     and, for MuJoCo, the plant's wheel and slip diagnostics.
     """
-    from haic_mj.controllers.registry import CONTROLLERS
+    from haic_mj.controllers.base import controller_class
 
     variant = scenario.variants[vi]
-    module, cls, _ = CONTROLLERS[variant.controller]
-    signals = getattr(getattr(importlib.import_module(module), cls), "signal_names", ())
+    signals = [s.name for s in controller_class(variant.controller).signal_specs]
     vec3 = {"mu", "mu_p", "mu_pp", "o_p"}
     fake = {key: np.zeros((1, 3)) for key in ("pose_goal_frame", "obs_goal_frame", "pose")}
     fake |= {"u": np.zeros((1, 2)), "c": np.zeros(1)}
     fake |= {
         f"ctrl.{s}": np.zeros((1, 3) if s in vec3 else 1) for s in signals if s not in ("o", "u")
     }
-    if isinstance(variant.plant, MujocoPlant):
+    if variant.plant.type == "mujoco":
         fake |= {f"plant.{k}": np.zeros(1) for k in (*_WHEELS, *_SLIP, "saturated", "warnings")}
     return list(plot_vectors(fake, _eps(variant)))
 

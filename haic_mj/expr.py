@@ -1,0 +1,62 @@
+"""Number expressions in scenario files: ``"-sqrt(3)/2"``, ``"pi/2"``.
+
+The thesis writes its poses this way, so scenarios may too. Only numbers, ``pi``, ``e``,
+``sqrt``, ``cos``, ``sin``, ``radians``, ``+ - * / **`` and parentheses are accepted: the
+string is parsed into a Python AST and evaluated node by node, never with ``eval``.
+
+A leaf module: it imports nothing from ``haic_mj``, so every other module may import it.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from typing import Any
+
+_BINOPS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
+_NAMES = {"pi": math.pi, "e": math.e}
+_FUNCS = {"sqrt": math.sqrt, "cos": math.cos, "sin": math.sin, "radians": math.radians}
+
+
+def _eval_expr(node: ast.AST) -> float:
+    if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
+        val = _eval_expr(node.operand)
+        return -val if isinstance(node.op, ast.USub) else val
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+        return _BINOPS[type(node.op)](_eval_expr(node.left), _eval_expr(node.right))
+    if isinstance(node, ast.Name) and node.id in _NAMES:
+        return _NAMES[node.id]
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in _FUNCS
+        and len(node.args) == 1
+        and not node.keywords
+    ):
+        return _FUNCS[node.func.id](_eval_expr(node.args[0]))
+    raise ValueError("not an arithmetic expression")
+
+
+def parse_number(value: Any) -> Any:
+    """Turn ``"-sqrt(3)/2"`` into a float; leave everything else to the caller's validation.
+
+    Raises:
+        ValueError: for a string that is not such an expression.
+    """
+    if isinstance(value, str):
+        try:
+            return _eval_expr(ast.parse(value.strip(), mode="eval").body)
+        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as err:
+            raise ValueError(
+                f"a number or an expression of numbers, pi, sqrt(), + - * / ** (got {value!r})"
+            ) from err
+    return value

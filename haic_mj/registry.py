@@ -1,0 +1,236 @@
+"""One registry for every component: controllers, plants and disturbances.
+
+A scenario names a component by its ``type``, which is one of
+
+1. a registered name — the built-ins below, or anything registered with :func:`register`;
+2. the name of an entry point in the group ``haic_mj.controllers``, ``haic_mj.plants`` or
+   ``haic_mj.disturbances`` of an installed distribution (a plugin package);
+3. a dotted path ``package.module:Class`` to a class importable from the current
+   interpreter (a file beside a notebook, a package under development).
+
+The built-ins are registered here by dotted path, exactly as outside code registers its
+own, and imported only when a scenario names them: a HAIC scenario never imports CasADi
+(MPC) and a unicycle scenario never imports MuJoCo.
+
+What a component class must provide is checked by :func:`check_contract` when it is first
+resolved; docs/extending.md says it in prose. Errors are :class:`ComponentError`, one line
+without the file position; the scenario loader adds file, line and key.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from typing import Any, Literal
+
+Kind = Literal["controllers", "plants", "disturbances"]
+KINDS: tuple[Kind, ...] = ("controllers", "plants", "disturbances")
+#: Entry-point group of each kind.
+GROUPS: dict[str, str] = {k: f"haic_mj.{k}" for k in KINDS}
+#: Singular noun of each kind, for messages.
+NOUN: dict[str, str] = {
+    "controllers": "controller",
+    "plants": "plant",
+    "disturbances": "disturbance",
+}
+
+
+class ComponentError(ValueError):
+    """A component that cannot be found, imported or used; ``str(err)`` is one line."""
+
+
+#: kind -> name -> a class, or its dotted path (imported on first use).
+_REGISTERED: dict[str, dict[str, Any]] = {k: {} for k in KINDS}
+_RESOLVED: dict[tuple[str, str], type] = {}
+
+
+def register(kind: Kind, name: str, target: str | type) -> None:
+    """Make ``target`` (a class or ``"package.module:Class"``) available as ``type: name``.
+
+    Raises:
+        ComponentError: for an unknown kind, a name with ``:`` in it, or a name already
+            registered to something else.
+    """
+    if kind not in _REGISTERED:
+        raise ComponentError(f"unknown component kind {kind!r}; allowed: {', '.join(KINDS)}")
+    if not name or ":" in name:
+        raise ComponentError(f"{NOUN[kind]} name {name!r}: must be non-empty without ':'")
+    old = _REGISTERED[kind].get(name)
+    if old is not None and old != target:
+        raise ComponentError(f"{NOUN[kind]} {name!r} is already registered ({_target(old)})")
+    _REGISTERED[kind][name] = target
+    _RESOLVED.pop((kind, name), None)
+
+
+def _target(t: Any) -> str:
+    return t if isinstance(t, str) else f"{t.__module__}:{t.__qualname__}"
+
+
+def _entry_points(kind: str) -> dict[str, importlib.metadata.EntryPoint]:
+    eps = importlib.metadata.entry_points(group=GROUPS[kind])
+    return {ep.name: ep for ep in eps}
+
+
+def names(kind: Kind) -> list[str]:
+    """Every name ``type:`` accepts without a dotted path: registered, then entry points."""
+    own = list(_REGISTERED[kind])
+    return own + sorted(n for n in _entry_points(kind) if n not in _REGISTERED[kind])
+
+
+def is_dotted(name: str) -> bool:
+    """True for ``package.module:Class``."""
+    return ":" in name
+
+
+def source(kind: Kind, name: str) -> str:
+    """Where ``name`` comes from: ``built-in``, ``entry point (<dist>)`` or ``dotted path``."""
+    if name in _REGISTERED[kind]:
+        target = _target(_REGISTERED[kind][name])
+        return "built-in" if target.startswith("haic_mj.") else f"registered ({target})"
+    ep = _entry_points(kind).get(name)
+    if ep is not None:
+        dist = ep.dist.name if ep.dist is not None else "?"
+        return f"entry point ({dist})"
+    return "dotted path"
+
+
+def get(kind: Kind, name: str) -> type:
+    """The component class ``type: name`` stands for, imported and checked.
+
+    Raises:
+        ComponentError: unknown name, a dotted path that does not import, or a class that
+            does not meet the contract of its kind.
+    """
+    key = (kind, name)
+    if key in _RESOLVED:
+        return _RESOLVED[key]
+    noun = NOUN[kind]
+    if name in _REGISTERED[kind]:
+        cls = _load(_REGISTERED[kind][name], noun, name)
+    elif is_dotted(name):
+        cls = _load(name, noun, name)
+    else:
+        ep = _entry_points(kind).get(name)
+        if ep is None:
+            allowed = ", ".join(names(kind))
+            raise ComponentError(
+                f"unknown {noun} {name!r}; allowed: {allowed}, or a dotted path "
+                f"'package.module:Class'"
+            )
+        try:
+            cls = ep.load()
+        except Exception as err:  # a plugin's import error is the user's to see, in one line
+            raise ComponentError(
+                f"{noun} {name!r}: entry point {ep.value} does not import "
+                f"({type(err).__name__}: {_first_line(err)})"
+            ) from None
+    check_contract(kind, cls, name)
+    _RESOLVED[key] = cls
+    return cls
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else ""
+
+
+def _load(target: Any, noun: str, name: str) -> type:
+    if not isinstance(target, str):
+        return target
+    module, sep, attr = target.partition(":")
+    if not sep or not module or not attr:
+        raise ComponentError(f"{noun} {name!r}: a dotted path needs the form package.module:Class")
+    try:
+        obj: Any = importlib.import_module(module)
+    except Exception as err:
+        raise ComponentError(
+            f"{noun} {name!r}: cannot import module {module!r} "
+            f"({type(err).__name__}: {_first_line(err)})"
+        ) from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ComponentError(f"{noun} {name!r}: module {module!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    if not isinstance(obj, type):
+        raise ComponentError(f"{noun} {name!r}: {target} is not a class")
+    return obj
+
+
+# --------------------------------------------------------------------------- contracts
+
+#: What each kind must define: attribute -> what it must be (for the error message).
+_REQUIRED: dict[str, dict[str, str]] = {
+    "controllers": {
+        "Params": "its parameter model (a frozen dataclass or a pydantic model)",
+        "batched": "a bool: computes a whole batch with array operations",
+        "signal_specs": "a tuple of haic_mj.signals.SignalSpec",
+        "reset": "a method reset(obs)",
+        "step": "a method step(obs) -> u",
+        "signals": "a method signals() -> dict of arrays",
+    },
+    "plants": {
+        "Params": "its parameter model (a pydantic model)",
+        "from_params": "a classmethod from_params(params) -> plant",
+        "batched": "a bool: steps a whole batch with array operations",
+        "capabilities": "a frozenset of the physical disturbances it supports",
+        "diagnostic_specs": "a tuple of haic_mj.signals.SignalSpec",
+        "reset": "a method reset(pose0)",
+        "apply": "a method apply(u, T)",
+        "set_pose": "a method set_pose(mask, pose)",
+    },
+    "disturbances": {
+        "Params": "its parameter model (a pydantic model)",
+        "requires": "a frozenset of the plant capabilities it needs",
+        "stage": "'world' (acts on the plant before a period) or 'sensor' (on the observation)",
+    },
+}
+
+
+def check_contract(kind: str, cls: type, name: str = "") -> None:
+    """Raise :class:`ComponentError` naming the first thing ``cls`` lacks for its kind."""
+    noun = NOUN[kind]
+    label = f"{noun} {name or cls.__name__!r}"
+    for attr, what in _REQUIRED[kind].items():
+        if not hasattr(cls, attr):
+            raise ComponentError(
+                f"{label}: {_target(cls)} does not meet the {noun} contract: it has no "
+                f"{attr!r} ({what}; see docs/extending.md)"
+            )
+    from haic_mj.signals import SignalSpec
+
+    for attr in ("signal_specs", "diagnostic_specs"):
+        specs = getattr(cls, attr, ())
+        if attr in _REQUIRED[kind] and not all(isinstance(s, SignalSpec) for s in specs):
+            raise ComponentError(f"{label}: {attr} must be a tuple of SignalSpec")
+    for attr in ("capabilities", "requires"):
+        if attr in _REQUIRED[kind] and not isinstance(getattr(cls, attr), frozenset):
+            raise ComponentError(f"{label}: {attr} must be a frozenset of names")
+    if kind == "disturbances" and cls.stage not in ("world", "sensor"):
+        raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {cls.stage!r}")
+
+
+# --------------------------------------------------------------------------- built-ins
+
+for _name, _target_path in (
+    ("aic", "haic_mj.controllers.aic:AIC"),
+    ("haic", "haic_mj.controllers.haic:HAIC"),
+    ("robust_haic", "haic_mj.controllers.haic:RobustHAIC"),
+    ("mpc", "haic_mj.controllers.mpc:MPC"),
+    ("polar", "haic_mj.controllers.polar:Polar"),
+):
+    register("controllers", _name, _target_path)
+for _name, _target_path in (
+    ("unicycle", "haic_mj.plants.unicycle:Unicycle"),
+    ("mujoco", "haic_mj.plants.mujoco_robot:MujocoRobot"),
+):
+    register("plants", _name, _target_path)
+for _name, _target_path in (
+    ("kidnap", "haic_mj.disturbances:Kidnap"),
+    ("push", "haic_mj.disturbances:Push"),
+    ("goal_change", "haic_mj.disturbances:GoalChange"),
+    ("friction", "haic_mj.disturbances:Friction"),
+    ("drivetrain", "haic_mj.disturbances:Drivetrain"),
+    ("caster", "haic_mj.disturbances:Caster"),
+    ("sensor", "haic_mj.disturbances:SensorFault"),
+):
+    register("disturbances", _name, _target_path)
