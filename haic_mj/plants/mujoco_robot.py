@@ -183,6 +183,11 @@ class MujocoRobot:
             wheel_frictionloss=params.wheel_frictionloss,
         )
 
+    @classmethod
+    def scene_geoms(cls, params: MujocoParams) -> list[dict]:
+        """The scene's geoms as plain data for viewers (:func:`geom_description`)."""
+        return geom_description(params.scene or None)
+
     def check_period(self, T: float) -> None:
         """ValueError unless ``T`` is a whole number of physics steps."""
         self.substeps(T)
