@@ -23,90 +23,37 @@ Robust HAIC
 -----------
 The thesis documents three failures of its HAIC. Each has a remedy here: an option of
 :class:`HAICParams`, off by default (the defaults stay the thesis' controller, bit for
-bit), usable alone; :class:`RobustHAICParams` (``HAICParams.robust()``, scenario name
-``robust_haic``) turns all of them on. Numbers are from ``tests/test_robust_haic.py`` on
-the ideal unicycle, ε = 1e-3 unless stated.
+bit), usable alone; :class:`RobustHAICParams` (``HAICParams.robust()``, scenario type
+``robust_haic``) turns all of them on. Why each works and what it costs, with the
+figures measured on the sweep, the noise study and a kidnap, is in docs/robust-haic.md.
 
-1. **Stale μ_r'** (5-2, (5-2)/(5-3), Fig. 5-11) — ``clear_rate_on_switch``.
-   On the heading branch (σ_μr⁻¹ = 1) the top layer is a damped second-order system that
-   takes μ_r and μ_r' to 0; μ_r' peaks near −μ_r/e 1 s after the switch (κ_r = 1). On the
-   o_T branch F_T = ½(o_T − μ_r)² does not contain μ_r', so dμ_r'/dt = 0: μ_r' stays
-   frozen at what the heading branch left and dμ_r/dt = μ_r' + κ_r(o_T − μ_r) settles at
-   μ_r = o_T + μ_r'/κ_r — the reference heading is off the line of travel by μ_r'.
-   Anything that lifts n above ε while μ_r' ≠ 0 does it: a new goal under Algorithm 2,
-   a kidnap or push under either algorithm (Algorithm 3 acts on goal changes only, and
-   a later dip below ε rebuilds μ_r' anyway). The remedy sets μ_r' = 0 in the period the
-   switch returns to the o_T branch. On that branch μ_r' has neither an observation nor
-   a prior (σ_μr = ∞): its value is memory of a branch no longer in force, and 0 is the
-   prior mean of f_T. μ_r is kept, so the heading reference stays continuous; after the
-   clear μ_r' stays exactly 0 for the whole o_T branch and μ_r tracks o_T unbiased.
-   Cost: the heading branch restarts from μ_r' = 0 each time it is re-entered (μ_r still
-   decays), so under chatter its progress in μ_r' is lost; nothing else changes.
-   Measured, 37 sweep starts kidnapped to (−0.5, 0.5, −π/2) 1 s after their first
-   heading switch: thesis (Algorithms 2 and 3 alike) carries |μ_r'| up to 0.54 rad/s and
-   8 of 37 are not converged 90 s later; with the option all 37 converge within 80 s.
-   On the ideal unicycle the stale rate slows convergence (a spiral with a constant
-   offset) but cannot stall it: a rest state off the goal needs θ ⟂ μ'_xy, i.e.
-   μ_r' ≡ ±π/2 (mod π), and the heading branch cannot build |μ_r'| above ≈ π/4 from an
-   o_T in (−π/2, π/2). The robot's stall of Fig. 5-10 needs a plant that stops when
-   slow (a drive-train deadband).
-
+1. **Stale μ_r'** (5-2, (5-2)/(5-3), Fig. 5-11) — ``clear_rate_on_switch``. On the o_T
+   branch F_T does not contain μ_r', so dμ_r'/dt = 0: μ_r' stays frozen at what the
+   heading branch left, and μ_r settles at o_T + μ_r'/κ_r, off the line of travel. The
+   remedy sets μ_r' = 0 in the period the switch returns to the o_T branch: there μ_r'
+   has neither an observation nor a prior, and 0 is the prior mean of f_T. μ_r is kept,
+   so the heading reference stays continuous.
 2. **ε below the belief noise** (4-2, Figs. 4-15/4-16; 5-2 traj-3) — ``hysteresis``,
    ``eps_adapt``. At the goal n is the noise of μ'_xy; once its spread reaches ε the
-   switch flips every few periods, each o_T period steers μ_r to a random direction and
-   θ never settles (σ_n = 1e-3: 25-60 flips in the last 50 s, |θ| up to 0.9 rad).
+   switch flips every few periods and θ never settles. *Hysteresis* h: enter the heading
+   branch when n < ε, leave it only when n ≥ h·ε (entry, and so the arrival y offset,
+   stay those of ε). *Adaptive ε* a: ε_eff = ε + a·ŝ_n, ŝ_n the running RMS (time
+   constant ``eps_adapt_tau``) of the second difference n[k] − 2n[k−1] + n[k−2], which
+   removes the smooth part of n and keeps its noise; it is learnt only on the heading
+   branch, each sample clipped at ``ADAPT_CLIP``·ŝ_n + ``ADAPT_FLOOR``·ε/a so that a
+   kidnap or a goal change does not read as noise.
+3. **The arctan branch flip** (4-1, Figs. 4-2 and 4-7) — ``continuous_o_T``. o_T =
+   arctan(μ'_y/μ'_x) jumps by π when μ'_x changes sign; μ_r must then swing by π and the
+   robot turns about instead of reversing. The remedy takes o_T's other representative
+   o_T ∓ π when it is nearer to μ_r and within ±(π/2 + ``o_T_margin``), so the reference
+   flips only once the line of travel has turned the margin further. Not a fully
+   continuous o_T: the thesis' range keeps the final turn on the heading branch within
+   π/2.
 
-   *Hysteresis* h: enter the heading branch when n < ε, leave it only when n ≥ h·ε. To
-   chatter, n must now cross the whole band; entry is still at ε, so the arrival y offset
-   is that of ε, not h·ε. Cost: at rest n ≈ |y|/6, so after arrival a sideways push of
-   up to ≈ 6hε is no longer corrected (h = 2: 1 cm), and with a large ε (0.05 on the
-   robot) the y error of arrival grows (unicycle arena, 20 goals, h = 2: median |y|
-   0.07 → 0.14 m). h = 10 alone (exit at the thesis' hand-tuned 1e-2) settles all 30
-   runs (3 seeds) at σ_n = 1e-3, at most one late flip; h = 2 alone does not.
-
-   *Adaptive ε* a: ε_eff = ε + a·ŝ_n, ŝ_n the running RMS (time constant τ =
-   ``eps_adapt_tau``) of the second difference n[k] − 2n[k−1] + n[k−2]. The second
-   difference removes the smooth part of n (an approach n ∝ e^{−λt} leaves T²λ²n ≲
-   1e-3·n) and keeps its noise; it is learnt only in periods that stay on the heading
-   branch, where the robot is at the goal and n should be flat. Each sample is clipped
-   at 3ŝ_n + 0.1ε/a: a kidnap or a goal change is a burst of large samples in the few
-   periods before the switch leaves the heading branch; unclipped, it reads as noise,
-   ε_eff jumps to the size of n and the controller holds the heading branch (θ → 0)
-   instead of returning to the goal. a = 20, τ = 2 s give ε_eff ≈ 1.7e-3, 3.4e-3, 9.3e-3
-   at σ_n = 1e-5, 1e-4, 1e-3 — the last is the thesis' own fix (ε = 1e-2, Fig. 4-17),
-   found online — and ε exactly without noise. Cost: a few flips while ŝ_n builds up
-   (it learns only on the heading branch), and switch transients count as a little
-   noise (ε = 0.05 arena: median |y| 0.07 → 0.08 m). Alone it settles all 30 runs at
-   σ_n = 1e-3 (|θ| ≤ 0.025 rad over the last 20 s, up to 13 late flips in a run).
-
-3. **The arctan branch flip** (4-1, Figs. 4-2 and 4-7) — ``continuous_o_T``.
-   o_T = arctan(μ'_y/μ'_x) lies in (−π/2, π/2) and jumps by π when μ'_x changes sign.
-   Both values mean the same line of travel, but μ_r, which is continuous, must swing by
-   π through 0 to follow: the robot turns about instead of reversing, and which way it
-   turns hangs on the sign of a tiny μ'_x, hence the erratic J for 80° ≤ φ ≤ 105°. The
-   remedy takes o_T's other representative o_T ∓ π when it is nearer to μ_r and within
-   ±(π/2 + ``o_T_margin``): the reference carries on past ±π/2 and flips only once the
-   line of travel has turned the margin further, where the thesis' value is clearly the
-   better one. Why not a fully continuous o_T: the thesis' range keeps the arrival
-   heading within π/2 of the goal heading, so the final turn on the heading branch is at
-   most π/2; with margin π/2, μ_r drifts towards ±π and the sweep's median J rises from
-   96 to 163. Margin 0.15 rad: over the 251 starts 80.0°-105.0° the total variation of J
-   between neighbouring starts falls 186 → 46, the largest step 19.3 → 7.5, π-jumps of
-   o_T 857 → 507, and J(φ) becomes a step at 90° (the symmetric start, where either
-   turn is right). Cost: the sweep's median J rises 96.0 → 103.4 (mean 91.6 → 92.1): the
-   median start is φ = 90°, which now takes one side of that step.
-
-The preset (:class:`RobustHAICParams`): ``clear_rate_on_switch=True``, ``hysteresis=2``,
-``eps_adapt=20`` (τ = 2 s), ``continuous_o_T=True`` (margin 0.15 rad). h = 2 and not 10:
-with a adapting ε to the noise, the hysteresis only has to absorb what is left while
-ŝ_n builds up, and its dead band 6hε stays small (1 cm at ε = 1e-3; h = 10 would keep
-6 cm, and 3 m at ε = 0.05). a = 20 reproduces the thesis' hand tuning (above). The
-preset is meant for a small ε: it replaces tuning ε up to the noise (at ε = 0.05 the
-arena's median |y| grows 0.07 → 0.11 m). Measured: all 30 runs settle at σ_n = 1e-3
-(at most one late flip); kidnap as above, all 37 converge within 78 s; nominal sweep
-(4-1, 1801 starts): all converge, median J 96.0 → 103.4 (+7.6 %, mean 91.6 → 91.5),
-median t_conv 66.2 → 64.4 s (−2.7 %). With ε = 1e-2 the median J rises 69.9 → 87.8
-while the mean stays (74.4 → 74.7): again the median start sits on the 90° step.
+The preset (:class:`RobustHAICParams`): ``clear_rate_on_switch=True``,
+``hysteresis=ROBUST_HYSTERESIS``, ``eps_adapt=ROBUST_EPS_ADAPT`` (τ = ``EPS_ADAPT_TAU``),
+``continuous_o_T=True`` (margin ``O_T_MARGIN``). It is meant for a small ε: it replaces
+tuning ε up to the noise (docs/robust-haic.md, "The preset", says why these values).
 
 Signals after :meth:`HAIC.step` at period ``k`` (leading axis ``B``). Beliefs and input
 are the updated ones (``μ̃[k+1]``, ``u[k+1]``, the "save" line of Algorithm 2); the free
