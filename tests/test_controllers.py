@@ -1,4 +1,4 @@
-"""HAIC and AIC against SPEC.md.
+"""HAIC and AIC against the equations of docs/equations.md.
 
 The gradient tests write the free energies (3-22) and (3-34) down independently of the
 package and differentiate them by central finite differences: every belief update must
@@ -20,14 +20,14 @@ H = 1e-6
 
 
 def F_bottom(mu, mu_p, mu_pp, o, u, mu_ref, P):
-    """(3-22) written from SPEC.md for one run; o' is recomputed from u (3-20)."""
+    """(3-22) written from docs/equations.md for one run; o' is recomputed from u (3-20)."""
     o_p = np.array([np.cos(o[2]) * u[0], np.sin(o[2]) * u[0], u[1]])
     e = [o - mu, o_p - mu_p, mu_p + mu - mu_ref, mu_pp + mu_p]
     return 0.5 * sum(float(np.sum(np.asarray(pi) * ei**2)) for pi, ei in zip(P, e, strict=True))
 
 
 def F_top(mu_r, mu_r_p, o_T, pi_oT, pi_r):
-    """(3-34) from SPEC.md."""
+    """(3-34), docs/equations.md."""
     return 0.5 * (pi_oT * (o_T - mu_r) ** 2 + pi_r * (mu_r + mu_r_p) ** 2)
 
 

@@ -4,7 +4,7 @@ The bottom layer infers the generalised pose ``μ̃ = (μ, μ', μ'')`` of the r
 frame from the observed pose and the velocity implied by the applied input, under prior
 dynamics that pull the belief to a reference ``μ_ref`` (``f(μ) = μ_ref − μ``, (3-21),
 (3-38)); the action then descends the same free energy through the observation of the
-velocity (3-15). The equations are those of ``SPEC.md`` — the thesis' (3-24) prints a
+velocity (3-15). The equations are those of docs/equations.md — the thesis' (3-24) prints a
 sign slip (its ``−κ_μ(...)`` applied to ``o − μ``), the version here is the gradient of
 (3-22) and is checked against finite differences in ``tests/test_controllers.py``.
 
@@ -93,7 +93,7 @@ class BottomState:
 
 
 def bottom_errors(s: BottomState, o: np.ndarray, o_p: np.ndarray, mu_ref: np.ndarray):
-    """Prediction errors of SPEC.md: ``e_o, e_o', e_μ, e_μ'``."""
+    """Prediction errors (docs/equations.md): ``e_o, e_o', e_μ, e_μ'``."""
     e_o = o - s.mu
     e_o_p = o_p - s.mu_p
     e_mu = s.mu_p + s.mu - mu_ref

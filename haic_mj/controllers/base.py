@@ -9,7 +9,7 @@ Every controller is batched over a leading *run* axis ``B`` and speaks numpy onl
 * ``signals()`` returns named arrays describing the state after the last step
   (beliefs, switches, free energy, solver status...), each with leading axis ``B``.
 
-Observations are already in the current goal's frame (DESIGN.md: the runner does the
+Observations are already in the current goal's frame (docs/architecture.md: the runner does the
 frame change), so a controller never knows where the goal is in the world — it always
 steers to the origin, as in the thesis (2-7).
 

@@ -8,7 +8,7 @@ layer's planned velocity, ``o_T = arctan(μ'_y / μ'_x)`` (3-32, 3-33), and feed
 ``n = |μ'_xy|`` against the decision parameter ``ε`` (3-36) hands the top layer from
 "point at the goal" (``σ_oT⁻¹ = 1``) to "settle the heading to zero" (``σ_μr⁻¹ = 1``).
 
-Equations are those of ``SPEC.md``: the thesis' (3-39) carries the same sign slip as
+Equations are those of docs/equations.md: the thesis' (3-39) carries the same sign slip as
 (3-24) in its belief update; the version here is the gradient of (3-22)/(3-34), checked
 against finite differences in ``tests/test_controllers.py``. The arctan is deliberately
 not atan2: its range ±π/2 lets the robot reverse, and its branch flip at ``μ'_x = 0`` is
@@ -224,7 +224,7 @@ def top_step(
     kappa_r: float,
     T: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One Euler step of the top layer (3-35, SPEC.md) and its free energy (3-34)."""
+    """One Euler step of the top layer (3-35, docs/equations.md) and its free energy (3-34)."""
     e_T = o_T - mu_r
     e_r = mu_r + mu_r_p
     d_mu_r = mu_r_p - kappa_r * (-pi_oT * e_T + pi_r * e_r)

@@ -1,7 +1,7 @@
 """The plant contract: the ideal unicycle and the MuJoCo robot are interchangeable.
 
 A plant is batched over a leading run axis ``B`` and knows nothing about controllers,
-goals or scenario files (DESIGN.md: simulator and controller meet only in the runner).
+goals or scenario files (docs/architecture.md: simulator and controller meet only in the runner).
 
 * ``reset(pose0)``: place every run at its global pose ``(B, 3)`` = ``[x, y, θ]``, at rest;
 * ``apply(u, T)``: hold ``u = (v, ω)`` of shape ``(B, 2)`` for ``T`` seconds;

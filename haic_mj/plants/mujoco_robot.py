@@ -1,6 +1,6 @@
 """The MuJoCo plant: a Cody-like differential-drive robot, batched over B runs.
 
-This is the only module that imports ``mujoco`` (DESIGN.md). It implements the
+This is the only module that imports ``mujoco`` (docs/architecture.md). It implements the
 :class:`~haic_mj.plants.base.Plant` contract on ``models/cody/scene.xml``:
 
 * ``apply(u, T)`` turns ``u = (v, ω)`` into wheel-speed commands of the two velocity servos,
