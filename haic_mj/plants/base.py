@@ -16,13 +16,40 @@ goals or scenario files (docs/architecture.md: simulator and controller meet onl
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from haic_mj.signals import SignalSpec
+
+#: The physical capabilities a plant may offer, each with the method a disturbance calls.
+CAPABILITIES: dict[str, str] = {
+    "push": "push(i, force_xy, torque_z): an external force on run i's body until reset",
+    "friction": "set_floor_friction / set_wheel_friction / set_friction_patches(i, ...)",
+    "drivetrain": "set_drivetrain(i, frictionloss, torque_limit, gain)",
+    "caster": "block_caster(i, which, friction)",
+}
+
 
 class Plant(Protocol):
-    """Structural type of every plant (see module docstring)."""
+    """Structural type of every plant (see module docstring).
+
+    Class attributes the registry checks: ``Params`` (a pydantic model of its scenario
+    section), ``from_params``, ``batched`` (True when ``apply`` steps the whole batch with
+    array operations; False when it loops over runs, so each run gets its own batch),
+    ``capabilities`` (keys of :data:`CAPABILITIES` it offers) and ``diagnostic_specs``
+    (what :attr:`diagnostics` holds, with per-attempt reductions for runs.csv).
+    """
+
+    Params: ClassVar[type]
+    batched: ClassVar[bool]
+    capabilities: ClassVar[frozenset[str]]
+    diagnostic_specs: ClassVar[tuple[SignalSpec, ...]]
+
+    @classmethod
+    def from_params(cls, params: Any) -> Plant: ...
+
+    def check_period(self, T: float) -> None: ...
 
     def reset(self, pose0: np.ndarray) -> None: ...
 
