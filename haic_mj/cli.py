@@ -112,7 +112,7 @@ def _fail(message: str) -> int:
 
 def cmd_run(args) -> int:
     from haic_mj import record, report
-    from haic_mj.runner import default_workers
+    from haic_mj.runner import default_workers, run_into
     from haic_mj.scenario import ScenarioError, load_scenario
 
     try:
@@ -167,7 +167,7 @@ def cmd_run(args) -> int:
         writer = record.ResultsWriter.create(out, scenario)
     progress = _progress(scenario, args.quiet, done=len(writer.done()))
     try:
-        results = record.run_into(writer, workers=workers, progress=progress, observer=observer)
+        results = run_into(writer, workers=workers, progress=progress, observer=observer)
     except KeyboardInterrupt:
         print(f"haic-mj: interrupted; the {len(writer.done())} finished run(s) are in {out}; "
               f"finish with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip

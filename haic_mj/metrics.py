@@ -1,5 +1,4 @@
-"""Performance metrics of the thesis, per goal attempt: cost (4-3), its split (4-4),
-convergence step N, final error, and a 'settled' test for the noise study (4-2).
+"""Performance metrics of the thesis, per goal attempt, the stop rule, and the runs.csv row.
 
 * ``c[k] = zᵀQz + uᵀRu`` with ``Q = diag(1, 1, 1/π²)``, ``R = I`` (4-3): ``z[k]`` is the true
   goal-frame pose at period ``k`` and ``u[k]`` the input applied over that period;
@@ -8,20 +7,47 @@ convergence step N, final error, and a 'settled' test for the noise study (4-2).
 * converged at the first ``k`` with ``|x|, |ẋ|, |θ|, |θ̇|`` all below ``conv_tol`` (1e-3),
   ``ẋ = v cosθ`` and ``θ̇ = ω`` in the goal frame; y is left out on purpose: HAIC keeps a
   y offset that grows with ε (section 3-4);
-* wheel slip of the attempt, from the plant's diagnostics: mean and peak longitudinal
-  slip per wheel (1 − ground speed / rim speed) and peak lateral slip speed (m/s);
-* reached: the attempt's stop rule (not its timeout) ended it (``scenario.Stop``);
 * optionally ``|y| < conv_y_tol`` as well (``metrics.conv_y_tol``; off by default);
+* reached: the attempt's stop rule (not its timeout) ended it (:class:`StopRule`, the
+  scenario's ``stop`` section);
 * settled: ``|θ| < settle_theta`` at every period of the final ``settle_window`` seconds of
   the attempt — the report's reading of "θ settles" in section 4-2 (Figures 4-14 to 4-17).
+
+Beside these core columns, runs.csv holds the per-attempt columns that components declare
+(:class:`DeclaredColumns`): a controller's ``counter`` signals (MPC's failed solves) as
+their increase over the attempt, and a plant's diagnostic reductions (MuJoCo's wheel slip)
+as the mean or peak over the attempt's periods. No component or column name is written
+here: :func:`declared_columns` reads them from the registry and the components' specs.
+
+Imports only the leaf modules and :mod:`haic_mj.registry`; the scenario objects it reads
+(a variant, its ``stop`` section) are passed in.
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
+
+from haic_mj import registry
 
 #: Q = diag(1, 1, 1/π²) of (4-3): normalises the largest starting error of every dimension to 1.
 Q_THETA = 1.0 / np.pi**2
+
+#: runs.csv's own columns, in order, before the columns the components declare.
+CORE_COLUMNS = (
+    "variant", "controller", "disturbance", "level", "run", "lap", "goal",
+    "start_x", "start_y", "start_theta", "reached", "t_reached", "converged", "t_conv",
+    "J", "J_xy", "J_theta", "J_u", "c_N", "x_N", "y_N", "theta_N",
+    "x_end", "y_end", "theta_end", "settled",
+)  # fmt: skip
+#: ... and the last ones, after them.
+TAIL_COLUMNS = ("steps", "status")
+#: The columns of runs.csv that hold text (the others are numbers or booleans).
+TEXT_COLUMNS = frozenset({"variant", "controller", "disturbance", "level", "status"})
 
 
 def stage_cost(z: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -53,7 +79,7 @@ def is_converged(
 
 
 def within_tolerance(z: np.ndarray, u: np.ndarray, stop) -> np.ndarray:
-    """The ``tolerance`` stop rule's test (``scenario.Stop``), per run."""
+    """The ``tolerance`` stop rule's test (the scenario's ``stop`` section), per run."""
     ok = (
         (np.abs(z[:, 0]) < stop.x_tol)
         & (np.abs(z[:, 2]) < stop.theta_tol)
@@ -65,11 +91,27 @@ def within_tolerance(z: np.ndarray, u: np.ndarray, stop) -> np.ndarray:
     return ok
 
 
+def periods(seconds: float, dt: float) -> int:
+    """A duration as a whole number of control periods (at least one)."""
+    return max(1, round(seconds / dt))
+
+
+def lap_goal(attempt: int, n_goals: int) -> tuple[int, int]:
+    """runs.csv's ``lap`` and ``goal`` (both from 1) of goal attempt ``attempt`` (from 0)."""
+    return attempt // n_goals + 1, attempt % n_goals + 1
+
+
+def attempt_index(lap: int, goal: int, n_goals: int) -> int:
+    """The goal attempt (from 0) of runs.csv's ``lap`` and ``goal``: :func:`lap_goal` undone."""
+    return (lap - 1) * n_goals + goal - 1
+
+
 class AttemptMetrics:
     """Running metrics of the current goal attempt of each of ``B`` runs.
 
-    The runner calls :meth:`update` once per period for the runs that are active and
-    :meth:`restart` for the runs that begin a new attempt.
+    The runner calls :meth:`begin` with the pose each attempt starts from, :meth:`update`
+    once per period for the runs that are active, and :meth:`restart` for the runs that
+    begin a new attempt.
     """
 
     def __init__(
@@ -85,14 +127,14 @@ class AttemptMetrics:
         self.N = np.full(B, -1, dtype=np.int64)  # convergence step, -1 while not converged
         self.c_N = np.full(B, np.nan)
         self.z_N = np.full((B, 3), np.nan)
+        self.z_start = np.full((B, 3), np.nan)  # global pose the attempt started from
         self.z_end = np.full((B, 3), np.nan)  # latest pose of the attempt
         self.theta_streak = np.zeros(B, dtype=np.int64)  # periods in a row with |θ| small
         self.tol_streak = np.zeros(B, dtype=np.int64)  # periods in a row within the stop rule
-        # Wheel slip of the attempt (MuJoCo plant diagnostics; NaN on the ideal unicycle).
-        self.slip_sum = np.zeros((B, 2))
-        self.slip_peak = np.full((B, 2), np.nan)
-        self.lateral_peak = np.full(B, np.nan)
-        self.slip_periods = np.zeros(B, dtype=np.int64)
+
+    def begin(self, mask: np.ndarray, pose: np.ndarray) -> None:
+        """Note the global pose the attempts in ``mask`` start from (runs.csv ``start_*``)."""
+        self.z_start[mask] = pose[mask]
 
     def restart(self, mask: np.ndarray) -> None:
         for arr in (self.J_xy, self.J_theta, self.J_u):
@@ -101,13 +143,10 @@ class AttemptMetrics:
         self.N[mask] = -1
         self.c_N[mask] = np.nan
         self.z_N[mask] = np.nan
+        self.z_start[mask] = np.nan
         self.z_end[mask] = np.nan
         self.theta_streak[mask] = 0
         self.tol_streak[mask] = 0
-        self.slip_sum[mask] = 0.0
-        self.slip_peak[mask] = np.nan
-        self.lateral_peak[mask] = np.nan
-        self.slip_periods[mask] = 0
 
     def update_tolerance(self, active: np.ndarray, within: np.ndarray) -> np.ndarray:
         """Count periods in a row within the stop rule; returns the streak lengths."""
@@ -139,36 +178,262 @@ class AttemptMetrics:
         self.steps += active
         return now
 
-    def update_slip(self, active: np.ndarray, diag: dict[str, np.ndarray]) -> None:
-        """Accumulate a period's plant diagnostics: mean and peak slip per wheel, peak
-        lateral slip speed (a plant without them, the ideal unicycle, leaves them empty)."""
-        if "slip_left" not in diag:
-            return
-        mean = np.stack([diag["slip_left"], diag["slip_right"]], axis=1)
-        peak = np.stack([diag["slip_left_peak"], diag["slip_right_peak"]], axis=1)
-        a = active[:, None]
-        self.slip_sum += np.where(a, mean, 0.0)
-        self.slip_peak = np.where(a, np.fmax(self.slip_peak, peak), self.slip_peak)
-        lat = np.fmax(self.lateral_peak, diag["lateral_slip_peak"])
-        self.lateral_peak = np.where(active, lat, self.lateral_peak)
-        self.slip_periods += active
-
-    def slip_row(self, i: int) -> dict[str, float | None]:
-        """runs.csv's slip columns for run ``i``'s attempt (None where not measured)."""
-        n = self.slip_periods[i]
-        if not n:
-            keys = ("slip_left_mean", "slip_left_peak", "slip_right_mean", "slip_right_peak",
-                    "lateral_slip_peak")  # fmt: skip
-            return dict.fromkeys(keys)
-        mean = self.slip_sum[i] / n
-        return {
-            "slip_left_mean": float(mean[0]),
-            "slip_left_peak": float(self.slip_peak[i, 0]),
-            "slip_right_mean": float(mean[1]),
-            "slip_right_peak": float(self.slip_peak[i, 1]),
-            "lateral_slip_peak": float(self.lateral_peak[i]),
-        }
-
     @property
     def J(self) -> np.ndarray:
         return self.J_xy + self.J_theta + self.J_u
+
+
+@dataclass(frozen=True)
+class StopRule:
+    """When a goal attempt ends, in control periods (the scenario's ``stop`` section).
+
+    ``converged`` ends it at the convergence step N, ``tolerance`` once the tolerances
+    have held for ``hold`` periods, ``duration`` only at ``timeout`` (reached when the
+    tolerance held over the final ``hold`` periods); every rule ends it at ``timeout``.
+    """
+
+    stop: Any  # the scenario's Stop: rule and tolerances
+    timeout: int  # periods per attempt
+    hold: int  # periods the tolerance must hold
+    settle_n: int  # periods of the 'settled' window (duration rule only; 0: not assessed)
+
+    @classmethod
+    def of(cls, stop, settle_window: float, dt: float) -> StopRule:
+        """The rule of a variant's ``stop`` section and the scenario's ``settle_window``."""
+        settle_n = periods(settle_window, dt) if stop.rule == "duration" else 0
+        return cls(stop, periods(stop.timeout, dt), periods(stop.hold, dt), settle_n)
+
+    def judge(
+        self, metrics: AttemptMetrics, active: np.ndarray, z: np.ndarray, u: np.ndarray,
+        bad: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """Account period ``z, u`` and decide which attempts end with it.
+
+        ``bad`` marks runs that end now for their health (never *reached*).
+
+        Returns:
+            ``(reached, ended)``, each a ``(B,)`` bool mask.
+        """
+        converged_now = metrics.update(active, z, u)
+        streak = metrics.update_tolerance(active, within_tolerance(z, u, self.stop))
+        held = active & (streak >= max(self.hold, 1))
+        timed_out = metrics.steps >= self.timeout
+        if self.stop.rule == "converged":
+            reached = converged_now
+        elif self.stop.rule == "tolerance":
+            reached = held
+        else:  # duration: judged at the end, on the final `hold` periods
+            reached = held & timed_out
+        reached &= ~bad
+        return reached, active & (reached | timed_out | bad)
+
+
+# ---------------------------------------------------------------- declared columns
+
+
+def component_columns(kind: str, cls: type) -> dict[str, str]:
+    """The per-attempt runs.csv columns a component class declares: column -> how.
+
+    A controller's ``counter`` signals give a column of the same name (``"counter"``); a
+    plant's diagnostics give one column per :class:`~haic_mj.signals.Reduction`
+    (``"mean"`` or ``"peak"``).
+
+    Raises:
+        ComponentError: for a column declared on a signal that is not one number per run.
+    """
+    if kind == "controllers":
+        pairs = [(s, s.name, "counter") for s in cls.signal_specs if s.kind == "counter"]
+    elif kind == "plants":
+        pairs = [(s, r.column, r.how) for s in cls.diagnostic_specs for r in s.reduce]
+    else:
+        return {}
+    for spec, column, _ in pairs:
+        if spec.shape != ():
+            raise registry.ComponentError(
+                f"{registry.NOUN[kind]} {cls.__name__}: runs.csv column {column!r} needs a "
+                f"scalar signal, but {spec.name!r} has shape {spec.shape}"
+            )
+    return {column: how for _, column, how in pairs}
+
+
+@functools.cache
+def _builtins() -> tuple[tuple[registry.Kind, str], ...]:
+    """``(kind, name)`` of every built-in plant, then controller, in registration order.
+
+    Cached: the built-ins are registered once, when the registry is imported, and looking
+    through the installed distributions' entry points on every call would cost more than
+    a short batch.
+    """
+    kinds: tuple[registry.Kind, ...] = ("plants", "controllers")
+    return tuple(
+        (k, n) for k in kinds for n in registry.names(k) if registry.source(k, n) == "built-in"
+    )
+
+
+def declared_columns(scenario=None) -> dict[str, str]:
+    """runs.csv's declared columns (column -> ``counter``, ``mean`` or ``peak``), in order.
+
+    Those of every built-in component come first, plants then controllers in registration
+    order, so every runs.csv has the same header and files from different scenarios
+    concatenate; then those of the other components ``scenario`` uses (plugins), in the
+    order its variants name them.
+
+    Raises:
+        ComponentError: for a plugin column that is one of the core columns.
+    """
+    pairs = list(_builtins())
+    variants = scenario.variants if scenario is not None else ()
+    pairs += [("plants", v.plant.type) for v in variants]
+    pairs += [("controllers", v.controller) for v in variants]
+    out: dict[str, str] = {}
+    for kind, name in dict.fromkeys(pairs):
+        for column, how in component_columns(kind, registry.get(kind, name)).items():
+            if column in CORE_COLUMNS or column in TAIL_COLUMNS:
+                raise registry.ComponentError(
+                    f"{registry.NOUN[kind]} {name!r}: runs.csv column {column!r} is a core column"
+                )
+            out.setdefault(column, how)
+    return out
+
+
+def run_columns(scenario=None) -> tuple[str, ...]:
+    """runs.csv's header: the core columns, the declared columns, then ``steps, status``."""
+    return CORE_COLUMNS + tuple(declared_columns(scenario)) + TAIL_COLUMNS
+
+
+class DeclaredColumns:
+    """The per-attempt columns one variant's controller and plant declare, accumulated.
+
+    A counter's column is its increase over the attempt (its value when the attempt ends
+    minus its value when it began; counters start at 0 at ``reset``). A reduction's
+    column is the mean (sum, then divided by the number of periods) or the NaN-ignoring
+    peak of its diagnostic over the attempt's periods, empty when there were none.
+    """
+
+    def __init__(self, B: int, controller: type, plant: type):
+        self.counters = tuple(component_columns("controllers", controller))
+        self.reductions = tuple(
+            (s.name, r.column, r.how) for s in plant.diagnostic_specs for r in s.reduce
+        )
+        both = set(self.counters) & {column for _, column, _ in self.reductions}
+        if both:
+            raise registry.ComponentError(
+                f"runs.csv column {sorted(both)[0]!r} is declared by both "
+                f"{controller.__name__} and {plant.__name__}"
+            )
+        self._at_start = {name: np.zeros(B) for name in self.counters}
+        self._acc = {c: np.zeros(B) if how == "mean" else np.full(B, np.nan)
+                     for _, c, how in self.reductions}  # fmt: skip
+        self._periods = np.zeros(B, dtype=np.int64)
+
+    @property
+    def reduces(self) -> bool:
+        """True when the plant's diagnostics are needed each period."""
+        return bool(self.reductions)
+
+    def restart(self, mask: np.ndarray) -> None:
+        """Start the reductions afresh for the runs in ``mask`` (a new attempt)."""
+        for _, column, how in self.reductions:
+            self._acc[column][mask] = 0.0 if how == "mean" else np.nan
+        self._periods[mask] = 0
+
+    def accumulate(self, active: np.ndarray, diagnostics: dict[str, np.ndarray]) -> None:
+        """Add a driven period's diagnostics to the active runs' reductions."""
+        for name, column, how in self.reductions:
+            acc = self._acc[column]
+            if how == "mean":
+                acc += np.where(active, diagnostics[name], 0.0)
+            else:
+                self._acc[column] = np.where(active, np.fmax(acc, diagnostics[name]), acc)
+        self._periods += active
+
+    def take(
+        self, ended: np.ndarray, signals: Callable[[], dict[str, np.ndarray]]
+    ) -> dict[int, dict[str, Any]]:
+        """The columns of each ended attempt, by run position; its counters then begin anew.
+
+        ``signals`` is the controller's ``signals`` method, called only if it has counters.
+        """
+        idx = [int(i) for i in np.flatnonzero(ended)]
+        out: dict[int, dict[str, Any]] = {i: {} for i in idx}
+        values = signals() if self.counters and idx else {}
+        for name in self.counters:
+            value, start = values[name], self._at_start[name]
+            for i in idx:
+                out[i][name] = int(value[i] - start[i])
+            start[ended] = value[ended]
+        for i in idx:
+            n = self._periods[i]
+            for _, column, how in self.reductions:
+                acc = self._acc[column][i]
+                out[i][column] = None if not n else float(acc / n if how == "mean" else acc)
+        return out
+
+
+class AttemptRows:
+    """Makes the runs.csv rows of one batch of a variant, in the header's column order.
+
+    Args:
+        variant: the scenario variant (its names label every row).
+        n_goals: goals per lap (``lap`` and ``goal`` from the attempt index).
+        dt: the control period, s.
+        rule: the variant's :class:`StopRule` (whether ``settled`` is assessed).
+        declared: the header's declared columns (:func:`declared_columns`); those the
+            variant's components do not declare are left empty.
+    """
+
+    def __init__(self, variant, n_goals: int, dt: float, rule: StopRule, declared: Sequence[str]):
+        self.labels = {
+            "variant": variant.name,
+            "controller": variant.controller_name,
+            "disturbance": variant.disturbance,
+            "level": variant.level,
+        }
+        self.n_goals = n_goals
+        self.dt = dt
+        self.settle_n = rule.settle_n
+        self.declared = tuple(declared)
+
+    def row(
+        self, m: AttemptMetrics, i: int, *, run: int, attempt: int, reached: bool,
+        status: str, own: dict[str, Any],
+    ) -> dict[str, Any]:  # fmt: skip
+        """The row of run position ``i``'s attempt that ends now.
+
+        ``own`` holds the declared columns of the variant's components
+        (:meth:`DeclaredColumns.take`).
+        """
+        conv = m.N[i] >= 0
+        lap, goal = lap_goal(attempt, self.n_goals)
+        dt, settle_n = self.dt, self.settle_n
+        return {
+            **self.labels,
+            "run": run,
+            "lap": lap,
+            "goal": goal,
+            "start_x": m.z_start[i, 0],
+            "start_y": m.z_start[i, 1],
+            "start_theta": m.z_start[i, 2],
+            "reached": reached,
+            # When the tolerance streak that counted began (s into the attempt).
+            "t_reached": round(float((m.steps[i] - m.tol_streak[i]) * dt), 9) if reached else None,
+            "converged": bool(conv),
+            "t_conv": round(float(m.N[i] * dt), 9) if conv else None,
+            "J": m.J[i],
+            "J_xy": m.J_xy[i],
+            "J_theta": m.J_theta[i],
+            "J_u": m.J_u[i],
+            "c_N": m.c_N[i],
+            "x_N": m.z_N[i, 0],
+            "y_N": m.z_N[i, 1],
+            "theta_N": m.z_N[i, 2],
+            # Where the attempt ended (the _N values freeze at convergence).
+            "x_end": m.z_end[i, 0],
+            "y_end": m.z_end[i, 1],
+            "theta_end": m.z_end[i, 2],
+            # Only meaningful when attempts run their full duration (not cut at convergence).
+            "settled": bool(m.theta_streak[i] >= settle_n) if settle_n else None,
+            **{c: own.get(c) for c in self.declared},
+            "steps": int(m.steps[i]),
+            "status": status,
+        }

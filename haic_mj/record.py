@@ -2,9 +2,9 @@
 
 A results directory holds (README, "Results directory"):
 
-* ``runs.csv`` — one row per variant × run × goal attempt (:data:`runner.RUN_COLUMNS`);
-  nothing machine- or time-dependent, so it is byte-identical for the same scenario
-  and seed;
+* ``runs.csv`` — one row per variant × run × goal attempt (columns:
+  :func:`metrics.run_columns`); nothing machine- or time-dependent, so it is
+  byte-identical for the same scenario and seed;
 * ``summary.json`` — aggregates per variant and the scenario as resolved;
 * ``timing.csv`` — controller compute time per step and variant (machine-dependent,
   hence kept out of runs.csv);
@@ -16,6 +16,9 @@ Every file is written to a temp file and renamed into place, so no file is ever
 half-written; while a scenario runs, ``parts/`` holds each finished batch and
 summary.json says ``"complete": false`` (:class:`ResultsWriter`), so an interrupted run
 leaves valid results for the runs that finished and ``--resume`` completes it.
+
+File input and output only: running the batches into a directory is
+:func:`haic_mj.runner.run_into`. Imports the runner's result types, never its loop.
 """
 
 from __future__ import annotations
@@ -33,7 +36,9 @@ from pathlib import Path
 import numpy as np
 
 from haic_mj import __version__
-from haic_mj.runner import RUN_COLUMNS, Results
+from haic_mj.disturbances import Event
+from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
+from haic_mj.runner.results import BatchResult, Results, merge
 
 TIMING_COLUMNS = ("variant", "step_us_median", "step_us_p95", "step_us_max", "steps")
 EVENT_COLUMNS = ("variant", "run", "t", "event")
@@ -65,7 +70,12 @@ def _median(values) -> float | None:
 
 
 def summarize(results: Results) -> dict:
-    """Per-variant aggregates for summary.json and the report table."""
+    """Per-variant aggregates for summary.json and the report table.
+
+    Each declared counter column (failed solves) is summed per variant; a variant whose
+    controller does not declare it gets None.
+    """
+    counters = [c for c, how in declared_columns(results.scenario).items() if how == "counter"]
     out = {}
     for variant in results.scenario.variants:
         rows = [r for r in results.rows if r["variant"] == variant.name]
@@ -85,13 +95,16 @@ def summarize(results: Results) -> dict:
             "c_N_median": _median([r["c_N"] for r in rows]),
             "abs_y_N_median": _median([abs(r["y_N"]) for r in rows]),
             "statuses": dict(sorted(Counter(r["status"] for r in rows).items())),
-            "solver_failures": (
-                sum(r["solver_failures"] for r in rows)
-                if rows and rows[0].get("solver_failures") is not None
-                else None
-            ),
+            **{c: _total(rows, c) for c in counters},
         }
     return out
+
+
+def _total(rows: list[dict], column: str) -> int | None:
+    """The sum of a counter column, None when the variant's controller does not count it."""
+    if not rows or rows[0].get(column) is None:
+        return None
+    return sum(r[column] for r in rows)
 
 
 PARTS = "parts"
@@ -112,7 +125,7 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
 
 def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None = None) -> None:
     """runs.csv, timing.csv and summary.json of ``res`` into ``out``, each atomically."""
-    _atomic_write(out / "runs.csv", _csv_text(RUN_COLUMNS, res.rows))
+    _atomic_write(out / "runs.csv", _csv_text(run_columns(res.scenario), res.rows))
     _atomic_write(out / "timing.csv", _csv_text(TIMING_COLUMNS, res.timing))
     _atomic_write(out / "events.csv", _csv_text(EVENT_COLUMNS, res.events))
     summary = {
@@ -225,9 +238,7 @@ class ResultsWriter:
         self.parts.append(part)
         self._refresh(complete=False)
 
-    def results(self):
-        from haic_mj.runner import merge
-
+    def results(self) -> Results:
         return merge(self.scenario, self.parts, self.wall_s)
 
     def _refresh(self, complete: bool) -> None:
@@ -242,10 +253,7 @@ class ResultsWriter:
         return self.out
 
 
-def _load_part(path: Path):
-    from haic_mj.disturbances import Event
-    from haic_mj.runner import BatchResult
-
+def _load_part(path: Path) -> BatchResult:
     with np.load(path) as z:
         series = {k.split("/", 1)[1]: z[k] for k in z.files if k.startswith("series/")}
         return BatchResult(
@@ -272,21 +280,23 @@ def _replace_dir(src: Path, dst: Path) -> None:
 
 
 def read_runs(path: Path) -> list[dict]:
-    """runs.csv back as typed dicts (floats, ints, bools; None for empty cells)."""
-    ints = {"run", "lap", "goal", "steps", "solver_failures"}
-    text = {"variant", "controller", "disturbance", "level", "status"}
+    """runs.csv back as typed dicts (floats, ints, bools; None for empty cells).
+
+    A cell written from an integer (``run``, ``steps``, a counter) has no decimal point or
+    exponent and reads back as an int: floats are always written with one (:func:`_cell`).
+    """
     rows = []
     with open(Path(path) / "runs.csv", newline="") as f:
         for raw in csv.DictReader(f):
             row = {}
             for key, val in raw.items():
-                if key in text:
+                if key in TEXT_COLUMNS:
                     row[key] = val
                 elif val in ("true", "false"):
                     row[key] = val == "true"
                 elif val == "":
                     row[key] = None
-                elif key in ints:
+                elif val.lstrip("-").isdigit():
                     row[key] = int(val)
                 else:
                     row[key] = float(val)
@@ -296,25 +306,3 @@ def read_runs(path: Path) -> list[dict]:
 
 def read_summary(path: Path) -> dict:
     return json.loads((Path(path) / "summary.json").read_text())
-
-
-def run_into(writer: ResultsWriter, workers: int = 1, progress=None, observer=None):
-    """Run the batches missing from ``writer``'s directory, writing each as it finishes.
-
-    ``writer`` comes from :meth:`ResultsWriter.create` (a fresh directory) or
-    :meth:`ResultsWriter.resume` (only the missing runs are simulated; the finished
-    directory's runs.csv is byte-identical to an uninterrupted run's).
-
-    Returns:
-        The :class:`Results` of the whole scenario.
-    """
-    import time
-
-    from haic_mj.runner import plan_batches, run_batches
-
-    batches = plan_batches(writer.scenario, workers, skip=writer.done())
-    t0 = time.perf_counter()
-    run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
-    writer.wall_s += time.perf_counter() - t0
-    writer.finish()
-    return writer.results()

@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from haic_mj import SCENARIO_DIR
+from haic_mj.metrics import run_columns
 from haic_mj.record import read_runs
-from haic_mj.runner import RUN_COLUMNS
 from tests.conftest import run_cli
 
 QUICK_NOISE = ["--set", "repeats=3", "--set", "stop.timeout=30"]
@@ -40,7 +40,7 @@ def test_results_directory_contract(tmp_path):
         "events.csv", "record.npz", "runs.csv", "scenario.yaml", "summary.json", "timing.csv",
     ]  # fmt: skip
     header = (out / "runs.csv").read_text().splitlines()[0].split(",")
-    assert tuple(header) == RUN_COLUMNS
+    assert tuple(header) == run_columns()
     rows = read_runs(out)
     assert len(rows) == 6 * 3
     assert {r["variant"] for r in rows} == {
@@ -147,8 +147,8 @@ def test_killed_run_resumes_to_the_same_runs_csv(tmp_path):
 
 def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path):
     """Only runs 5-9 finished; the resumed batch is 0-4 + 10-18: rows must still be 0..18."""
-    from haic_mj.record import ResultsWriter, run_into
-    from haic_mj.runner import simulate_batch
+    from haic_mj.record import ResultsWriter
+    from haic_mj.runner import run_into, simulate_batch
     from haic_mj.scenario import load_scenario
 
     sc = load_scenario(SCENARIO_DIR / "thesis_noise.yaml",

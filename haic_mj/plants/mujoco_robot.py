@@ -116,15 +116,16 @@ def _diag(name: str, unit: str, group: str, label: str, doc: str, *reduce: Reduc
     return SignalSpec(name, (), unit, group=group, labels=(label,), reduce=reduce, doc=doc)
 
 
-#: The diagnostics of :attr:`MujocoRobot.diagnostics`, in its order, and their runs.csv
-#: columns: mean and peak slip per wheel, peak lateral slip speed per attempt.
+#: The diagnostics of :attr:`MujocoRobot.diagnostics` and their runs.csv columns: mean and
+#: peak slip per wheel, peak lateral slip speed per attempt. Listed in runs.csv's column
+#: order (each wheel's mean, then its peak), which differs from the dict's key order.
 MUJOCO_DIAGNOSTICS: tuple[SignalSpec, ...] = (
     _diag("slip_left", "", "slip", "slip_left", "mean longitudinal slip ratio, left",
           Reduction("slip_left_mean", "mean")),
-    _diag("slip_right", "", "slip", "slip_right", "mean longitudinal slip ratio, right",
-          Reduction("slip_right_mean", "mean")),
     _diag("slip_left_peak", "", "plant", "slip_left_peak", "largest |slip| of the left wheel",
           Reduction("slip_left_peak", "peak")),
+    _diag("slip_right", "", "slip", "slip_right", "mean longitudinal slip ratio, right",
+          Reduction("slip_right_mean", "mean")),
     _diag("slip_right_peak", "", "plant", "slip_right_peak", "largest |slip|, right wheel",
           Reduction("slip_right_peak", "peak")),
     _diag("lateral_slip", "m/s", "slip", "lateral_slip", "mean sideways speed of the axle"),

@@ -1,0 +1,60 @@
+"""Running scenarios: the closed loop, batch planning, executors, results, replay.
+
+What lives here:
+
+* ``loop.py`` — :class:`ClosedLoop`, one batch of runs stepped period by period, one
+  method per step of the data flow (goals, observe, act, health, record, judge, drive,
+  end attempts); :func:`simulate_batch` runs one; the :class:`Observer` protocol;
+* ``batches.py`` — :func:`plan_batches`: variants × runs into batches for the workers;
+* ``executors.py`` — :func:`run_batches` (this process or a local process pool),
+  :func:`run_scenario`, :func:`run_into` (into a results directory as batches finish);
+* ``results.py`` — :class:`BatchResult`, :class:`Results` and :func:`merge` (plain data,
+  which ``record.py`` writes and reads without importing the loop);
+* ``replay.py`` — :func:`replay`: runs simulated again with their series, for viewers;
+* ``rng.py`` — :func:`run_rng`: each run's random streams, from seed and run index only.
+
+What it may import: every component package (controllers, plants, sensors,
+disturbances), ``metrics``, ``frames``, ``registry`` and the scenario types; never
+``record``, ``report`` or ``viz`` (they import the runner). The loop knows no component
+by name: it reads their declared specs.
+"""
+
+from __future__ import annotations
+
+from haic_mj.disturbances import Event
+from haic_mj.runner.batches import plan_batches
+from haic_mj.runner.executors import default_workers, run_batches, run_into, run_scenario
+from haic_mj.runner.loop import ClosedLoop, Observer, make_plant, preflight, simulate_batch
+from haic_mj.runner.replay import replay
+from haic_mj.runner.results import BatchResult, Results, merge
+from haic_mj.runner.rng import run_rng
+
+__all__ = [
+    "RUN_COLUMNS",
+    "BatchResult",
+    "ClosedLoop",
+    "Event",
+    "Observer",
+    "Results",
+    "default_workers",
+    "make_plant",
+    "merge",
+    "plan_batches",
+    "preflight",
+    "replay",
+    "run_batches",
+    "run_into",
+    "run_rng",
+    "run_scenario",
+    "simulate_batch",
+]
+
+
+def __getattr__(name: str):
+    # RUN_COLUMNS reads every built-in component's declared columns, which imports them
+    # (CasADi, MuJoCo): computed when asked for, not when the runner is imported.
+    if name == "RUN_COLUMNS":
+        from haic_mj.metrics import run_columns
+
+        return run_columns()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,329 @@
+"""The closed loop: the only place where plant, sensor, controller and metrics meet.
+
+Each control period ``k`` of a batch of runs (docs/architecture.md, data flow) is one call
+of :meth:`ClosedLoop.period`, one method per step::
+
+    goals → observe → act → health → record → judge → drive → end attempts
+
+A *batch* is one variant × a chunk of its runs, stepped together with numpy. Every run
+owns its random generators (:func:`~haic_mj.runner.rng.run_rng`) and no computation mixes
+runs, so a run's results are bitwise the same whatever batch or worker it lands in.
+
+The loop knows no component by name: what a controller or plant emits, and which
+per-attempt columns it declares, comes from their specs (:mod:`haic_mj.metrics`); where a
+disturbance acts comes from its registered class's ``stage``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from haic_mj import registry
+from haic_mj.controllers.base import Observation, controller_class, make_controller
+from haic_mj.disturbances import DisturbanceSchedule, Event, SensorFaults
+from haic_mj.frames import to_goal_frame
+from haic_mj.metrics import (
+    AttemptMetrics,
+    AttemptRows,
+    DeclaredColumns,
+    StopRule,
+    declared_columns,
+    stage_cost,
+)
+from haic_mj.runner.results import BatchResult
+from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
+from haic_mj.sensors import PoseSensor
+
+if TYPE_CHECKING:
+    from haic_mj.scenario import Scenario
+
+
+class Observer(Protocol):
+    """Watches a batch as it runs (the live Rerun stream uses it); it must not change data.
+
+    ``on_period`` gets the same named arrays that go to record.npz (``t, attempt, goal,
+    pose, pose_goal_frame, obs_goal_frame, u, c, ctrl.<signal>, plant.<diagnostic>``),
+    each ``(B, ...)``, plus the ``active`` mask; ``on_event`` each disturbance as it fires;
+    ``on_attempt`` the runs.csv rows of the attempts that ended in that period.
+    """
+
+    def on_batch(self, scenario: Scenario, vi: int, runs: np.ndarray) -> None: ...
+
+    def on_period(self, k: int, frame: dict[str, np.ndarray], active: np.ndarray) -> None: ...
+
+    def on_event(self, k: int, run: int, text: str) -> None: ...
+
+    def on_attempt(self, rows: list[dict]) -> None: ...
+
+
+def make_plant(cfg):
+    """Build the plant a variant's ``plant`` section names (imported only when asked for)."""
+    return registry.get("plants", cfg.type).from_params(cfg)
+
+
+def split_disturbances(specs) -> tuple[list, list]:
+    """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order."""
+    stage = {d.type: registry.get("disturbances", d.type).stage for d in specs}
+    return [d for d in specs if stage[d.type] == "world"], [
+        d for d in specs if stage[d.type] == "sensor"
+    ]
+
+
+class Recorder:
+    """The time series of a batch: every ``every``-th period of each active run.
+
+    Arrays are ``(B, samples, ...)``, created at a name's first sample, NaN where a run
+    had ended; ``lengths`` counts each run's recorded samples.
+    """
+
+    def __init__(self, B: int, k_max: int, every: int, enabled: bool):
+        self.B = B
+        self.every = every
+        self.samples = (k_max + every - 1) // every if enabled else 0
+        self.series: dict[str, np.ndarray] = {}
+        self.lengths = np.zeros(B, dtype=np.int64)
+
+    def due(self, k: int) -> bool:
+        return bool(self.samples) and k % self.every == 0
+
+    def add(self, k: int, frame: dict[str, np.ndarray], active: np.ndarray) -> None:
+        j = k // self.every
+        for name, value in frame.items():
+            arr = self.series.get(name)
+            if arr is None:
+                arr = np.full((self.B, self.samples, *np.shape(value)[1:]), np.nan)
+                self.series[name] = arr
+            arr[active, j] = np.asarray(value, dtype=float)[active]
+        self.lengths[active] = j + 1
+
+
+class ClosedLoop:
+    """One batch: variant ``vi`` of ``scenario`` for the run indices ``runs``.
+
+    :meth:`run` steps it to the end; each :meth:`period` reads like the data flow.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        vi: int,
+        runs: np.ndarray,
+        progress: Callable[[int], None] | None = None,
+        observer: Observer | None = None,
+    ):
+        m = scenario.model
+        self.variant = v = scenario.variants[vi]
+        self.vi, self.runs, self.dt = vi, runs, m.dt
+        self.progress, self.observer = progress, observer
+        self.goals = scenario.goal_sequence()
+        self.rule = StopRule.of(v.stop, m.metrics.settle_window, m.dt)
+        self.k_max = len(self.goals) * self.rule.timeout
+        if observer is not None:
+            observer.on_batch(scenario, vi, runs)
+        self._build(scenario)
+        self.rows_of = AttemptRows(v, len(m.goals), m.dt, self.rule, declared_columns(scenario))
+        self.recorder = Recorder(len(runs), self.k_max, m.record.every, m.record.enabled)
+        self._init_state()
+
+    def _build(self, scenario: Scenario) -> None:
+        """Plant, sensor, disturbances, controller and metrics of the batch."""
+        m, v, runs = scenario.model, self.variant, self.runs
+        B = len(runs)
+        self.plant = make_plant(v.plant)
+        self.plant.reset(scenario.start_poses()[runs])
+        self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
+        world, faults = split_disturbances(v.disturbances)
+        self.schedule = DisturbanceSchedule(world, runs, run_rngs(m.seed, runs, WORLD), m.dt)
+        self.faults = SensorFaults(faults, B, run_rngs(m.seed, runs, SENSOR_FAULTS), m.dt)
+        self.ctrl = make_controller(v.controller, v.params)
+        specs = controller_class(v.controller).signal_specs
+        self.unrecorded = {s.name for s in specs if not s.record}
+        self.metrics = AttemptMetrics(B, m.metrics.conv_tol, m.metrics.settle_theta,
+                                      m.metrics.conv_y_tol)  # fmt: skip
+        plant_cls = registry.get("plants", v.plant.type)
+        self.columns = DeclaredColumns(B, controller_class(v.controller), plant_cls)
+
+    def _init_state(self) -> None:
+        B = len(self.runs)
+        self.k = 0
+        self.g = np.zeros(B, dtype=np.int64)  # attempt index into `goals`
+        self.done = np.zeros(B, dtype=bool)
+        self.changed = np.zeros(B, dtype=bool)  # the goal (frame) changed before this period
+        self.fresh = np.ones(B, dtype=bool)  # an attempt begins this period
+        self.override = np.full((B, 3), np.nan)  # a goal_change's goal, until its attempt ends
+        self.status = np.array(["ok"] * B, dtype=object)
+        self.rows: list[dict] = []
+        self.events: list[Event] = []
+        self.step_s = np.zeros(self.k_max)
+
+    def run(self) -> BatchResult:
+        """Step every period until each run has done its goals (or the last timeout)."""
+        while self.k < self.k_max and not self.done.all():
+            self.period(self.k)
+            self.k += 1
+        rec = self.recorder
+        return BatchResult(self.vi, self.runs, self.rows, rec.series, rec.lengths,
+                           self.step_s[: self.k], events=self.events)  # fmt: skip
+
+    def period(self, k: int) -> None:
+        """One control period of every active run."""
+        active = ~self.done
+        goal = self.goals_now(k, active)
+        z_g, o = self.observe(k, goal, active)
+        u = self.act(k, o, active)
+        bad = self.health(u, active)
+        z = to_goal_frame(z_g, goal)
+        self.record(k, goal, z_g, z, o, u, active)
+        reached, ended = self.rule.judge(self.metrics, active, z, u, bad)
+        self.drive(u, active)
+        self.end_attempts(ended, reached, bad)
+
+    # ------------------------------------------------------------------ the steps
+
+    def goals_now(self, k: int, active: np.ndarray) -> np.ndarray:
+        """Each run's global goal this period, after the world disturbances due now."""
+        goal = self.goals[np.minimum(self.g, len(self.goals) - 1)]
+        moved = ~np.isnan(self.override[:, 0])
+        goal = np.where(moved[:, None], self.override, goal)
+        new_goal, evs = self.schedule.before_period(k, self.plant, goal, active)
+        self._note(k, evs)
+        if new_goal is not None:
+            jump = np.any(new_goal != goal, axis=1)
+            self.override[jump] = new_goal[jump]
+            goal = new_goal
+            self.changed = self.changed | jump
+        return goal
+
+    def observe(
+        self, k: int, goal: np.ndarray, active: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The true global pose, and what the controller sees of it in the goal frame."""
+        z_g = self.plant.pose
+        self.metrics.begin(self.fresh, z_g)
+        o_g, evs = self.faults(k, self.sensor.observe(z_g), active)
+        self._note(k, evs)
+        return z_g, to_goal_frame(o_g, goal)
+
+    def act(self, k: int, o: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """The controller's input for this period (zero for runs that are done)."""
+        if k == 0:
+            self.ctrl.reset(Observation.first(o))
+        t0 = time.perf_counter()
+        u = self.ctrl.step(Observation(pose=o, goal_changed=self.changed, active=active))
+        self.step_s[k] = time.perf_counter() - t0
+        return np.where(active[:, None], u, 0.0)
+
+    def health(self, u: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Runs that end now for a non-finite input or a sick plant; their input is zeroed."""
+        bad = active & ~np.isfinite(u).all(axis=1)
+        self.status[bad] = "diverged: non-finite input"
+        sick = active & ~bad & ~self.plant.ok
+        for i in np.flatnonzero(sick):
+            self.status[i] = "plant: " + "; ".join(self.plant.warnings(int(i)))
+        bad |= sick
+        u[bad] = 0.0
+        return bad
+
+    def record(self, k, goal, z_g, z, o, u, active) -> None:
+        """This period's named arrays to the series (every ``record.every``) and observer."""
+        recording = self.recorder.due(k)
+        if not recording and self.observer is None:
+            return
+        B = len(self.runs)
+        frame = {
+            "t": np.full(B, k * self.dt),
+            "attempt": self.g.astype(float),
+            "goal": goal,
+            "pose": z_g,
+            "pose_goal_frame": z,
+            "obs_goal_frame": o,
+            "u": u,
+            "c": np.sum(stage_cost(z, u), axis=0),
+        }
+        for name, value in self.ctrl.signals().items():
+            if name not in self.unrecorded:
+                frame[f"ctrl.{name}"] = value
+        for name, value in self.plant.diagnostics.items():
+            frame[f"plant.{name}"] = value
+        if recording:
+            self.recorder.add(k, frame, active)
+        if self.observer is not None:
+            self.observer.on_period(k, frame, active)
+
+    def drive(self, u: np.ndarray, active: np.ndarray) -> None:
+        """Hold ``u`` over the period; what the plant reports of it joins the attempt."""
+        self.plant.apply(u, self.dt)
+        if self.columns.reduces:
+            self.columns.accumulate(active, self.plant.diagnostics)
+
+    def end_attempts(self, ended: np.ndarray, reached: np.ndarray, bad: np.ndarray) -> None:
+        """Rows for the attempts that ended; their runs go on to the next goal or stop."""
+        if ended.any():
+            own = self.columns.take(ended, self.ctrl.signals)
+            new = [self._row(i, bool(reached[i]), values) for i, values in own.items()]
+            self.rows += new
+            if self.progress is not None:
+                self.progress(len(new))
+            if self.observer is not None:
+                self.observer.on_attempt(new)
+        self.g[ended] += 1
+        finished = ended & ((self.g >= len(self.goals)) | bad)
+        self.done |= finished
+        self.changed = ended & ~finished
+        self.fresh = self.changed
+        self.override[ended] = np.nan
+        self.metrics.restart(self.changed)
+        self.columns.restart(self.changed)
+
+    def _row(self, i: int, reached: bool, own: dict) -> dict:
+        run, attempt = int(self.runs[i]), int(self.g[i])
+        return self.rows_of.row(self.metrics, i, run=run, attempt=attempt, reached=reached,
+                                status=self.status[i], own=own)  # fmt: skip
+
+    def _note(self, k: int, evs: list[tuple[int, str]]) -> None:
+        """Keep the disturbances that fired (run position, text) and tell the observer."""
+        for i, text in evs:
+            self.events.append(Event(k, int(self.runs[i]), text))
+            if self.observer is not None:
+                self.observer.on_event(k, int(self.runs[i]), text)
+
+
+def simulate_batch(
+    scenario: Scenario,
+    vi: int,
+    runs: np.ndarray,
+    progress: Callable[[int], None] | None = None,
+    observer: Observer | None = None,
+) -> BatchResult:
+    """Run variant ``vi`` for the given run indices as one numpy batch."""
+    # A diverging controller ends its run with status 'diverged'; numpy's overflow
+    # warnings on the way there would only repeat that on stderr.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return ClosedLoop(scenario, vi, runs, progress, observer).run()
+
+
+def preflight(scenario: Scenario) -> None:
+    """Build every distinct plant once and check the control period against it.
+
+    What only a plant knows (a missing scene file, a period that is not a whole number
+    of physics steps) then fails before any results directory exists.
+
+    Raises:
+        ScenarioError: one line naming the scenario and the problem.
+    """
+    from haic_mj.scenario import ScenarioError
+
+    seen = []
+    for v in scenario.variants:
+        if v.plant in seen:
+            continue
+        seen.append(v.plant)
+        try:
+            make_plant(v.plant).check_period(scenario.model.dt)
+        except (FileNotFoundError, ValueError) as err:
+            where = scenario.path or scenario.name
+            raise ScenarioError(f"{where}: plant: {err}") from None

@@ -1,0 +1,112 @@
+"""What a batch returns and how batches combine into a scenario's results.
+
+Plain data: record.py writes and reads these without importing the closed loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from haic_mj.disturbances import Event
+
+if TYPE_CHECKING:
+    from haic_mj.scenario import Scenario
+
+
+@dataclass
+class BatchResult:
+    """What one batch returns: rows of runs.csv, time series, and step timings."""
+
+    variant: int
+    runs: np.ndarray
+    rows: list[dict]
+    series: dict[str, np.ndarray]
+    lengths: np.ndarray  # recorded samples per run
+    step_s: np.ndarray  # wall time of controller.step per period, seconds (whole batch)
+    events: list[Event] = field(default_factory=list)
+
+
+@dataclass
+class Results:
+    """A whole scenario's results, ordered by variant, then run, then attempt."""
+
+    scenario: Scenario
+    rows: list[dict]
+    series: list[dict[str, np.ndarray]]  # per variant: name -> (R, K, ...)
+    timing: list[dict]
+    wall_s: float = 0.0
+    events: list[dict] = field(default_factory=list)  # variant, run, t, event
+    series_runs: list[np.ndarray] = field(default_factory=list)  # run index of each row
+
+
+def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> Results:
+    """Combine batch results into one :class:`Results`, ordered by variant, run, attempt.
+
+    Variants without any finished batch are left out (an interrupted run).
+    """
+    parts = sorted(parts, key=lambda p: (p.variant, int(p.runs[0])))
+    rows: list[dict] = []
+    series: list[dict[str, np.ndarray]] = []
+    series_runs: list[np.ndarray] = []
+    timing: list[dict] = []
+    for vi, variant in enumerate(scenario.variants):
+        mine = [p for p in parts if p.variant == vi]
+        if not mine:
+            series.append({})
+            series_runs.append(np.zeros(0, dtype=np.int64))
+            continue
+        vrows = sorted(
+            (r for p in mine for r in p.rows), key=lambda r: (r["run"], r["lap"], r["goal"])
+        )
+        rows.extend(vrows)
+        merged, runs = _merge_series(mine)
+        series.append(merged)
+        series_runs.append(runs)
+        timing.append({"variant": variant.name, **_timing(mine)})
+    names = [v.name for v in scenario.variants]
+    events = [
+        {"variant": names[p.variant], "run": e.run, "t": round(e.k * scenario.model.dt, 9),
+         "event": e.text}
+        for p in parts for e in p.events
+    ]  # fmt: skip
+    events.sort(key=lambda e: (names.index(e["variant"]), e["run"], e["t"]))
+    return Results(scenario, rows, series, timing, wall_s, events, series_runs)
+
+
+def _merge_series(mine: list[BatchResult]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """One variant's series, rows ordered by run, and the run of each row."""
+    k_used = max((int(p.lengths.max()) if len(p.lengths) else 0) for p in mine)
+    # A resumed run's batches may interleave (0-4 + 10-18, then 5-9): order by run.
+    order = np.argsort(np.concatenate([p.runs for p in mine]), kind="stable")
+    merged = {}
+    for name in mine[0].series:
+        cat = np.concatenate([_pad(p.series[name], k_used) for p in mine], axis=0)
+        merged[name] = cat[order]
+    return merged, np.concatenate([p.runs for p in mine])[order]
+
+
+def _timing(mine: list[BatchResult]) -> dict:
+    """timing.csv's statistics of one variant: controller time per step and robot, µs."""
+    per_robot_us = np.concatenate([1e6 * p.step_s / max(1, len(p.runs)) for p in mine])
+    stats = (
+        (np.median(per_robot_us), np.percentile(per_robot_us, 95), per_robot_us.max())
+        if per_robot_us.size
+        else (0.0, 0.0, 0.0)
+    )
+    return {
+        "step_us_median": float(stats[0]),
+        "step_us_p95": float(stats[1]),
+        "step_us_max": float(stats[2]),
+        "steps": int(per_robot_us.size),
+    }
+
+
+def _pad(arr: np.ndarray, k: int) -> np.ndarray:
+    """Cut or NaN-pad the sample axis to ``k`` (batches of one variant may differ in length)."""
+    if arr.shape[1] >= k:
+        return arr[:, :k]
+    pad = np.full((arr.shape[0], k - arr.shape[1], *arr.shape[2:]), np.nan)
+    return np.concatenate([arr, pad], axis=1)
