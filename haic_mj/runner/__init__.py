@@ -16,18 +16,40 @@ What lives here:
 What it may import: every component package (controllers, plants, sensors,
 disturbances), ``metrics``, ``frames``, ``registry`` and the scenario types; never
 ``record``, ``report`` or ``viz`` (they import the runner). The loop knows no component
-by name: it reads their declared specs.
+by name: it reads their declared specs. The names below are imported from their modules
+on first use, so importing ``haic_mj.runner.results`` does not import the loop.
 """
 
 from __future__ import annotations
 
-from haic_mj.disturbances import Event
-from haic_mj.runner.batches import plan_batches
-from haic_mj.runner.executors import default_workers, run_batches, run_into, run_scenario
-from haic_mj.runner.loop import ClosedLoop, Observer, make_plant, preflight, simulate_batch
-from haic_mj.runner.replay import replay
-from haic_mj.runner.results import BatchResult, Results, merge
-from haic_mj.runner.rng import run_rng
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from haic_mj.disturbances import Event
+    from haic_mj.runner.batches import plan_batches
+    from haic_mj.runner.executors import default_workers, run_batches, run_into, run_scenario
+    from haic_mj.runner.loop import ClosedLoop, Observer, make_plant, preflight, simulate_batch
+    from haic_mj.runner.replay import replay
+    from haic_mj.runner.results import BatchResult, Results, merge
+    from haic_mj.runner.rng import run_rng
+
+#: Where each public name lives. Imported on first use, so that reading results
+#: (``record.py`` needs only ``results``) does not import the loop and its components.
+_HOME = {
+    "Event": "haic_mj.disturbances",
+    "plan_batches": "haic_mj.runner.batches",
+    **dict.fromkeys(
+        ("default_workers", "run_batches", "run_into", "run_scenario"), "haic_mj.runner.executors"
+    ),
+    **dict.fromkeys(
+        ("ClosedLoop", "Observer", "make_plant", "preflight", "simulate_batch"),
+        "haic_mj.runner.loop",
+    ),
+    "replay": "haic_mj.runner.replay",
+    **dict.fromkeys(("BatchResult", "Results", "merge"), "haic_mj.runner.results"),
+    "run_rng": "haic_mj.runner.rng",
+}
 
 __all__ = [
     "RUN_COLUMNS",
@@ -51,10 +73,19 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    # RUN_COLUMNS reads every built-in component's declared columns, which imports them
-    # (CasADi, MuJoCo): computed when asked for, not when the runner is imported.
     if name == "RUN_COLUMNS":
+        # Every built-in component's declared columns: reading them imports the
+        # components (CasADi, MuJoCo), so it is computed when asked for.
         from haic_mj.metrics import run_columns
 
         return run_columns()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
