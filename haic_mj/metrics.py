@@ -231,7 +231,7 @@ class StopRule:
 # ---------------------------------------------------------------- declared columns
 
 
-def component_columns(kind: str, cls: type) -> dict[str, str]:
+def component_columns(kind: str, cls: Any) -> dict[str, str]:
     """The per-attempt runs.csv columns a component class declares: column -> how.
 
     A controller's ``counter`` signals give a column of the same name (``"counter"``); a
@@ -310,7 +310,7 @@ class DeclaredColumns:
     peak of its diagnostic over the attempt's periods, empty when there were none.
     """
 
-    def __init__(self, B: int, controller: type, plant: type):
+    def __init__(self, B: int, controller: Any, plant: Any):
         self.counters = tuple(component_columns("controllers", controller))
         self.reductions = tuple(
             (s.name, r.column, r.how) for s in plant.diagnostic_specs for r in s.reduce

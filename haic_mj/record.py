@@ -32,6 +32,7 @@ import shutil
 import tempfile
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -144,7 +145,7 @@ def _write_record(out: Path, res: Results) -> None:
     """record.npz: every series of every variant, keys ``"<variant>/<signal>"``."""
     if not res.scenario.model.record.enabled:
         return
-    arrays = {}
+    arrays: dict[str, Any] = {}
     for vi, (variant, series) in enumerate(zip(res.scenario.variants, res.series, strict=True)):
         for name, arr in series.items():
             arrays[f"{variant.name}/{name}"] = arr

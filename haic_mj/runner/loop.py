@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from haic_mj.metrics import (
     declared_columns,
     stage_cost,
 )
+from haic_mj.plants.base import Plant
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.sensors import PoseSensor
@@ -60,17 +61,20 @@ class Observer(Protocol):
     def on_attempt(self, rows: list[dict]) -> None: ...
 
 
-def make_plant(cfg):
+def make_plant(cfg) -> Plant:
     """Build the plant a variant's ``plant`` section names (imported only when asked for)."""
-    return registry.get("plants", cfg.type).from_params(cfg)
+    cls: Any = registry.get("plants", cfg.type)
+    return cls.from_params(cfg)
 
 
 def split_disturbances(specs) -> tuple[list, list]:
     """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order."""
-    stage = {d.type: registry.get("disturbances", d.type).stage for d in specs}
-    return [d for d in specs if stage[d.type] == "world"], [
-        d for d in specs if stage[d.type] == "sensor"
-    ]
+    stage: dict[str, str] = {}
+    for d in specs:
+        cls: Any = registry.get("disturbances", d.type)
+        stage[d.type] = cls.stage
+    world = [d for d in specs if stage[d.type] == "world"]
+    return world, [d for d in specs if stage[d.type] == "sensor"]
 
 
 class Recorder:
@@ -125,7 +129,8 @@ class ClosedLoop:
         if observer is not None:
             observer.on_batch(scenario, vi, runs)
         self._build(scenario)
-        self.rows_of = AttemptRows(v, len(m.goals), m.dt, self.rule, declared_columns(scenario))
+        declared = tuple(declared_columns(scenario))
+        self.rows_of = AttemptRows(v, len(m.goals), m.dt, self.rule, declared)
         self.recorder = Recorder(len(runs), self.k_max, m.record.every, m.record.enabled)
         self._init_state()
 
@@ -140,12 +145,12 @@ class ClosedLoop:
         self.schedule = DisturbanceSchedule(world, runs, run_rngs(m.seed, runs, WORLD), m.dt)
         self.faults = SensorFaults(faults, B, run_rngs(m.seed, runs, SENSOR_FAULTS), m.dt)
         self.ctrl = make_controller(v.controller, v.params)
-        specs = controller_class(v.controller).signal_specs
-        self.unrecorded = {s.name for s in specs if not s.record}
+        ctrl_cls = controller_class(v.controller)
+        self.unrecorded = {s.name for s in ctrl_cls.signal_specs if not s.record}
         self.metrics = AttemptMetrics(B, m.metrics.conv_tol, m.metrics.settle_theta,
                                       m.metrics.conv_y_tol)  # fmt: skip
         plant_cls = registry.get("plants", v.plant.type)
-        self.columns = DeclaredColumns(B, controller_class(v.controller), plant_cls)
+        self.columns = DeclaredColumns(B, ctrl_cls, plant_cls)
 
     def _init_state(self) -> None:
         B = len(self.runs)

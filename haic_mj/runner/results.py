@@ -6,7 +6,7 @@ Plain data: record.py writes and reads these without importing the closed loop.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -67,7 +67,7 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
         series_runs.append(runs)
         timing.append({"variant": variant.name, **_timing(mine)})
     names = [v.name for v in scenario.variants]
-    events = [
+    events: list[dict[str, Any]] = [
         {"variant": names[p.variant], "run": e.run, "t": round(e.k * scenario.model.dt, 9),
          "event": e.text}
         for p in parts for e in p.events
