@@ -48,3 +48,43 @@ def to_global_frame(pose_r: np.ndarray, goal_g: np.ndarray) -> np.ndarray:
     out[..., 1] = goal_g[..., 1] + s * pose_r[..., 0] + c * pose_r[..., 1]
     out[..., 2] = wrap_angle(pose_r[..., 2] + goal_g[..., 2])
     return out
+
+
+# --------------------------------------------------------------------------- quaternions
+# Quaternions here are MuJoCo's order ``(w, x, y, z)``; Rerun wants ``(x, y, z, w)``
+# (:func:`xyzw`).
+
+
+def yaw_quat(theta: np.ndarray | float) -> np.ndarray:
+    """Unit quaternions ``[..., (w, x, y, z)]`` of rotations by ``theta`` about world z."""
+    half = np.asarray(theta, dtype=float) / 2.0
+    zeros = np.zeros_like(half)
+    return np.stack([np.cos(half), zeros, zeros, np.sin(half)], axis=-1)
+
+
+def quat_yaw(q: np.ndarray) -> np.ndarray:
+    """Yaw (rotation about world z) of unit quaternions ``[..., (w, x, y, z)]``.
+
+    Exact for a tilted body too: the yaw is the heading of the body x axis projected
+    on the floor, ``atan2(2(wz + xy), 1 − 2(y² + z²))``.
+    """
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``[..., 3, 3]`` of unit quaternions ``[..., (w, x, y, z)]``."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    rows = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def xyzw(q: np.ndarray) -> np.ndarray:
+    """Quaternions ``[..., (w, x, y, z)]`` reordered to ``[..., (x, y, z, w)]`` (Rerun)."""
+    return np.asarray(q, dtype=float)[..., [1, 2, 3, 0]]

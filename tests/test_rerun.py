@@ -61,6 +61,12 @@ def sort_by_step(ent: dict) -> dict:
     return {key: [vals[i] for i in order] for key, vals in ent.items() if key != "static"}
 
 
+def series_named(data: dict, entity: str, name: str) -> np.ndarray:
+    """The values of the series ``name`` of a plot entity, in step order."""
+    names = data[entity]["static"][0]["SeriesLines:names"][0]
+    return np.array(sort_by_step(data[entity])["Scalars:scalars"])[:, names.index(name)]
+
+
 # ----------------------------------------------------------------------------- run specs
 
 
@@ -141,11 +147,12 @@ def test_recording_matches_record_npz(aic_limit_dirs):
     for entity in ("world/arena", "world/goals/1", "world/starts", "scenario"):
         assert entity in data, entity
     haic, aic = "runs/haic/0", "runs/aic/0"
-    for group in ("pose", "input", "cost", "mu_x", "mu_y", "mu_theta", "top", "n", "switch",
-                  "free_energy"):  # fmt: skip
-        assert f"{haic}/plots/{group}" in data, group
+    haic_groups = {"pose", "input", "cost", "mu_x", "mu_y", "mu_theta", "top", "n", "switch",
+                   "free_energy"}  # fmt: skip
+    assert {e.split("/")[-1] for e in data if e.startswith(f"{haic}/plots/")} == haic_groups
     assert f"{aic}/plots/mu_x" in data
-    assert f"{aic}/plots/top" not in data  # AIC has no top layer: only what the series hold
+    assert f"{aic}/plots/top" not in data  # AIC declares no top layer
+    assert f"{aic}/plots/obs" not in data  # its observation is overlaid beside the beliefs
     assert not any(e.startswith("sweep/") for e in data)  # a single run is not a sweep
 
     t = rec["haic/t"][0]
@@ -156,17 +163,19 @@ def test_recording_matches_record_npz(aic_limit_dirs):
     np.testing.assert_array_equal(
         np.array(pose["Scalars:scalars"]), rec["haic/pose_goal_frame"][0, :n]
     )
+
+    def column(group: str, name: str) -> np.ndarray:
+        return series_named(data, f"{haic}/plots/{group}", name)
+
     names = data[f"{haic}/plots/mu_x"]["static"][0]["SeriesLines:names"][0]
-    assert names == ["μ_x", "μ'_x", "μ''_x", "o_x", "o'_x"]
-    mu_x = np.array(sort_by_step(data[f"{haic}/plots/mu_x"])["Scalars:scalars"])
-    np.testing.assert_array_equal(mu_x[:, 0], rec["haic/ctrl.mu"][0, :n, 0])
-    np.testing.assert_array_equal(mu_x[:, 3], rec["haic/obs_goal_frame"][0, :n, 0])
-    top = np.array(sort_by_step(data[f"{haic}/plots/top"])["Scalars:scalars"])
-    np.testing.assert_array_equal(top[:, 0], rec["haic/ctrl.mu_r"][0, :n])
-    switch = np.array(sort_by_step(data[f"{haic}/plots/switch"])["Scalars:scalars"])
-    np.testing.assert_array_equal(switch[:, 0], rec["haic/ctrl.sigma_oT_inv"][0, :n])
-    eps_line = np.array(sort_by_step(data[f"{haic}/plots/n"])["Scalars:scalars"])[:, 1]
-    assert np.all(eps_line == 1e-3)
+    assert sorted(names) == sorted(["μ_x", "μ'_x", "μ''_x", "o_x", "o'_x"])
+    np.testing.assert_array_equal(column("mu_x", "μ_x"), rec["haic/ctrl.mu"][0, :n, 0])
+    np.testing.assert_array_equal(column("mu_x", "o_x"), rec["haic/obs_goal_frame"][0, :n, 0])
+    np.testing.assert_array_equal(column("mu_x", "o'_x"), rec["haic/ctrl.o_p"][0, :n, 0])
+    np.testing.assert_array_equal(column("top", "μ_r"), rec["haic/ctrl.mu_r"][0, :n])
+    np.testing.assert_array_equal(column("top", "θ"), rec["haic/pose_goal_frame"][0, :n, 2])
+    np.testing.assert_array_equal(column("switch", "σ_oT⁻¹"), rec["haic/ctrl.sigma_oT_inv"][0, :n])
+    assert np.all(column("n", "ε") == 1e-3)  # HAIC's reference line
 
     robot = sort_by_step(data[f"{haic}/robot"])
     np.testing.assert_allclose(
@@ -178,7 +187,7 @@ def test_recording_matches_record_npz(aic_limit_dirs):
 
     events = [text for row in data[f"{haic}/events"]["TextLog:text"] for text in row]
     assert any("converged, t_conv = 82.3 s" in e for e in events)
-    assert any(e.startswith("σ switch") for e in events)  # the switch of (3-36)
+    assert any(e.startswith("switch: σ_oT⁻¹") for e in events)  # the switch of (3-36)
     assert any("drive to" in e for e in events)
 
 
@@ -216,9 +225,9 @@ def test_sweep_series_and_resimulated_runs(tmp_path, write_scenario):
     # run 3 (φ = 90°) was simulated again for the recording: the same as when recorded
     rec = np.load(ref / "record.npz")
     n = int(np.isfinite(rec["haic/t"][3]).sum())
-    mu = np.array(sort_by_step(data["runs/haic/3/plots/mu_y"])["Scalars:scalars"])
+    mu = series_named(data, "runs/haic/3/plots/mu_y", "μ_y")
     assert mu.shape[0] == n
-    np.testing.assert_array_equal(mu[:, 0], rec["haic/ctrl.mu"][3, :n, 1])
+    np.testing.assert_array_equal(mu, rec["haic/ctrl.mu"][3, :n, 1])
 
 
 def test_rerun_runs_selects_subtrees_and_sweep_covers_all(tmp_path):
@@ -254,7 +263,9 @@ def test_disturbances_are_text_events(tmp_path, write_scenario):
     """A kidnap shows in the event log at its time, saved and streamed live alike."""
     from haic_mj.runner import run_scenario
     from haic_mj.scenario import load_scenario
-    from haic_mj.viz import rerun_log
+    from haic_mj.viz.layout import Layout
+    from haic_mj.viz.live import LiveObserver
+    from haic_mj.viz.scene import new_stream
 
     path = write_scenario(KIDNAP)
     out = tmp_path / "kidnap"
@@ -263,9 +274,9 @@ def test_disturbances_are_text_events(tmp_path, write_scenario):
     with open(out / "events.csv", newline="") as f:
         (fired,) = list(csv.DictReader(f))  # variant, run, t, event
     scenario = load_scenario(path)
-    stream = rerun_log.new_stream()
+    stream = new_stream()
     stream.save(str(tmp_path / "live.rrd"))
-    run_scenario(scenario, observer=rerun_log.LiveObserver(stream, rerun_log.Layout(scenario, [0])))
+    run_scenario(scenario, observer=LiveObserver(stream, Layout(scenario, [0])))
     stream.flush()
     stream.disconnect()
     for rrd in (out / "recording.rrd", tmp_path / "live.rrd"):
@@ -318,17 +329,20 @@ def test_live_observer_streams_the_same_periods(tmp_path):
 
     from haic_mj.runner import run_scenario
     from haic_mj.scenario import load_scenario
-    from haic_mj.viz import rerun_log
+    from haic_mj.viz.layout import Layout
+    from haic_mj.viz.live import LiveObserver
+    from haic_mj.viz.saved import save_recording
+    from haic_mj.viz.scene import new_stream
 
     scenario = load_scenario(SCENARIO_DIR / "aic_limit.yaml", ["stop.timeout=30"])
-    layout = rerun_log.Layout(scenario, np.array([0]))
-    stream = rerun_log.new_stream()
+    layout = Layout(scenario, np.array([0]))
+    stream = new_stream()
     stream.save(str(tmp_path / "live.rrd"))
-    observer = rerun_log.LiveObserver(stream, layout)
+    observer = LiveObserver(stream, layout)
     results = run_scenario(scenario, observer=observer)
     stream.flush()
     stream.disconnect()
-    rerun_log.save_recording(tmp_path / "batch.rrd", results, np.array([0]))
+    save_recording(tmp_path / "batch.rrd", results, np.array([0]))
     live, batch = read_rrd(tmp_path / "live.rrd"), read_rrd(tmp_path / "batch.rrd")
     plots = sorted(e for e in batch if "/plots/" in e)
     assert plots == sorted(e for e in live if "/plots/" in e)

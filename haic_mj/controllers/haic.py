@@ -294,6 +294,8 @@ class HAIC:
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = HAIC_SIGNALS
     panels: ClassVar[tuple[Panel, ...]] = HAIC_PANELS
     plot_overlays: ClassVar[tuple[SignalSpec, ...]] = HAIC_OVERLAYS
+    #: Signals whose every change is an event of the run's log (viewers): the switch (3-36).
+    event_signals: ClassVar[tuple[str, ...]] = ("sigma_oT_inv", "sigma_mur_inv")
 
     def reference_lines(self) -> tuple[ReferenceLine, ...]:
         """ε drawn beside n (3-36): the threshold the switch compares n with."""

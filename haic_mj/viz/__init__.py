@@ -1,9 +1,65 @@
-"""Viewers of haic-mj runs; :mod:`haic_mj.viz.rerun_log` streams them to Rerun.
+"""Viewers of haic-mj runs: Rerun recordings, saved (``.rrd``) or streamed live.
 
-This package itself imports neither ``rerun`` nor anything heavy, so the command line can
-check ``--rerun-runs`` before a single run starts and importing :mod:`haic_mj` never
-pulls in the Rerun SDK: only :mod:`haic_mj.viz.rerun_log` imports it, and only when a
-user asks for a recording (DESIGN.md: "the only rerun import; a no-op when logging is off").
+Modules, by concern, and what each may import (besides numpy and the standard library):
+
+================ ======================================================= ===============
+module           what lives there                                        imports
+================ ======================================================= ===============
+``__init__``     ``--rerun-runs`` parsing, entity-path slugs, defaults   nothing else
+``geometry``     plant scene geoms as plain shapes                       registry,
+                                                                         frames
+``layout``       each run's panels and series from declared signals;     controllers.
+                 which runs get a subtree; the sweep timeline            base, registry,
+                                                                         scenario,
+                                                                         signals
+``events``       texts of the event log (attempts, declared signal       ``layout``
+                 changes, disturbances)
+``scene``        the stream; the static scene and each run's static      **rerun**
+                 parts
+``blueprint``    the viewer's layout of views and tabs                   **rerun**
+``saved``        the ``.rrd`` of finished results (``send_columns``);    **rerun**,
+                 replays unrecorded runs with ``runner.replay``          runner
+``live``         :class:`LiveObserver`, ``open_live``/``close_live``     **rerun**
+``screenshot``   a PNG of a recording from a headless viewer             **rerun**
+``rerun_log``    the public names of the Rerun modules, for the CLI      **rerun**
+================ ======================================================= ===============
+
+``geometry``, ``layout`` and ``events`` never import ``rerun``; the Rerun modules import
+them, never the other way round. This package itself imports neither ``rerun`` nor
+anything heavy, so the command line can check ``--rerun-runs`` before a single run starts
+and importing :mod:`haic_mj` never pulls in the Rerun SDK: only a user who asks for a
+recording imports it (``haic-mj run --rerun ...``).
+
+Entity layout of a recording (``<v>`` is the variant name as a path part, :func:`slug`;
+``<r>`` the run index as in runs.csv, i.e. start × repeat):
+
+========================================= ============================================
+entity                                    content
+========================================= ============================================
+``scenario``                              static text: description, variants, YAML
+``world/arena``, ``world/arena/<geom>``   static: arena border (or the scene's geoms)
+``world/goals/<i>``                       static: goal ``z_i`` as an arrow (1-based,
+                                          as the ``goal`` column of runs.csv)
+``world/starts``                          static: every start position
+``runs/<v>/<r>/robot``                    Transform3D per period: x, y, yaw θ
+``runs/<v>/<r>/robot/...``                static: the plant's geoms, or a box and an
+                                          arrow
+``runs/<v>/<r>/trajectory``               LineStrips3D: the segment driven in each
+                                          period (the 3D view shows them all up to
+                                          the time cursor)
+``runs/<v>/<r>/goal``                     Transform3D of the current goal, and its
+                                          frame's axes
+``runs/<v>/<r>/events``                   TextLog: goal changes, convergence, attempt
+                                          ends, declared signal changes (HAIC's σ
+                                          switch), disturbances
+``runs/<v>/<r>/plots/<group>``            one Scalars entity per panel, SeriesLines
+                                          names per series (:mod:`.layout`)
+``sweep/<v>/{J,t_conv,c_N}``              one row per run on the ``phi`` timeline
+                                          (arc starts: φ in 0.01°), else ``run``
+========================================= ============================================
+
+Time series live on the ``sim_time`` timeline (a duration, seconds of simulated time since
+the run's start) and on ``step`` (the control period k).
 """
 
 from __future__ import annotations

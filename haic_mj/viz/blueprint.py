@@ -1,0 +1,132 @@
+"""The viewer's layout (Rerun blueprint): the arena in 3D beside time-series tabs.
+
+Left: a 3D view looking down on the arena (every robot, trajectory and goal frame;
+trajectories drawn up to the time cursor) above the event log. Right: one tab per run
+(at most :data:`MAX_RUN_TABS`, ordered run-major so that the variants of one seed sit
+side by side), each with its panels (:mod:`haic_mj.viz.layout`) in rows of at most
+:data:`ROW` — the loop's, the controller's and the plant's panels each start a row —
+then a sweep tab (J, t_conv, c_N against φ or the run index) and the scenario text.
+The tab open at first is the run whose variant has the most panels (the first of them):
+the richest story, found without naming a controller.
+"""
+
+from __future__ import annotations
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from haic_mj.viz.layout import PHI, SIM_TIME, SWEEP_METRICS, Layout, PlotPanel, RunRef
+
+#: Tabs of time-series panels, at most (one per variant × run): beyond a dozen the
+#: viewer's blueprint tree becomes unreadable; every subtree is still logged.
+MAX_RUN_TABS = 12
+#: Panels per row of a run tab, at most.
+ROW = 3
+
+
+def _rows(panels: tuple[PlotPanel, ...]) -> list[list[PlotPanel]]:
+    """Panels in rows: each source starts a row; rows hold at most :data:`ROW` panels."""
+    rows: list[list[PlotPanel]] = []
+    for i, p in enumerate(panels):
+        if i == 0 or p.source != panels[i - 1].source or len(rows[-1]) == ROW:
+            rows.append([])
+        rows[-1].append(p)
+    return rows
+
+
+def _run_tab(layout: Layout, ref: RunRef, whole: rrb.TimeAxis) -> rrb.Vertical:
+    rows = [
+        rrb.Horizontal(
+            *[
+                rrb.TimeSeriesView(
+                    name=p.title, origin=f"/{ref.path}/plots/{p.group}", axis_x=whole
+                )
+                for p in row
+            ]
+        )
+        for row in _rows(layout.plots[ref.vi].panels)
+    ]
+    return rrb.Vertical(*rows, name=f"{ref.variant} · run {ref.run}")
+
+
+def _sweep_tab(layout: Layout) -> rrb.Horizontal:
+    timeline, index = layout.sweep_index()
+    unit = " (timeline 'phi', 0.01°)" if timeline == PHI else " (timeline 'run')"
+    span = rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rr.TimeRangeBoundary.absolute(seq=int(index.min())),
+            end=rr.TimeRangeBoundary.absolute(seq=int(index.max())),
+        )
+    )
+    return rrb.Horizontal(
+        *[
+            rrb.TimeSeriesView(
+                name=f"{m} against {'φ' if timeline == PHI else 'run'}{unit}",
+                origin="/sweep",
+                contents=[f"+ /sweep/{s}/{m}" for s in layout.slugs],
+                axis_x=span,
+            )
+            for m in SWEEP_METRICS
+        ],
+        name="sweep — Fig. 4-2, 4-3",
+    )
+
+
+def _arena(layout: Layout) -> rrb.Spatial3DView:
+    h = layout.half_extent()
+    return rrb.Spatial3DView(
+        name="arena",
+        origin="/",
+        contents=["+ /world/**", "+ /runs/**"],
+        time_ranges=rrb.VisibleTimeRange(
+            SIM_TIME,
+            start=rrb.TimeRangeBoundary.infinite(),
+            end=rrb.TimeRangeBoundary.cursor_relative(),
+        ),
+        eye_controls=rrb.EyeControls3D(
+            position=(0.0, -0.5 * h, 2.3 * h), look_target=(0.0, 0.0, 0.0), eye_up=(0.0, 0.0, 1.0)
+        ),
+        line_grid=rrb.LineGrid3D(visible=True, spacing=0.25),
+    )
+
+
+def tab_refs(layout: Layout) -> tuple[list[RunRef], int]:
+    """The runs that get a tab, run-major, and the index of the tab open at first."""
+    refs = sorted(layout.refs, key=lambda r: (r.run, r.vi))[:MAX_RUN_TABS]
+    sizes = [len(layout.plots[r.vi].panels) for r in refs]
+    return refs, sizes.index(max(sizes)) if sizes else 0
+
+
+def make_blueprint(layout: Layout, t_end: float | None = None) -> rrb.Blueprint:
+    """The viewer layout of a recording (module docstring).
+
+    Args:
+        layout: the recording's layout.
+        t_end: the longest run (s), the time axes' extent; default the longest a run can
+            last (every goal attempt to its timeout).
+    """
+    # Every time axis shows the whole run (Rerun's default is a window around the cursor).
+    if t_end is None:
+        t_end = max(layout.n_attempts * v.stop.timeout for v in layout.scenario.variants)
+    whole = rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rr.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rr.TimeRangeBoundary.absolute(seconds=float(t_end)),
+        )
+    )
+    refs, active = tab_refs(layout)
+    tabs = [_run_tab(layout, ref, whole) for ref in refs]
+    if layout.n_runs > 1:
+        tabs.append(_sweep_tab(layout))
+    tabs.append(rrb.TextDocumentView(name="scenario", origin="/scenario"))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                _arena(layout), rrb.TextLogView(name="events", origin="/runs"), row_shares=[3, 1]
+            ),
+            rrb.Tabs(*tabs, active_tab=active),
+            column_shares=[2, 3],
+        ),
+        rrb.TimePanel(timeline=SIM_TIME),
+        collapse_panels=False,
+    )

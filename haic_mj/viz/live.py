@@ -1,0 +1,188 @@
+"""The live stream: each control period logged to a spawned or running viewer.
+
+:class:`LiveObserver` is a :class:`haic_mj.runner.Observer`: ``run_scenario(...,
+observer=...)`` calls it in-process, period by period, and it only reads the arrays it is
+handed, so results are the same with and without it. It shows the panels, events and
+sweep of a saved recording (:mod:`haic_mj.viz.saved`), one row at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from haic_mj.scenario import Scenario
+from haic_mj.viz import DEFAULT_URL
+from haic_mj.viz.blueprint import make_blueprint
+from haic_mj.viz.events import (
+    change_events,
+    converged_event,
+    disturbance_events,
+    end_event,
+    goal_text,
+)
+from haic_mj.viz.geometry import Z_LINE
+from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
+from haic_mj.viz.scene import log_run_static, log_scene, new_stream, send_events, yaw_quats
+
+
+class LiveObserver:
+    """A :class:`runner.Observer` that streams each control period to a viewer.
+
+    Args:
+        rec: an open stream (spawned viewer, ``connect_grpc`` or even a file).
+        layout: which runs get a subtree.
+    """
+
+    def __init__(self, rec: rr.RecordingStream, layout: Layout):
+        self.rec, self.layout = rec, layout
+        self._refs = {(ref.vi, ref.run): ref for ref in layout.refs}
+        self._sel: list[tuple[int, RunRef]] = []  # (row in the batch, run) of picked runs
+        self._runs = np.zeros(0, dtype=np.int64)
+        self._vi = 0
+        self._k = 0
+        self._prev: dict[int, dict[str, np.ndarray]] = {}
+        self._attempt_start: dict[int, int] = {}
+        self._sweep_rows: dict[tuple[int, int], list[dict]] = {}
+        self._sweep_timeline, self._sweep_index = layout.sweep_index()
+        if layout.n_runs > 1:
+            for vi, s in enumerate(layout.slugs):
+                for m in SWEEP_METRICS:
+                    names = layout.sweep_labels(m, vi)
+                    rec.log(f"sweep/{s}/{m}", rr.SeriesLines(names=names), static=True)
+
+    def on_batch(self, scenario: Scenario, vi: int, runs: np.ndarray) -> None:
+        """Start a batch: remember which of its rows are picked runs."""
+        self._vi = vi
+        self._sel = [
+            (i, self._refs[(vi, int(r))]) for i, r in enumerate(runs) if (vi, int(r)) in self._refs
+        ]
+        self._prev = {}
+        self._attempt_start = {}
+        self._runs = np.asarray(runs)
+
+    def on_period(self, k: int, frame: dict[str, np.ndarray], active: np.ndarray) -> None:
+        """Log period ``k`` of every active picked run."""
+        self._k = k
+        live = [(i, ref) for i, ref in self._sel if active[i]]
+        if not live:
+            return
+        dt = self.layout.scenario.model.dt
+        self.rec.set_time(SIM_TIME, duration=k * dt)
+        self.rec.set_time(STEP, sequence=k)
+        rows = np.array([i for i, _ in live])
+        sub = {key: np.asarray(v)[rows] for key, v in frame.items()}
+        plots = self.layout.plots[self._vi]
+        values = {p.group: p.values(sub, len(rows)) for p in plots.panels}
+        for j, (i, ref) in enumerate(live):
+            now = {key: v[j] for key, v in sub.items()}
+            self._log_run(k, i, ref, now)
+            for group, v in values.items():
+                self.rec.log(f"{ref.path}/plots/{group}", rr.Scalars(v[j]))
+            self._prev[i] = now
+
+    def _log_run(self, k: int, i: int, ref: RunRef, now: dict[str, np.ndarray]) -> None:
+        """The robot, trajectory, goal and events of one run in period ``k``."""
+        rec, prev = self.rec, self._prev.get(i)
+        plots = self.layout.plots[self._vi]
+        if prev is None:
+            log_run_static(rec, ref, self.layout.geoms[self._vi], plots.panels)
+        x, y, th = now["pose"]
+        rec.log(f"{ref.path}/robot", rr.Transform3D(translation=[x, y, 0.0],
+                                                     quaternion=yaw_quats(th)))  # fmt: skip
+        if prev is not None:
+            px, py, _ = prev["pose"]
+            segment = [[[px, py, Z_LINE], [x, y, Z_LINE]]]
+            rec.log(f"{ref.path}/trajectory", rr.LineStrips3D(segment))
+        goal = now["goal"]
+        if prev is None or np.any(prev["goal"] != goal):
+            rec.log(f"{ref.path}/goal", rr.Transform3D(translation=[goal[0], goal[1], 0.0],
+                                                        quaternion=yaw_quats(goal[2])))  # fmt: skip
+        if prev is None or prev["attempt"] != now["attempt"]:
+            self._attempt_start[i] = k
+            n_goals = len(self.layout.scenario.model.goals)
+            text = goal_text(int(now["attempt"]), n_goals, goal)
+            rec.log(f"{ref.path}/events", rr.TextLog(text, level="INFO"))
+        if prev is not None:
+            pair = {s.key: np.stack([prev[s.key], now[s.key]]) for s in plots.events
+                    if s.key in now}  # fmt: skip
+            for _, level, text in change_events(np.array([k - 1, k]), pair, plots.events,
+                                                plots.event_group):  # fmt: skip
+                rec.log(f"{ref.path}/events", rr.TextLog(text, level=level))
+
+    def on_event(self, k: int, run: int, text: str) -> None:
+        """Log a disturbance that fired at period ``k`` in ``run`` (the runner's hook)."""
+        ref = self._refs.get((self._vi, int(run)))
+        if ref is not None:
+            dt = self.layout.scenario.model.dt
+            send_events(self.rec, f"{ref.path}/events", disturbance_events([(k, text)]), dt)
+
+    def on_attempt(self, rows: list[dict]) -> None:
+        """Log convergence and the end of each attempt; a finished run's sweep point."""
+        dt = self.layout.scenario.model.dt
+        for row in rows:
+            run = row["run"]
+            ref = self._refs.get((self._vi, run))
+            if ref is not None:
+                i = int(np.flatnonzero(self._runs == run)[0])
+                k0 = self._attempt_start.get(i, self._k - row["steps"] + 1)
+                events = [converged_event(row, k0, dt)] if row["converged"] else []
+                events.append(end_event(row, self._k))
+                send_events(self.rec, f"{ref.path}/events", events, dt)
+            key = (self._vi, run)
+            self._sweep_rows.setdefault(key, []).append(row)
+            if len(self._sweep_rows[key]) == self.layout.n_attempts or row["status"] != "ok":
+                self._log_sweep_run(run, self._sweep_rows.pop(key))
+
+    def _log_sweep_run(self, run: int, rows: list[dict]) -> None:
+        if self.layout.n_runs < 2:
+            return
+        for m in SWEEP_METRICS:
+            v = self.layout.attempt_values(rows, m)
+            self.rec.send_columns(
+                f"sweep/{self.layout.slugs[self._vi]}/{m}",
+                indexes=[rr.TimeColumn(self._sweep_timeline, sequence=[self._sweep_index[run]])],
+                columns=rr.Scalars.columns(scalars=v).partition([len(v)]),
+            )
+
+
+def open_live(
+    scenario: Scenario, picked: np.ndarray, mode: str, url: str | None = None
+) -> tuple[LiveObserver, list[str]]:
+    """Open a live stream (``spawn`` a viewer, or ``connect`` to one) and its observer.
+
+    Raises:
+        ConnectionError: ``connect`` found no viewer at ``url`` (one line, for the CLI).
+    """
+    layout = Layout(scenario, picked)
+    blueprint = make_blueprint(layout)
+    rec = new_stream()
+    if mode == "spawn":
+        rec.spawn(default_blueprint=blueprint)
+    elif mode == "connect":
+        rec.connect_grpc(url or DEFAULT_URL, default_blueprint=blueprint)
+    else:
+        raise ValueError(f"live mode must be 'spawn' or 'connect', got {mode!r}")
+    rec.send_recording_name(scenario.name)
+    log_scene(rec, layout)
+    try:
+        rec.flush(timeout_sec=10.0)
+    except RuntimeError as err:
+        rec.disconnect()
+        what = (
+            "the spawned viewer did not start (is there a display?)"
+            if mode == "spawn"
+            else f"no Rerun viewer reachable at {url or DEFAULT_URL} (start one with `rerun`)"
+        )
+        raise ConnectionError(f"--rerun {mode}: {what}; {err}") from None
+    return LiveObserver(rec, layout), layout.notes
+
+
+def close_live(observer: LiveObserver) -> None:
+    """Flush what is still buffered and close the stream."""
+    try:
+        observer.rec.flush(timeout_sec=30.0)
+    except RuntimeError:
+        pass  # the viewer went away; the results directory is written regardless
+    finally:
+        observer.rec.disconnect()

@@ -1,0 +1,155 @@
+"""The Rerun stream and what every recording logs once, saved or live.
+
+A stream of its own (never Rerun's global one), the static scene (arena, goals, starts,
+the scenario text), each run's static parts (the robot's body, its goal frame's axes,
+the legend names of its panels), and the event-log writer both recordings share.
+"""
+
+from __future__ import annotations
+
+import math
+import uuid
+from collections.abc import Sequence
+
+import numpy as np
+import rerun as rr
+import yaml
+
+from haic_mj.frames import xyzw, yaw_quat
+from haic_mj.viz.events import Event
+from haic_mj.viz.geometry import Z_LINE, Shape, shapes
+from haic_mj.viz.layout import SIM_TIME, STEP, Layout, PlotPanel, RunRef
+
+APP_ID = "haic_mj"
+_GOAL_COLOUR = (40, 110, 255)
+
+
+def new_stream() -> rr.RecordingStream:
+    """A recording stream of its own, without wall-clock timelines.
+
+    ``log_time``/``log_tick`` are switched off: every row is placed on ``sim_time`` and
+    ``step``, so a recording does not depend on how fast the machine was.
+    """
+    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    return rec
+
+
+def yaw_quats(theta: np.ndarray | float) -> np.ndarray:
+    """Quaternions in Rerun's order (x, y, z, w) of rotations by θ about z."""
+    return xyzw(yaw_quat(theta))
+
+
+def archetype(s: Shape):
+    """The Rerun archetype that draws one :class:`Shape`."""
+    quat = rr.Quaternion(xyzw=s.quat)
+    solid = rr.components.FillMode.Solid
+    common = {"quaternions": [quat], "colors": [s.colour], "fill_mode": solid}
+    if s.kind == "box":
+        return rr.Boxes3D(half_sizes=[s.half_sizes], centers=[s.centre], **common)
+    if s.kind == "ellipsoid":
+        return rr.Ellipsoids3D(half_sizes=[s.half_sizes], centers=[s.centre], **common)
+    if s.kind == "cylinder":
+        return rr.Cylinders3D(lengths=[s.length], radii=[s.radius], centers=[s.centre], **common)
+    if s.kind == "capsule":
+        return rr.Capsules3D(
+            lengths=[s.length], radii=[s.radius], translations=[s.centre], **common
+        )
+    return rr.Mesh3D(vertex_positions=s.vertices, triangle_indices=s.faces, albedo_factor=s.colour)
+
+
+def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
+    """Log what never moves, once: arena, goals, starts, and the scenario as text."""
+    sc = layout.scenario
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    arena = shapes(layout.world_geoms, "world")
+    for s in arena:
+        rec.log(f"world/arena/{s.name}", archetype(s), static=True)
+    if not layout.world_geoms:
+        h = layout.half_extent()
+        square = [[-h, -h], [h, -h], [h, h], [-h, h], [-h, -h]]
+        rec.log(
+            "world/arena",
+            rr.LineStrips3D([[[x, y, Z_LINE] for x, y in square]], colors=[(230, 230, 60)],
+                            radii=[-1.5]),
+            static=True,
+        )  # fmt: skip
+    for i, (x, y, th) in enumerate(sc.model.goals, start=1):
+        rec.log(
+            f"world/goals/{i}",
+            rr.Arrows3D(
+                origins=[[x, y, 2 * Z_LINE]],
+                vectors=[[0.15 * math.cos(th), 0.15 * math.sin(th), 0.0]],
+                colors=[_GOAL_COLOUR],
+                radii=[0.008],
+                labels=[f"z{i}"],
+                show_labels=True,
+            ),
+            static=True,
+        )
+    starts = np.unique(sc.start_poses()[:, :2], axis=0)
+    points = np.c_[starts, np.full(len(starts), Z_LINE)]
+    rec.log("world/starts", rr.Points3D(points, colors=[(160, 160, 160)], radii=[-2.0]),
+            static=True)  # fmt: skip
+    variants = "\n".join(
+        f"* `{s}`: {v.name}" for s, v in zip(layout.slugs, sc.variants, strict=True)
+    )
+    doc = (
+        f"# {sc.name}\n\n{sc.model.description}\n\n## Variants\n\n{variants}\n\n"
+        f"## Scenario as resolved\n\n```yaml\n{yaml.safe_dump(sc.resolved(), sort_keys=False)}```\n"
+    )
+    rec.log("scenario", rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def log_run_static(
+    rec: rr.RecordingStream,
+    ref: RunRef,
+    geoms: list[dict] | None,
+    panels: Sequence[PlotPanel],
+) -> None:
+    """Log one run's unchanging parts: the robot's body, goal axes, the series' names."""
+    base = ref.path
+    body = shapes(geoms, "robot")
+    for s in body:
+        rec.log(f"{base}/robot/{s.name}", archetype(s), static=True)
+    if not body:  # the ideal unicycle is a point: a box with a heading arrow
+        rec.log(
+            f"{base}/robot/body",
+            rr.Boxes3D(half_sizes=[[0.08, 0.06, 0.02]], centers=[[0, 0, 0.02]],
+                       colors=[ref.colour], fill_mode=rr.components.FillMode.Solid),
+            static=True,
+        )  # fmt: skip
+    rec.log(
+        f"{base}/robot/heading",
+        rr.Arrows3D(
+            origins=[[0, 0, 0.16 if body else 0.045]],  # above a described robot's markers
+            vectors=[[0.16, 0, 0]],
+            colors=[ref.colour],
+            radii=[0.008],
+            labels=[f"{ref.variant} · run {ref.run}"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{base}/trajectory",
+        rr.LineStrips3D.from_fields(colors=[ref.colour], radii=[-1.5]),
+        static=True,
+    )
+    rec.log(f"{base}/goal", rr.TransformAxes3D(0.12), static=True)
+    for p in panels:
+        rec.log(f"{base}/plots/{p.group}", rr.SeriesLines(names=p.names), static=True)
+
+
+def send_events(rec: rr.RecordingStream, path: str, events: list[Event], dt: float) -> None:
+    """Send ``(k, level, text)`` events to the text log at ``path`` in one call."""
+    if not events:
+        return
+    events = sorted(events, key=lambda e: e[0])
+    ks = np.array([e[0] for e in events], dtype=np.int64)
+    rec.send_columns(
+        path,
+        indexes=[rr.TimeColumn(SIM_TIME, duration=ks * dt), rr.TimeColumn(STEP, sequence=ks)],
+        columns=rr.TextLog.columns(text=[e[2] for e in events], level=[e[1] for e in events]),
+    )
