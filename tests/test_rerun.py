@@ -320,6 +320,23 @@ def test_mujoco_robot_geoms_and_wheel_panels(tmp_path, write_scenario):
     np.testing.assert_array_equal(wheels[:, 1], rec["haic/plant.wheel_speed_right"][0])
 
 
+def test_a_plugin_controllers_panel_and_events_are_in_the_recording(tmp_path):
+    """A controller defined outside haic_mj gets its declared panel and events in the .rrd."""
+    from haic_mj.runner import run_scenario
+    from haic_mj.scenario import from_mapping
+    from haic_mj.viz.saved import save_recording
+    from tests.test_viz_layout import MINE
+
+    scenario = from_mapping(MINE)
+    results = run_scenario(scenario)
+    save_recording(tmp_path / "mine.rrd", results, np.array([0]))
+    data = read_rrd(tmp_path / "mine.rrd")
+    (entity,) = [e for e in data if e.endswith("/0/plots/mine")]
+    np.testing.assert_array_equal(series_named(data, entity, "v_mine"), 0.25)
+    events = data[entity.replace("plots/mine", "events")]
+    assert "mine: mode 0 → 1" in [text for row in events["TextLog:text"] for text in row]
+
+
 # ----------------------------------------------------------------------------- live
 
 

@@ -1,28 +1,22 @@
 """Viewers of haic-mj runs: Rerun recordings, saved (``.rrd``) or streamed live.
 
-Modules, by concern, and what each may import (besides numpy and the standard library):
+Modules, by concern, and what each imports from haic-mj and beyond numpy:
 
-================ ======================================================= ===============
-module           what lives there                                        imports
-================ ======================================================= ===============
-``__init__``     ``--rerun-runs`` parsing, entity-path slugs, defaults   nothing else
-``geometry``     plant scene geoms as plain shapes                       registry,
-                                                                         frames
-``layout``       each run's panels and series from declared signals;     controllers.
-                 which runs get a subtree; the sweep timeline            base, registry,
-                                                                         scenario,
-                                                                         signals
-``events``       texts of the event log (attempts, declared signal       ``layout``
-                 changes, disturbances)
-``scene``        the stream; the static scene and each run's static      **rerun**
-                 parts
-``blueprint``    the viewer's layout of views and tabs                   **rerun**
-``saved``        the ``.rrd`` of finished results (``send_columns``);    **rerun**,
-                 replays unrecorded runs with ``runner.replay``          runner
-``live``         :class:`LiveObserver`, ``open_live``/``close_live``     **rerun**
-``screenshot``   a PNG of a recording from a headless viewer             **rerun**
-``rerun_log``    the public names of the Rerun modules, for the CLI      **rerun**
-================ ======================================================= ===============
+* this package: ``--rerun-runs`` parsing, entity-path slugs, defaults; nothing;
+* ``geometry``: a plant's scene geoms as plain shapes; ``registry``, ``frames``;
+* ``layout``: each run's panels and series from declared signals, which runs get a
+  subtree, the sweep timeline; ``registry``, ``controllers.base``, ``signals``,
+  ``scenario``, ``geometry``;
+* ``events``: the event log's texts (attempts, declared signal changes, disturbances);
+  ``layout``;
+* ``scene``: the stream, the static scene and each run's static parts; **rerun**;
+* ``blueprint``: the viewer's views and tabs; **rerun**;
+* ``saved``: the ``.rrd`` of finished results (``send_columns``), replaying unrecorded
+  runs with ``runner.replay``; **rerun**, ``runner``;
+* ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``, ``close_live``;
+  **rerun**;
+* ``screenshot``: a PNG of a recording from a headless viewer; **rerun**;
+* ``rerun_log``: the public names of the Rerun modules in one place, for the CLI.
 
 ``geometry``, ``layout`` and ``events`` never import ``rerun``; the Rerun modules import
 them, never the other way round. This package itself imports neither ``rerun`` nor

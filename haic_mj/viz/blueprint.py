@@ -6,8 +6,7 @@ trajectories drawn up to the time cursor) above the event log. Right: one tab pe
 side by side), each with its panels (:mod:`haic_mj.viz.layout`) in rows of at most
 :data:`ROW` — the loop's, the controller's and the plant's panels each start a row —
 then a sweep tab (J, t_conv, c_N against φ or the run index) and the scenario text.
-The tab open at first is the run whose variant has the most panels (the first of them):
-the richest story, found without naming a controller.
+The tab open at first is the run whose variant has the most panels (:meth:`Layout.tabs`).
 """
 
 from __future__ import annotations
@@ -90,13 +89,6 @@ def _arena(layout: Layout) -> rrb.Spatial3DView:
     )
 
 
-def tab_refs(layout: Layout) -> tuple[list[RunRef], int]:
-    """The runs that get a tab, run-major, and the index of the tab open at first."""
-    refs = sorted(layout.refs, key=lambda r: (r.run, r.vi))[:MAX_RUN_TABS]
-    sizes = [len(layout.plots[r.vi].panels) for r in refs]
-    return refs, sizes.index(max(sizes)) if sizes else 0
-
-
 def make_blueprint(layout: Layout, t_end: float | None = None) -> rrb.Blueprint:
     """The viewer layout of a recording (module docstring).
 
@@ -114,7 +106,7 @@ def make_blueprint(layout: Layout, t_end: float | None = None) -> rrb.Blueprint:
             end=rr.TimeRangeBoundary.absolute(seconds=float(t_end)),
         )
     )
-    refs, active = tab_refs(layout)
+    refs, active = layout.tabs(MAX_RUN_TABS)
     tabs = [_run_tab(layout, ref, whole) for ref in refs]
     if layout.n_runs > 1:
         tabs.append(_sweep_tab(layout))

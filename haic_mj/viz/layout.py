@@ -322,6 +322,14 @@ class Layout:
         """Goal attempts of a run that ends none early: goals × laps."""
         return len(self.scenario.goal_sequence())
 
+    def tabs(self, limit: int) -> tuple[list[RunRef], int]:
+        """The runs that get a tab (at most ``limit``, run-major: the variants of one seed
+        side by side) and the index of the tab open at first: the first run of the variant
+        with the most panels, the richest story, found without naming a controller."""
+        refs = sorted(self.refs, key=lambda r: (r.run, r.vi))[:limit]
+        sizes = [len(self.plots[r.vi].panels) for r in refs]
+        return refs, sizes.index(max(sizes)) if sizes else 0
+
     def sweep_index(self) -> tuple[str, np.ndarray]:
         """The sweep timeline and each run's value on it (φ in 0.01° for arc starts)."""
         if isinstance(self.scenario.model.starts, ArcStarts):
