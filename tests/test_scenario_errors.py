@@ -53,6 +53,44 @@ CASES = {
         ":7: disturbances[0].type:",
         "needs the plant capability 'push', which plant 'unicycle' lacks",
     ),
+    # A dotted path "package.module:Class" that does not import, or names a class that does
+    # not meet its kind's contract: reported at the `type` key, naming the module or the
+    # missing attribute.
+    "controller_does_not_import": (
+        OK.replace("type: haic", 'type: "nosuch.mod:X"'),
+        ":3: controllers[0].type: controller 'nosuch.mod:X'",
+        "cannot import module 'nosuch.mod' (ModuleNotFoundError",
+    ),
+    "controller_no_such_class": (
+        OK.replace("type: haic", 'type: "collections:NoSuchClass"'),
+        ":3: controllers[0].type:",
+        "module 'collections' has no attribute 'NoSuchClass'",
+    ),
+    "controller_not_a_controller": (
+        OK.replace("type: haic", 'type: "collections:OrderedDict"'),
+        ":3: controllers[0].type:",
+        "collections:OrderedDict does not meet the controller contract: it has no 'Params'",
+    ),
+    "plant_does_not_import": (
+        OK + 'plant: {type: "nosuch.mod:X"}\n',
+        ":6: plant.type: plant 'nosuch.mod:X'",
+        "cannot import module 'nosuch.mod'",
+    ),
+    "plant_not_a_plant": (
+        OK + 'plant: {type: "collections:OrderedDict"}\n',
+        ":6: plant.type:",
+        "does not meet the plant contract: it has no 'Params'",
+    ),
+    "disturbance_does_not_import": (
+        OK + 'disturbances:\n  - {type: "nosuch.mod:X", at: 1}\n',
+        ":7: disturbances[0].type: disturbance 'nosuch.mod:X'",
+        "cannot import module 'nosuch.mod'",
+    ),
+    "disturbance_not_a_disturbance": (
+        OK + 'suite:\n  odd:\n    low:\n      - {type: "collections:OrderedDict"}\n',
+        ":9: suite.odd.low[0].type:",
+        "does not meet the disturbance contract: it has no 'Params'",
+    ),
 }
 
 
@@ -92,3 +130,72 @@ def test_bad_flag_is_one_line(tmp_path):
     proc = run_cli("run", "--workers", "many")
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+#: An out-of-tree module, importable by the dotted paths below (the CLI runs beside it).
+PLUGIN = """
+from haic_mj.controllers.haic import HAIC
+from haic_mj.params import Num, StrictModel
+from haic_mj.plants.unicycle import Unicycle
+
+
+class MyHAIC(HAIC):
+    \"\"\"HAIC under a name of its own.\"\"\"
+
+
+class MyUnicycle(Unicycle):
+    \"\"\"The unicycle under a name of its own.\"\"\"
+
+
+class Wind:
+    \"\"\"A disturbance that declares its parameters and needs nothing of the plant.\"\"\"
+
+    class Params(StrictModel):
+        at: Num = 0.0
+        force: Num = 0.0
+
+    requires = frozenset()
+    stage = "world"
+"""
+
+#: Parameters of a dotted-path component are validated by its own model, as a built-in's.
+PLUGIN_CASES = {
+    "controller_unknown_param": (
+        OK.replace("type: haic", 'type: "myplug:MyHAIC"').replace("eps:", "epsilon:"),
+        ":4: controllers[0].params.epsilon: unknown parameter",
+        "allowed: clear_rate_on_switch, continuous_o_T, eps,",
+    ),
+    "plant_unknown_param": (
+        OK + 'plant: {type: "myplug:MyUnicycle", substep: 2}\n',
+        ":6: plant.substep: unknown key",
+        "allowed: type, substeps",
+    ),
+    "disturbance_unknown_param": (
+        OK + 'disturbances:\n  - type: "myplug:Wind"\n    at: 1\n    froce: 2\n',
+        ":9: disturbances[0].froce: unknown key",
+        "allowed: type, at, force",
+    ),
+    "disturbance_bad_value": (
+        OK + 'disturbances:\n  - {type: "myplug:Wind", force: strong}\n',
+        ":7: disturbances[0].force:",
+        "expression",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PLUGIN_CASES))
+def test_bad_parameter_of_a_dotted_path_component_is_one_line_exit_2(case, tmp_path):
+    text, where, what = PLUGIN_CASES[case]
+    plugin_dir = tmp_path / "plugin"
+    plugin_dir.mkdir()
+    (plugin_dir / "myplug.py").write_text(PLUGIN)
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(text)
+    out = tmp_path / "results"
+    proc = run_cli("run", str(path), "--out", str(out), "--quiet", "--workers", "1",
+                   cwd=plugin_dir)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert str(path) in lines[0] and where in lines[0] and what in lines[0], lines[0]
+    assert not out.exists()

@@ -1,0 +1,157 @@
+"""Scenario errors: one line naming the file, the line, the key and what is allowed.
+
+Everything that goes wrong with a scenario becomes a :class:`ScenarioError` whose
+``str()`` is that line; the CLI prints it and exits with code 2. This module turns
+pydantic's validation errors into that line: it drops the union tags pydantic puts in an
+error's location, lists a model's keys for an unknown one, and finds the file line (or
+the ``--set``) of a key. It imports nothing from the rest of the package at run time (the
+schema it reads is passed in), so every other scenario module may import it.
+"""
+
+from __future__ import annotations
+
+import typing
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from pydantic import BaseModel
+
+if TYPE_CHECKING:
+    from haic_mj.scenario.schema import Schema
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; ``str(err)`` is the one-line message for the user."""
+
+
+class LocatedError(Exception):
+    """An error at a key of the validated mapping, before its file and line are known.
+
+    Raised where the scenario is resolved (variants, capabilities); the loader, which
+    knows the file and its line map, turns it into a :class:`ScenarioError`.
+    """
+
+    def __init__(self, loc: tuple, msg: str):
+        super().__init__(msg)
+        self.loc, self.msg = loc, msg
+
+
+# ----------------------------------------------------------------------------- where
+
+
+def fmt_key(loc: tuple) -> str:
+    """A key location as a user reads it: ``controllers[0].params.eps``."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def where(path: Path | str, line: int | None) -> str:
+    """``file:line``, or just ``file`` when the line is unknown."""
+    return f"{path}:{line}" if line else f"{path}"
+
+
+def locate(lines: dict[tuple, int], loc: tuple) -> tuple[int | None, tuple]:
+    """The line of the deepest existing prefix of ``loc`` (missing keys: their parent's)."""
+    for n in range(len(loc), -1, -1):
+        if tuple(loc[:n]) in lines:
+            return lines[tuple(loc[:n])], tuple(loc[:n])
+    return None, ()
+
+
+def source(path: Path, lines: dict[tuple, int], loc: tuple, overrides) -> str:
+    """``file:line`` of the bad key, or the ``--set`` that put it there."""
+    for item in reversed(list(overrides)):
+        key = tuple(int(p) if p.isdigit() else p for p in item.partition("=")[0].split("."))
+        if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc):
+            return f"{path}: --set {item}"
+    line, _ = locate(lines, loc)
+    return where(path, line)
+
+
+def strip_key(msg: str, loc: tuple) -> str:
+    """Drop a leading ``key: `` from ``msg`` when the line names that key already."""
+    if loc and isinstance(loc[-1], str) and msg.startswith(f"{loc[-1]}: "):
+        return msg[len(loc[-1]) + 2 :]
+    return msg
+
+
+# --------------------------------------------------------------------------- pydantic
+
+
+def clean_loc(loc: tuple, schema: Schema) -> tuple:
+    """Drop pydantic's union-tag and function-validator entries from an error location."""
+    out: list = []
+    for i, part in enumerate(loc):
+        if i > 0 and loc[i - 1] in schema.union_fields and isinstance(part, str):
+            continue  # the tag ('arc', 'poses', 'unicycle', 'mujoco')
+        if isinstance(part, str) and part in schema.dist_tags and isinstance(loc[i - 1], int):
+            continue  # a list of tagged unions: disturbances[0].kidnap.offset, suite ...[0]
+        if isinstance(part, str) and "[" in part:
+            continue  # 'function-after[...]' and similar
+        out.append(part)
+    return tuple(out)
+
+
+def pydantic_message(err: dict, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
+    """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
+    msg = err["msg"]
+    for prefix in ("Value error, ", "Assertion failed, "):
+        msg = msg.removeprefix(prefix)
+    msg = strip_key(msg, loc)
+    if err["type"] == "extra_forbidden":
+        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
+        allowed = f"; allowed: {', '.join(_keys(model))}" if model else ""
+        return f"unknown key{allowed}"
+    if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
+        return "a pose needs exactly 3 numbers [x, y, theta]"
+    if err["type"] == "missing":
+        return "required key is missing"
+    if err["type"] == "union_tag_invalid":
+        return f"unknown type {err.get('input', {}).get('type')!r}; allowed: " + (
+            msg.split("expected tags: ", 1)[-1].rstrip(")")
+        )
+    if err["type"] == "union_tag_not_found":
+        return "needs a 'type' key; " + msg.split("expected tags: ", 1)[-1].rstrip(")")
+    return msg
+
+
+def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
+    """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
+    model: Any = schema.model
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part) if isinstance(model, type) else None
+        if field is None:
+            return None
+        model = _model_in(field.annotation)
+        if model is None:
+            return None
+    return model
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The first pydantic model in a field's annotation (``X | None``, ``list[X]`` ...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _tagged_model(raw_loc: tuple, schema: Schema) -> type[BaseModel] | None:
+    """The union member an error is in, from the tag pydantic put in its location."""
+    for part in reversed(raw_loc[:-1]):
+        if isinstance(part, str) and part in schema.tagged:
+            return schema.tagged[part]
+    return None
+
+
+def _keys(model: type[BaseModel]) -> list[str]:
+    """A model's keys as a user writes them: ``type`` first."""
+    keys = list(model.model_fields)
+    return ["type", *(k for k in keys if k != "type")] if "type" in keys else keys

@@ -1,0 +1,335 @@
+"""The scenario file's schema: its sections as pydantic models, built per file.
+
+The fixed sections (starts, sensor, stop, metrics, record, report, the controller
+entries) are plain models here. Plants and disturbances are open sets — built-ins, entry
+points, dotted paths — so :class:`ScenarioModel` leaves them untyped and
+:func:`schema_for` builds, for the components one file names, the model that holds their
+parameter models in discriminated unions (:func:`typed_params` adds each one's ``type``
+tag). Controller parameters are checked later, when the variants are resolved.
+
+Numbers may be written as plain YAML numbers or as small arithmetic expressions in a
+string (``"-sqrt(3)/2"``, ``"pi/2"``; :mod:`haic_mj.expr`), so poses are written as the
+thesis writes them.
+
+Imports from the package: the registry, :mod:`haic_mj.params` and
+:mod:`haic_mj.scenario.errors`; never the loader or the variants.
+"""
+
+from __future__ import annotations
+
+import functools
+import typing
+from collections.abc import Callable
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    Field,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
+
+from haic_mj import registry
+from haic_mj.params import Num, Pose
+from haic_mj.params import StrictModel as _Strict
+from haic_mj.scenario.errors import ScenarioError, fmt_key
+
+# ---------------------------------------------------------------------------- sections
+
+
+class ArcStarts(_Strict):
+    """Starts on an arc around the goal, z0 = [R cos φ, R sin φ, φ] (4-2)."""
+
+    type: Literal["arc"]
+    phi_from_deg: Num = 0.0
+    phi_to_deg: Num = 180.0
+    phi_step_deg: Num = Field(0.1, gt=0)
+    radius: Num = Field(1.0, gt=0)
+    every: int = Field(1, ge=1, description="keep every n-th start (a quick subsample)")
+
+    @model_validator(mode="after")
+    def _order(self) -> ArcStarts:
+        if self.phi_to_deg < self.phi_from_deg:
+            raise ValueError("phi_to_deg must be >= phi_from_deg")
+        return self
+
+    def poses(self) -> np.ndarray:
+        # Integer grid so that 0.0, 0.1, ..., 180.0 are exactly the thesis' values.
+        n = round((self.phi_to_deg - self.phi_from_deg) / self.phi_step_deg)
+        phi_deg = self.phi_from_deg + self.phi_step_deg * np.arange(n + 1)
+        phi = np.deg2rad(phi_deg[:: self.every])
+        r = self.radius
+        return np.stack([r * np.cos(phi), r * np.sin(phi), phi], axis=1)
+
+
+class PoseStarts(_Strict):
+    """An explicit list of global start poses."""
+
+    type: Literal["poses"]
+    poses: list[Pose] = Field(min_length=1)
+
+    def poses_array(self) -> np.ndarray:
+        return np.asarray(self.poses, dtype=float)
+
+
+Starts = Annotated[ArcStarts | PoseStarts, Field(discriminator="type")]
+
+
+class Sensor(_Strict):
+    """Pose observation model (``sensors.py``).
+
+    ``sigma_n`` is the thesis' variance on each of x, y, θ (4-5); ``sigma_xy`` and
+    ``sigma_theta`` override it per dimension (a motion-capture system is far better in
+    position than a thesis noise level, in m² and rad²).
+    """
+
+    sigma_n: Num = Field(0.0, ge=0, description="variance of white noise on x, y, θ (4-5)")
+    sigma_xy: Num | None = Field(None, ge=0, description="variance on x and y, m²")
+    sigma_theta: Num | None = Field(None, ge=0, description="variance on θ, rad²")
+
+    def variances(self) -> tuple[float, float, float]:
+        xy = self.sigma_n if self.sigma_xy is None else self.sigma_xy
+        th = self.sigma_n if self.sigma_theta is None else self.sigma_theta
+        return (xy, xy, th)
+
+
+class Stop(_Strict):
+    """When a goal attempt ends.
+
+    ``converged``: at the thesis' convergence step N (4-3), or at ``timeout``;
+    ``duration``: always after ``timeout`` seconds (convergence is still reported);
+    ``tolerance``: once |x| < ``x_tol``, |θ| < ``theta_tol``, |v| < ``v_tol`` and
+    |ω| < ``omega_tol`` (and |y| < ``y_tol`` if set) have held for ``hold`` seconds, or
+    at ``timeout``. That is how a robot is sent on to its next goal: the thesis' 1e-3
+    rule is far below motion-capture noise and the drivetrain's deadband. y is left out
+    by default for the thesis' reason: HAIC keeps a y offset that grows with ε.
+
+    The attempt *reached* its goal when the rule (not the timeout) ended it; under
+    ``duration``, when the tolerance held over the attempt's final ``hold`` seconds (so a
+    run can be disturbed late and still be judged on where it ends up).
+    """
+
+    rule: Literal["converged", "duration", "tolerance"] = "converged"
+    timeout: Num = Field(300.0, gt=0, le=1e5, description="seconds per goal attempt")
+    x_tol: Num = Field(0.01, gt=0, description="m, tolerance rule")
+    y_tol: Num | None = Field(None, gt=0, description="m, tolerance rule (off by default)")
+    theta_tol: Num = Field(0.05, gt=0, description="rad, tolerance rule")
+    v_tol: Num = Field(0.01, gt=0, description="m/s, tolerance rule")
+    omega_tol: Num = Field(0.05, gt=0, description="rad/s, tolerance rule")
+    hold: Num = Field(1.0, gt=0, description="s the tolerance must hold")
+
+    @model_validator(mode="after")
+    def _hold_fits(self) -> Stop:
+        if self.hold > self.timeout:
+            raise ValueError(f"hold ({self.hold} s) must not exceed timeout ({self.timeout} s)")
+        return self
+
+
+class Metrics(_Strict):
+    """Metric settings (``metrics.py``)."""
+
+    conv_tol: Num = Field(1e-3, gt=0, description="thesis' convergence bound (4-3)")
+    conv_y_tol: Num | None = Field(
+        None, gt=0, description="optional |y| bound added to the thesis rule, which omits y"
+    )
+    settle_theta: Num = Field(0.01, gt=0, description="|θ| bound for 'settled', rad")
+    settle_window: Num = Field(20.0, gt=0, description="final seconds |θ| must stay bounded")
+
+
+class Record(_Strict):
+    """Which time series go to record.npz."""
+
+    enabled: bool = True
+    every: int = Field(1, ge=1, description="keep every n-th control period")
+
+
+FigureSet = Literal["sweep", "noise", "timeseries", "arena", "compare", "robustness"]
+
+
+class Report(_Strict):
+    """Figure sets ``haic-mj report`` draws for this scenario."""
+
+    figures: list[FigureSet] = Field(default_factory=list)
+
+
+class ControllerEntry(_Strict):
+    """One controller and its grid of variants."""
+
+    type: str
+    label: str | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, list[Any]] = Field(default_factory=dict)
+    runs_every: int = Field(
+        1, ge=1, description="run only every n-th run (an expensive controller on a big sweep)"
+    )
+
+    @field_validator("type")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        registry.get("controllers", v)  # ComponentError is a ValueError: reported at `type`
+        return v
+
+    @field_validator("grid")
+    @classmethod
+    def _nonempty(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
+        for key, values in v.items():
+            if not values:
+                raise ValueError(f"grid {key!r} needs at least one value")
+        return v
+
+
+#: Sections a scenario-wide grid may vary (``plant``: the scenario's plant's own model).
+GRID_SECTIONS: dict[str, Any] = {"sensor": Sensor, "stop": Stop, "plant": None}
+
+
+class ScenarioModel(_Strict):
+    """The whole file. See ``scenarios/README.md`` for every key."""
+
+    name: str | None = None
+    description: str
+    #: The plant's parameters, validated by the plant's own model (:func:`typed_params`).
+    plant: Any = None
+    dt: Num = Field(0.1, gt=0, description="control period T, seconds")
+    controllers: list[ControllerEntry] = Field(min_length=1)
+    grid: dict[str, list[Any]] = Field(
+        default_factory=dict, description="scenario-wide grid, keys 'sensor.<key>'"
+    )
+    starts: Starts
+    goals: list[Pose] = Field(default_factory=lambda: [(0.0, 0.0, 0.0)], min_length=1)
+    laps: int = Field(1, ge=1)
+    repeats: int = Field(1, ge=1, description="runs per start, each with its own seed")
+    seed: int = Field(0, ge=0)
+    sensor: Sensor = Field(default_factory=Sensor)
+    stop: Stop = Field(default_factory=Stop)
+    metrics: Metrics = Field(default_factory=Metrics)
+    record: Record = Field(default_factory=Record)
+    report: Report = Field(default_factory=Report)
+    disturbances: list[Any] = Field(default_factory=list)
+    suite: dict[str, dict[str, list[Any]]] = Field(
+        default_factory=dict, description="disturbance class -> level -> disturbances"
+    )
+
+    @field_validator("grid")
+    @classmethod
+    def _grid_keys(cls, v: dict[str, list[Any]], info: ValidationInfo) -> dict[str, list[Any]]:
+        plant = info.data.get("plant")
+        sections = {**GRID_SECTIONS, "plant": type(plant) if plant is not None else None}
+        fields = {s: [f for f in m.model_fields if f != "type"] if m else []
+                  for s, m in sections.items()}  # fmt: skip
+        for key, values in v.items():
+            section, _, field = key.partition(".")
+            if field not in fields.get(section, []):
+                allowed = [f"{s}.{f}" for s, fs in fields.items() for f in fs]
+                raise ValueError(f"unknown grid key {key!r}; allowed: {', '.join(allowed)}")
+            if not values:
+                raise ValueError(f"grid {key!r} needs at least one value")
+        return v
+
+
+@functools.cache
+def typed_params(kind: registry.Kind, name: str) -> type[BaseModel]:
+    """A component's parameter model with its ``type: name`` tag, as the schema holds it.
+
+    The component declares its parameters without the tag (``Kidnap.Params``); the
+    scenario's discriminated unions need it, so it is added here, once per name.
+
+    Raises:
+        ComponentError: unknown name, an import error, or a broken contract.
+    """
+    base = registry.get(kind, name).Params
+    return create_model(
+        base.__name__, __base__=base, __module__=base.__module__, type=(Literal[name], ...)
+    )
+
+
+class Schema:
+    """The scenario model for the components one file names, and what its errors need.
+
+    Plants and disturbances are open sets (built-ins, entry points, dotted paths), so the
+    schema is built per file from the ``type`` values it holds; every built-in
+    disturbance is always a member, so a list item without a ``type`` is told what exists.
+    """
+
+    #: Discriminated-union fields: pydantic puts the tag value after them in error locations.
+    union_fields = frozenset({"plant", "starts", "disturbances"})
+
+    def __init__(self, plants: tuple[str, ...], dists: tuple[str, ...]):
+        plant_models = tuple(typed_params("plants", n) for n in plants)
+        dist_models = tuple(typed_params("disturbances", n) for n in dists)
+        P = Annotated[typing.Union[plant_models], Field(discriminator="type")]  # noqa: UP007
+        D = Annotated[typing.Union[dist_models], Field(discriminator="type")]  # noqa: UP007
+        default = typed_params("plants", "unicycle")
+        self.model: type[ScenarioModel] = create_model(
+            "ScenarioModel",
+            __base__=ScenarioModel,
+            plant=(P, Field(default_factory=lambda: default(type="unicycle"))),
+            disturbances=(list[D], Field(default_factory=list)),
+            suite=(
+                dict[str, dict[str, list[D]]],
+                Field(default_factory=dict, description="disturbance class -> level -> list"),
+            ),
+        )
+        starts = {typing.get_args(m.model_fields["type"].annotation)[0]: m
+                  for m in typing.get_args(typing.get_args(Starts)[0])}  # fmt: skip
+        #: Every tagged model: union tags in error locations, to list a model's keys.
+        self.tagged: dict[str, type[BaseModel]] = {
+            **starts,
+            **dict(zip(plants, plant_models, strict=True)),
+            **dict(zip(dists, dist_models, strict=True)),
+        }
+        self.dist_tags = set(dists)
+
+
+def schema_for(raw: dict, where: Callable[[tuple], str]) -> Schema:
+    """The schema for the components ``raw`` names; an unknown one fails at its line.
+
+    ``where(loc)`` gives the ``file:line`` (or ``--set``) of a key location.
+
+    Raises:
+        ScenarioError: a ``type`` that names no component, does not import, or names a
+            class that does not meet its kind's contract.
+    """
+    plants, dists = ["unicycle"], list(registry.names("disturbances"))
+    for kind, loc, name in _component_types(raw):
+        try:
+            typed_params(kind, name)
+        except registry.ComponentError as err:
+            raise ScenarioError(f"{where(loc)}: {fmt_key(loc)}: {err}") from None
+        names = plants if kind == "plants" else dists
+        if name not in names:
+            names.append(name)
+    return _cached_schema(tuple(plants), tuple(dists))
+
+
+@functools.cache
+def _cached_schema(plants: tuple[str, ...], dists: tuple[str, ...]) -> Schema:
+    return Schema(plants, dists)
+
+
+def _component_types(raw: dict) -> list[tuple[registry.Kind, tuple, str]]:
+    """Every ``(kind, location of its type key, name)`` a scenario mapping names."""
+    out: list[tuple[registry.Kind, tuple, str]] = []
+    plant = raw.get("plant")
+    if isinstance(plant, dict) and isinstance(plant.get("type"), str):
+        out.append(("plants", ("plant", "type"), plant["type"]))
+    for loc, d in _disturbance_items(raw):
+        if isinstance(d, dict) and isinstance(d.get("type"), str):
+            out.append(("disturbances", (*loc, "type"), d["type"]))
+    return out
+
+
+def _disturbance_items(raw: dict) -> list[tuple[tuple, Any]]:
+    """``(location, item)`` of every disturbance list item, in the list and the suite."""
+    places: list[tuple[tuple, Any]] = []
+    if isinstance(raw.get("disturbances"), list):
+        places += [(("disturbances", i), d) for i, d in enumerate(raw["disturbances"])]
+    suite = raw.get("suite")
+    if isinstance(suite, dict):
+        for c, levels in suite.items():
+            for lv, ds in levels.items() if isinstance(levels, dict) else ():
+                if isinstance(ds, list):
+                    places += [(("suite", c, lv, i), d) for i, d in enumerate(ds)]
+    return places

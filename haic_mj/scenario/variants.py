@@ -1,0 +1,229 @@
+"""A validated scenario and its variants: the grid points a scenario runs.
+
+:func:`resolve_variants` expands each controller's grid × the scenario-wide grid × the
+disturbance suite into named :class:`Variant` objects, building each controller's
+parameters (so a bad one is reported at its key) and checking that the plant has every
+capability a disturbance needs. :class:`Scenario` is what the runner, the recorder and
+the viewers are given.
+
+Imports from the package: the registry, :mod:`haic_mj.controllers.base` (the controller
+parameter builder), :mod:`haic_mj.scenario.schema` and :mod:`haic_mj.scenario.errors`.
+The loader is imported only when a scenario is unpickled (it imports this module).
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from haic_mj import registry
+from haic_mj.controllers.base import controller_params
+from haic_mj.scenario.errors import LocatedError
+from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
+
+#: A grid point: ``((key, value), ...)`` in the grid's key order.
+Point = tuple[tuple[str, Any], ...]
+
+
+class Variant(BaseModel):
+    """One point of the grid: a controller with its parameters, and the sections it changes."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+
+    name: str
+    controller: str
+    controller_name: str  # label and controller grid point, without scenario-wide parts
+    params: Any  # the controller's frozen params dataclass
+    runs_every: int = 1
+    disturbances: tuple = ()
+    disturbance: str = ""
+    level: str = ""
+    plant: Any  # the plant's typed params model (``.type`` names the plant)
+    sensor: Sensor
+    stop: Stop
+
+
+class Scenario(BaseModel):
+    """A validated scenario with its variants resolved."""
+
+    model_config = ConfigDict(frozen=True, arbitrary_types_allowed=True)
+
+    path: Path | None
+    model: ScenarioModel
+    variants: tuple[Variant, ...]
+    #: The mapping that was validated: ``extends`` merged, ``--set`` applied. Written to
+    #: a results directory as a self-contained scenario.yaml, so ``--resume`` rebuilds it.
+    raw: dict = {}
+
+    def __reduce__(self):
+        # The schema's component models are built per process (plugins, dotted paths), so
+        # a scenario travels to a worker as its mapping and is validated again there.
+        from haic_mj.scenario.loader import from_mapping  # the loader imports this module
+
+        return (from_mapping, (self.raw, self.path))
+
+    @property
+    def name(self) -> str:
+        return self.model.name or (self.path.stem if self.path else "scenario")
+
+    def start_poses(self) -> np.ndarray:
+        """Global start pose of every run ``(R, 3)``: each start repeated ``repeats`` times."""
+        s = self.model.starts
+        poses = s.poses() if isinstance(s, ArcStarts) else s.poses_array()
+        return np.repeat(poses, self.model.repeats, axis=0)
+
+    def variant_runs(self, variant: Variant) -> range:
+        """The run indices a variant simulates (every ``runs_every``-th start × repeat)."""
+        return range(0, len(self.start_poses()), variant.runs_every)
+
+    def run_count(self) -> int:
+        """How many runs the whole scenario simulates, over all variants."""
+        return sum(len(self.variant_runs(v)) for v in self.variants)
+
+    def goal_sequence(self) -> np.ndarray:
+        """Global goal poses in the order they are driven ``(G, 3)``, laps unrolled."""
+        return np.tile(np.asarray(self.model.goals, dtype=float), (self.model.laps, 1))
+
+    def resolved(self) -> dict[str, Any]:
+        """The scenario as resolved (defaults filled in), for summary.json."""
+        return _type_first(self.model.model_dump(mode="json"))
+
+
+def _type_first(node: Any) -> Any:
+    """Put each component's ``type`` key first, where a reader looks for it."""
+    if isinstance(node, list):
+        return [_type_first(v) for v in node]
+    if not isinstance(node, dict):
+        return node
+    out = {"type": node["type"]} if "type" in node else {}
+    out.update({k: _type_first(v) for k, v in node.items() if k != "type"})
+    return out
+
+
+# ---------------------------------------------------------------------------- resolving
+
+
+def resolve_variants(model: ScenarioModel) -> list[Variant]:
+    """Expand controller grids × the scenario grid × the suite into named variants.
+
+    A variant is named by its grid point: ``haic eps=0.001 sigma_n=0.001``. Controller
+    parameters are checked here by building the controller's frozen params dataclass, so
+    an unknown name or an out-of-range value is reported at its key in the file.
+
+    Raises:
+        LocatedError: a bad controller parameter or grid value, or two variants that
+            would have the same name.
+    """
+    scenario_points = _points(model.grid)
+    suite = [(c, lv, ds) for c, levels in model.suite.items() for lv, ds in levels.items()]
+    variants: list[Variant] = []
+    for ci, entry in enumerate(model.controllers):
+        for point in _points(entry.grid):
+            params = _controller_params(ci, entry, point, model.dt)
+            ctrl_name = _name(entry.label or entry.type, point)
+            for sc_point in scenario_points:
+                sections = _sections(model, sc_point)
+                name = _name(ctrl_name, tuple((k.rsplit(".", 1)[-1], v) for k, v in sc_point))
+                for cls, level, extra in suite or [("", "", [])]:
+                    variants.append(
+                        Variant(
+                            name=f"{name} {cls}:{level}" if cls else name,
+                            controller=entry.type,
+                            controller_name=ctrl_name,
+                            params=params,
+                            runs_every=entry.runs_every,
+                            disturbances=tuple(model.disturbances) + tuple(extra),
+                            disturbance=cls,
+                            level=level,
+                            **sections,
+                        )
+                    )
+    _check_unique(variants)
+    return variants
+
+
+def _points(grid: dict[str, list[Any]]) -> list[Point]:
+    """Every point of a grid, the last key varying fastest; ``[()]`` for no grid."""
+    keys = list(grid)
+    return [tuple(zip(keys, p, strict=True)) for p in itertools.product(*grid.values())]
+
+
+def _name(label: str, point: Point) -> str:
+    """``label key=value ...``, values as short as they read (``0.001``, not ``1e-03``)."""
+    return " ".join([label, *(f"{k}={_fmt_value(v)}" for k, v in point)])
+
+
+def _fmt_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def _controller_params(ci: int, entry: ControllerEntry, point: Point, dt: float) -> Any:
+    """The controller's params at one grid point; a bad one is located at its key."""
+    values = {**entry.params, **dict(point)}
+    try:
+        return controller_params(entry.type, values, dt=dt)
+    except (TypeError, ValueError) as err:
+        bad = _bad_key(str(err), values)
+        where = ("grid", bad) if bad in entry.grid else ("params", bad) if bad else ()
+        raise LocatedError(("controllers", ci, *where), str(err)) from None
+
+
+def _bad_key(msg: str, values: dict) -> str | None:
+    """The parameter an error message is about (messages start with ``name:`` or quote it)."""
+    head = msg.split(":", 1)[0].strip()
+    if head in values:
+        return head
+    for key in values:
+        if f"'{key}'" in msg or f".{key} " in msg:
+            return key
+    return None
+
+
+def _sections(model: ScenarioModel, point: Point) -> dict[str, Any]:
+    """The plant, sensor and stop sections with a scenario-wide grid point applied."""
+    sections = {"sensor": model.sensor, "stop": model.stop, "plant": model.plant}
+    for key, value in point:
+        sec, _, field = key.partition(".")
+        try:
+            sections[sec] = type(sections[sec]).model_validate(
+                {**sections[sec].model_dump(), field: value}
+            )
+        except (ValidationError, ValueError) as err:
+            msg = err.errors()[0]["msg"] if isinstance(err, ValidationError) else err
+            raise LocatedError(("grid", key), str(msg)) from None
+    return sections
+
+
+def _check_unique(variants: list[Variant]) -> None:
+    names = [v.name for v in variants]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise LocatedError(("controllers",), f"two variants are both named {dup!r}; give a label")
+
+
+def check_capabilities(model: ScenarioModel) -> None:
+    """Each disturbance's ``requires`` must be among the plant's ``capabilities``.
+
+    Raises:
+        LocatedError: at the first disturbance's ``type`` whose need the plant lacks,
+            naming both.
+    """
+    plant_type = model.plant.type
+    has = registry.get("plants", plant_type).capabilities
+    places = [(("disturbances", i), d) for i, d in enumerate(model.disturbances)]
+    places += [(("suite", c, lv, i), d) for c, levels in model.suite.items()
+               for lv, ds in levels.items() for i, d in enumerate(ds)]  # fmt: skip
+    for loc, d in places:
+        missing = sorted(registry.get("disturbances", d.type).requires - has)
+        if missing:
+            raise LocatedError(
+                (*loc, "type"),
+                f"{d.type!r} needs the plant capability {', '.join(map(repr, missing))}, which "
+                f"plant {plant_type!r} lacks (it has: {', '.join(sorted(has)) or 'none'})",
+            )
