@@ -15,8 +15,9 @@ The import graph is read from the source with :mod:`ast`, without importing anyt
   imports the parent first, but that is no cycle unless the parent imports the child and
   the child imports something from the parent explicitly — which is an edge here).
 
-The leaves (``expr``, ``params``, ``signals``) may be imported by every module, so they
-import nothing of :mod:`haic_mj` but each other — not even inside a function.
+The leaves (``expr``, ``frames``, ``params``, ``signals``; docs/architecture.md) may be
+imported by every module, so they import nothing of :mod:`haic_mj` but each other — not
+even inside a function.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = REPO / "haic_mj"
-LEAVES = ("haic_mj.expr", "haic_mj.params", "haic_mj.signals")
+LEAVES = ("haic_mj.expr", "haic_mj.frames", "haic_mj.params", "haic_mj.signals")
 MAX_LINES = 500
 #: Paths outside the repository that nothing in it may mention (spelled in pieces so that
 #: this file does not mention them itself).
