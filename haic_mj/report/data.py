@@ -1,0 +1,78 @@
+"""What the report reads from a results directory, beyond runs.csv and summary.json.
+
+The report never guesses a controller's kind or its parameters from a variant's name:
+it rebuilds the scenario that summary.json holds as resolved, so each variant's
+controller type and frozen parameters are at hand (:func:`scenario_variants`), and asks
+the controller's class what it declares (:func:`counter_columns`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+__all__ = ["by_variant", "counter_columns", "fmt", "read_timing", "scenario_variants"]
+
+
+def fmt(v: Any, spec: str = ".3g") -> str:
+    """``v`` formatted with ``spec``; ``-`` for a missing value (None or NaN)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return format(v, spec)
+
+
+def by_variant(rows: list[dict]) -> dict[str, list[dict]]:
+    """runs.csv rows grouped by variant, in the order the variants first appear."""
+    out: dict[str, list[dict]] = {}
+    for r in rows:
+        out.setdefault(r["variant"], []).append(r)
+    return out
+
+
+def read_timing(path: Path) -> dict[str, dict]:
+    """timing.csv as ``{variant: row}`` (text cells); empty when the file is missing."""
+    f = Path(path) / "timing.csv"
+    if not f.exists():
+        return {}
+    with open(f, newline="") as fh:
+        return {r["variant"]: dict(r) for r in csv.DictReader(fh)}
+
+
+def scenario_variants(summary: dict, path: Path | None = None) -> dict[str, Any]:
+    """The scenario's variants by name, rebuilt from ``summary["resolved"]``.
+
+    Each :class:`~haic_mj.scenario.Variant` carries its controller ``type`` and its
+    frozen parameters (``variant.params.eps`` where the controller has an ε). A
+    directory written by an older haic-mj whose scenario no longer validates gives an
+    empty mapping: the report then leaves out only the lines that need parameters.
+    """
+    from haic_mj.scenario import ScenarioError, from_mapping
+
+    resolved = summary.get("resolved")
+    if not resolved:
+        return {}
+    where = Path(path) / "summary.json" if path is not None else None
+    try:
+        scenario = from_mapping(resolved, path=where)
+    except ScenarioError:
+        return {}
+    return {v.name: v for v in scenario.variants}
+
+
+def counter_columns(controller: str) -> tuple[str, ...]:
+    """The per-attempt counter columns (runs.csv) that controller type ``controller`` declares.
+
+    A counter signal (``SignalSpec.kind == "counter"``, such as MPC's failed solves)
+    becomes a runs.csv column of the same name. An unresolvable type (a plugin that is
+    not installed here) declares none.
+    """
+    from haic_mj.controllers.base import controller_class
+    from haic_mj.registry import ComponentError
+
+    try:
+        cls = controller_class(controller)
+    except ComponentError:
+        return ()
+    return tuple(s.name for s in cls.signal_specs if s.kind == "counter")

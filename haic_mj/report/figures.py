@@ -1,0 +1,255 @@
+"""The figure sets of ``report.figures``, drawn with matplotlib as PNG files.
+
+* ``sweep`` — thesis Figures 4-2 (J and t_conv against φ), 4-3 (c[N] against φ, log)
+  and 4-4 (J split into J_xy, J_θ, J_u), from runs.csv;
+* ``arena`` — Figures 5-5/5-7 (final error per trajectory, all attempts) and 5-8 (reached
+  goals only) for every variant, from runs.csv;
+* ``compare`` — J, t_conv and c[N] box plots beside the median step time, from runs.csv
+  and timing.csv;
+* ``robustness`` — the success rate per controller × disturbance × level, from runs.csv;
+* ``noise`` — Figures 4-14 to 4-17 for the first run of each variant that records the
+  HAIC signals they draw: θ with μ_θ; n with the reference lines its controller declares
+  for the ``n`` panel (HAIC's ε); σ_oT⁻¹ and σ_μr⁻¹; c(t) on a log axis, from record.npz;
+* ``timeseries`` — goal-frame pose and input of the first run of each variant.
+
+matplotlib is imported on the first figure only (with the Agg backend), so the tables
+work without it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from haic_mj.record import read_runs, read_summary
+from haic_mj.report.data import by_variant, read_timing, scenario_variants
+from haic_mj.report.tables import robustness_matrix
+
+__all__ = ["figures"]
+
+#: The record.npz signals the noise figure draws (besides the loop's pose and c).
+NOISE_SIGNALS = ("ctrl.mu", "ctrl.n", "ctrl.sigma_oT_inv", "ctrl.sigma_mur_inv")
+
+
+def figures(path: Path) -> list[Path]:
+    """Write the scenario's figure sets as PNG files under ``DIR/figures``; return them."""
+    path = Path(path)
+    summary = read_summary(path)
+    sets = summary["resolved"].get("report", {}).get("figures", [])
+    out_dir = path / "figures"
+    out_dir.mkdir(exist_ok=True)
+    written: list[Path] = []
+    rows = read_runs(path)
+    if "sweep" in sets:
+        written += _sweep_figures(rows, out_dir)
+    if "arena" in sets:
+        written += _arena_figures(rows, out_dir)
+    if "compare" in sets:
+        written += _compare_figures(rows, read_timing(path), out_dir)
+    if "robustness" in sets:
+        written += _robustness_figure(rows, out_dir)
+    if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
+        rec = np.load(path / "record.npz")
+        names = [str(n) for n in rec["variants"]]
+        if "noise" in sets:
+            variants = scenario_variants(summary, path)
+            written += _noise_figures(rec, names, variants, out_dir)
+        if "timeseries" in sets:
+            written += _timeseries_figures(rec, names, out_dir)
+    return written
+
+
+def _reference_lines(variant: Any, group: str) -> list:
+    """The reference lines ``variant``'s controller draws in panel ``group`` (HAIC: ε at n).
+
+    Reference lines belong to a controller instance (HAIC's ε is a parameter), so the
+    controller is built from the variant's resolved parameters; nothing is stepped.
+    Without the variant (a scenario that no longer validates) there are none.
+    """
+    from haic_mj.controllers.base import make_controller, reference_lines
+
+    if variant is None:
+        return []
+    ctrl = make_controller(variant.controller, variant.params)
+    return [line for line in reference_lines(ctrl) if line.group == group]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "=.-" else "_" for c in name)
+
+
+def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
+    plt = _plt()
+    groups = by_variant(rows)
+    written = []
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, rs in groups.items():
+        phi = np.degrees([r["start_theta"] for r in rs])
+        a1.plot(phi, [r["J"] for r in rs], lw=0.8, label=name)
+        t = [r["t_conv"] if r["t_conv"] is not None else np.nan for r in rs]
+        a2.plot(phi, t, lw=0.8, label=name)
+    a1.set_ylabel("J")
+    a2.set_ylabel("convergence time [s]")
+    a2.set_xlabel("φ [deg]")
+    a1.legend()
+    a1.set_title("Figure 4-2: cost and convergence time against the start angle")
+    written.append(_save(fig, out_dir / "fig4-2_J_tconv.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for name, rs in groups.items():
+        phi = np.degrees([r["start_theta"] for r in rs])
+        ax.semilogy(phi, [r["c_N"] for r in rs], lw=0.8, label=name)
+    ax.set_xlabel("φ [deg]")
+    ax.set_ylabel("c[N]")
+    ax.set_title("Figure 4-3: final cost at convergence")
+    ax.legend()
+    written.append(_save(fig, out_dir / "fig4-3_cN.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for name, rs in groups.items():
+        phi = np.degrees([r["start_theta"] for r in rs])
+        for ax, key in zip(axes, ("J_xy", "J_theta", "J_u"), strict=True):
+            ax.plot(phi, [r[key] for r in rs], lw=0.8, label=name)
+            ax.set_ylabel(key)
+    axes[0].legend()
+    axes[0].set_title("Figure 4-4: J = J_xy + J_θ + J_u")
+    axes[-1].set_xlabel("φ [deg]")
+    written.append(_save(fig, out_dir / "fig4-4_J_split.png"))
+    return written
+
+
+def _compare_figures(rows: list[dict], timing: dict, out_dir: Path) -> list[Path]:
+    plt = _plt()
+    groups = by_variant(rows)
+    names = list(groups)
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    panels = (("J", "J", False), ("t_conv", "t_conv [s]", False), ("c_N", "c[N]", True))
+    for ax, (key, label, log) in zip(axes[:3], panels, strict=True):
+        data = [[r[key] for r in groups[n] if r[key] is not None] or [np.nan] for n in names]
+        ax.boxplot(data, tick_labels=names)
+        ax.set_ylabel(label)
+        if log:
+            ax.set_yscale("log")
+        ax.tick_params(axis="x", labelrotation=60)
+    us = [float(timing[n]["step_us_median"]) if n in timing else np.nan for n in names]
+    axes[3].bar(range(len(names)), us)
+    axes[3].set_xticks(range(len(names)), names, rotation=60)
+    axes[3].set_yscale("log")
+    axes[3].set_ylabel("median step time per robot [µs]")
+    fig.suptitle("Controllers on the same starts: quality and compute cost")
+    return [_save(fig, out_dir / "compare.png")]
+
+
+def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
+    plt = _plt()
+    m = robustness_matrix(rows)
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    cells = list(dict.fromkeys((r["disturbance"], r["level"]) for r in rows))
+    grid = np.array([[m[(c, d, lv)][0] if (c, d, lv) in m else np.nan for c in ctrls]
+                     for d, lv in cells])  # fmt: skip
+    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(ctrls), 0.9 + 0.28 * len(cells)))
+    im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    ax.set_xticks(range(len(ctrls)), ctrls, rotation=30, ha="right")
+    ax.set_yticks(range(len(cells)), [f"{d} / {lv}" for d, lv in cells])
+    for (i, j), v in np.ndenumerate(grid):
+        if not np.isnan(v):
+            ax.text(j, i, f"{100 * v:.0f}", ha="center", va="center", fontsize=7)
+    fig.colorbar(im, ax=ax, label="success rate")
+    ax.set_title("Robustness: share of runs that reached the goal")
+    return [_save(fig, out_dir / "robustness.png")]
+
+
+def _arena_figures(rows: list[dict], out_dir: Path) -> list[Path]:
+    """Figures 5-5/5-7 (all attempts) and 5-8 (reached goals only) for every variant."""
+    plt = _plt()
+    written = []
+    keys = (("x_N", "|x[N]| [m]"), ("y_N", "|y[N]| [m]"), ("theta_N", "|θ[N]| [rad]"))
+    for name, rs in by_variant(rows).items():
+        for subset, tag in ((rs, "all"), ([r for r in rs if r["reached"]], "reached")):
+            if not subset:
+                continue
+            goals = sorted({r["goal"] for r in subset})
+            fig, axes = plt.subplots(1, 4, figsize=(14, 3.8))
+            for ax, (key, label) in zip(axes[:3], keys, strict=True):
+                data = [[abs(r[key]) for r in subset if r["goal"] == g] for g in goals]
+                ax.boxplot(data, tick_labels=[f"traj-{g}" for g in goals], whis=1.5)
+                ax.set_ylabel(label)
+                ax.tick_params(axis="x", labelrotation=45)
+            axes[3].boxplot([[abs(r[k]) for r in subset] for k, _ in keys],
+                            tick_labels=["|x[N]|", "|y[N]|", "|θ[N]|"], whis=1.5)  # fmt: skip
+            axes[3].set_title(f"all trajectories (n = {len(subset)})")
+            what = (
+                "reached goals only (Fig. 5-8)" if tag == "reached" else "all attempts (5-5, 5-7)"
+            )
+            fig.suptitle(f"{name}: final error per trajectory, {what}")
+            written.append(_save(fig, out_dir / f"arena_{_slug(name)}_{tag}.png"))
+    return written
+
+
+def _noise_figures(rec, names: list[str], variants: dict[str, Any], out_dir: Path) -> list[Path]:
+    plt = _plt()
+    written = []
+    for name in names:
+        if not all(f"{name}/{s}" in rec for s in NOISE_SIGNALS):
+            continue
+        t = rec[f"{name}/t"][0]
+        fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+        axes[0].plot(t, rec[f"{name}/pose_goal_frame"][0, :, 2], label="θ")
+        axes[0].plot(t, rec[f"{name}/ctrl.mu"][0, :, 2], label="μ_θ", lw=0.8)
+        axes[0].set_ylabel("[rad]")
+        axes[0].legend()
+        axes[1].semilogy(t, rec[f"{name}/ctrl.n"][0], lw=0.8, label="n = |μ'_xy|")
+        for line in _reference_lines(variants.get(name), "n"):
+            axes[1].axhline(line.value, ls="--", color="k", label=line.label)
+        axes[1].legend()
+        axes[2].plot(t, rec[f"{name}/ctrl.sigma_oT_inv"][0], label="σ_oT⁻¹")
+        axes[2].plot(t, rec[f"{name}/ctrl.sigma_mur_inv"][0], ls="--", label="σ_μr⁻¹")
+        axes[2].legend()
+        axes[3].semilogy(t, rec[f"{name}/c"][0], lw=0.8)
+        axes[3].set_ylabel("c(t)")
+        axes[3].set_xlabel("t [s]")
+        axes[0].set_title(f"Figures 4-14..4-17: {name} (run 0)")
+        written.append(_save(fig, out_dir / f"noise_{_slug(name)}.png"))
+    return written
+
+
+def _timeseries_figures(rec, names: list[str], out_dir: Path) -> list[Path]:
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for name in names:
+        t = rec[f"{name}/t"][0]
+        z = rec[f"{name}/pose_goal_frame"][0]
+        u = rec[f"{name}/u"][0]
+        for i, lab in enumerate(("x", "y", "θ")):
+            axes[0].plot(t, z[:, i], lw=0.8, label=f"{name}: {lab}")
+        axes[1].plot(t, u[:, 0], lw=0.8, label=f"{name}: v")
+        axes[1].plot(t, u[:, 1], lw=0.8, ls="--", label=f"{name}: ω")
+        axes[2].semilogy(t, rec[f"{name}/c"][0], lw=0.8, label=name)
+    axes[0].set_ylabel("goal-frame pose")
+    axes[1].set_ylabel("input")
+    axes[2].set_ylabel("c(t)")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.legend(fontsize=7)
+    return [_save(fig, out_dir / "timeseries.png")]

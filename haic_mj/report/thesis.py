@@ -1,0 +1,70 @@
+"""The thesis' chapter-5 findings beside ours: the arena table and where it does not reproduce.
+
+Kept apart from the generic tables because it holds the thesis' own numbers
+(:data:`THESIS_ARENA_REACHED`) and compares HAIC variants by their parameters: ε
+(``params.eps``) and Algorithm 2 or 3 (``params.reset_on_goal``), read from each
+variant's resolved parameters and never from its name. A variant whose controller has no
+ε is not compared.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from haic_mj.report.data import by_variant
+
+__all__ = ["THESIS_ARENA_REACHED", "arena_table"]
+
+#: Thesis 5-2 (Figures 5-5, 5-7): goals reached of 50, per ε, on the real Cody.
+THESIS_ARENA_REACHED = {0.05: 50, 0.005: 30}
+
+#: Goal attempts of the thesis' arena experiment (10 laps of 5 goals).
+THESIS_ARENA_ATTEMPTS = 50
+
+
+def arena_table(rows: list[dict], variants: dict[str, Any] | None = None) -> str:
+    """Per variant and trajectory (goal): goals reached, median |x_N|, |y_N|, |θ_N| (5-2).
+
+    The text form of the box plots of Figures 5-5 and 5-7, followed by the thesis'
+    finding beside ours (``variants``: the scenario's variants by name, for their
+    parameters; without them the comparison lists no variant).
+    """
+    lines = ["per trajectory (traj-i ends at goal z_i): reached, median |x_N| |y_N| |theta_N|"]
+    for name, rs in by_variant(rows).items():
+        cells = []
+        for goal in sorted({r["goal"] for r in rs}):
+            g = [r for r in rs if r["goal"] == goal]
+            med = [np.median([abs(r[k]) for r in g]) for k in ("x_N", "y_N", "theta_N")]
+            reached = sum(bool(r["reached"]) for r in g)
+            cells.append(f"traj-{goal} {reached}/{len(g)} {med[0]:.3f} {med[1]:.3f} {med[2]:.3f}")
+        lines.append(f"  {name}: " + " | ".join(cells))
+    lines.append(_arena_against_thesis(rows, variants or {}))
+    return "\n".join(lines)
+
+
+def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
+    """The thesis' finding beside ours, saying plainly where it does not reproduce.
+
+    Only variants with a thesis ε and the thesis' 50 attempts are compared. The thesis
+    ran Algorithm 2 only on the robot; Algorithm 3 variants are named and left out.
+    """
+    lines = ["against the thesis (5-2: eps=0.05 reached 50/50; eps=0.005 30/50, traj-3 and "
+             "traj-4 failed):"]  # fmt: skip
+    for name, rs in by_variant(rows).items():
+        params = getattr(variants.get(name), "params", None)
+        eps = getattr(params, "eps", None)
+        theirs = THESIS_ARENA_REACHED.get(float(eps)) if eps is not None else None
+        if theirs is None or len(rs) != THESIS_ARENA_ATTEMPTS:
+            continue
+        if getattr(params, "reset_on_goal", False):
+            lines.append(f"  {name}: Algorithm 3 was not run on the robot in the thesis")
+            continue
+        ours, n = sum(bool(r["reached"]) for r in rs), THESIS_ARENA_ATTEMPTS
+        verdict = "as in the thesis" if (ours == n) == (theirs == n) else (
+            "NOT reproduced: the model's drivetrain deadband is weaker than Cody's; "
+            "see scenarios/arena_deadband.yaml and README 'Chapter 5'"
+        )  # fmt: skip
+        lines.append(f"  {name}: {ours}/{n} reached (thesis {theirs}/{n}): {verdict}")
+    return "\n".join(lines)
