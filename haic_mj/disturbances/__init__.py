@@ -32,16 +32,13 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from haic_mj.disturbances.base import DisturbanceParams, Event, WorldContext, WorldDisturbance
 from haic_mj.frames import wrap_angle
 from haic_mj.params import Num, Pose, StrictModel
 
+__all__ = ["DisturbanceParams", "Event", "WorldContext", "WorldDisturbance"]
+
 # ---------------------------------------------------------------------------- parameters
-
-
-class DisturbanceParams(StrictModel):
-    """What every disturbance has: when it fires."""
-
-    at: Num = Field(0.0, ge=0, description="s of run time when it fires")
 
 
 class KidnapParams(DisturbanceParams):
@@ -210,15 +207,6 @@ class BlockStream:
         out = self._block[:, self._i]
         self._i += 1
         return out
-
-
-@dataclass
-class Event:
-    """One disturbance firing, for events.csv and the viewers."""
-
-    k: int
-    run: int
-    text: str
 
 
 def _normals(u: np.ndarray) -> np.ndarray:
