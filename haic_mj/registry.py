@@ -225,12 +225,12 @@ for _name, _target_path in (
 ):
     register("plants", _name, _target_path)
 for _name, _target_path in (
-    ("kidnap", "haic_mj.disturbances:Kidnap"),
-    ("push", "haic_mj.disturbances:Push"),
-    ("goal_change", "haic_mj.disturbances:GoalChange"),
-    ("friction", "haic_mj.disturbances:Friction"),
-    ("drivetrain", "haic_mj.disturbances:Drivetrain"),
-    ("caster", "haic_mj.disturbances:Caster"),
-    ("sensor", "haic_mj.disturbances:SensorFault"),
+    ("kidnap", "haic_mj.disturbances.kidnap:Kidnap"),
+    ("push", "haic_mj.disturbances.push:Push"),
+    ("goal_change", "haic_mj.disturbances.goal_change:GoalChange"),
+    ("friction", "haic_mj.disturbances.friction:Friction"),
+    ("drivetrain", "haic_mj.disturbances.drivetrain:Drivetrain"),
+    ("caster", "haic_mj.disturbances.caster:Caster"),
+    ("sensor", "haic_mj.sensors.faults:SensorFault"),
 ):
     register("disturbances", _name, _target_path)

@@ -1,0 +1,45 @@
+"""``drivetrain``: a drivetrain that ignores small inputs or a weak wheel (MuJoCo).
+
+The thesis names a drivetrain that ignores small inputs among the real-world causes of
+HAIC's weak spot (5-2, 5-3). Per wheel (left, right): the breakaway torque
+``frictionloss`` (a deadband), a ``torque_limit``, and a ``gain`` scale (a weak wheel).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.params import Num
+
+
+class DrivetrainParams(DisturbanceParams):
+    """Per-wheel (left, right) breakaway torque, torque limit, gain scale (MuJoCo)."""
+
+    frictionloss: tuple[Num, Num] | None = None
+    torque_limit: tuple[Num, Num] | None = None
+    gain: tuple[Num, Num] | None = None
+
+    def describe(self) -> str:
+        """The change in a few words, for events.csv."""
+        items = (
+            ("frictionloss", self.frictionloss),
+            ("torque_limit", self.torque_limit),
+            ("gain", self.gain),
+        )
+        return ", ".join(f"{k} {v}" for k, v in items if v)
+
+
+class Drivetrain(WorldDisturbance):
+    """Changes the wheel drives of each active run."""
+
+    Params = DrivetrainParams
+    requires = frozenset({"drivetrain"})
+
+    def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
+        """Set the drivetrain of rows ``idx``; one event per run."""
+        s = self.params
+        for i in idx:
+            ctx.plant.set_drivetrain(int(i), s.frictionloss, s.torque_limit, s.gain)
+        for i in idx:
+            ctx.event(i, f"drivetrain: {s.describe()}")

@@ -1,0 +1,42 @@
+"""``kidnap``: the robot is picked up and put down elsewhere (both plants).
+
+The new pose is the old one plus a global ``offset`` plus a uniform jitter within
+``± spread``, drawn per run from its world stream (three uniforms per run, in spec
+order), so a run's landing pose does not depend on its batch. The robot lands at rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.frames import wrap_angle
+from haic_mj.params import Pose
+
+
+class KidnapParams(DisturbanceParams):
+    """The robot is picked up and put down (both plants)."""
+
+    offset: Pose = (0.0, 0.0, 0.0)
+    spread: Pose = Field((0.0, 0.0, 0.0), description="± uniform jitter per run")
+
+
+class Kidnap(WorldDisturbance):
+    """Moves each active run's robot by ``offset`` plus its own jitter, at rest."""
+
+    Params = KidnapParams
+
+    def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
+        """Teleport the robots of rows ``idx``; one event per run with the new pose."""
+        s = self.params
+        pose = ctx.plant.pose
+        spread = np.asarray(s.spread, dtype=float)
+        for i in idx:
+            jitter = (2.0 * ctx.rngs[i].random(3) - 1.0) * spread
+            pose[i] = pose[i] + np.asarray(s.offset, dtype=float) + jitter
+            pose[i, 2] = wrap_angle(pose[i, 2])
+            ctx.event(i, f"kidnapped to ({pose[i, 0]:.3f}, {pose[i, 1]:.3f}, {pose[i, 2]:.3f})")
+        mask = np.zeros(len(pose), dtype=bool)
+        mask[idx] = True
+        ctx.plant.set_pose(mask, pose)

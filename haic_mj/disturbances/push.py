@@ -1,0 +1,69 @@
+"""``push``: a force (or an impulse) on the chassis for a while (MuJoCo, capability ``push``).
+
+The force is given in the robot frame (rotated by each run's heading when it fires) or
+the world frame, and lasts ``duration`` rounded to whole control periods (at least one);
+``impulse`` is spread over that time. The push ends in the first period after it.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.params import Num
+
+
+class PushParams(DisturbanceParams):
+    """A force on the chassis for ``duration`` (MuJoCo); ``impulse`` = force × duration."""
+
+    duration: Num = Field(0.2, gt=0)
+    force: tuple[Num, Num] | None = None
+    impulse: tuple[Num, Num] | None = None
+    torque: Num = 0.0
+    frame: Literal["robot", "world"] = "robot"
+
+    @model_validator(mode="after")
+    def _one(self) -> PushParams:
+        if (self.force is None) == (self.impulse is None):
+            raise ValueError("give exactly one of force [N] or impulse [N·s]")
+        return self
+
+
+class Push(WorldDisturbance):
+    """Pushes the chassis of each active run, and releases it ``duration`` later."""
+
+    Params = PushParams
+    requires = frozenset({"push"})
+
+    def __init__(self, params: PushParams, dt: float) -> None:
+        super().__init__(params, dt)
+        self._until_k = 0
+        self._runs: np.ndarray | None = None  # the pushed rows, until the push ends
+
+    def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
+        """Start the push on rows ``idx``; one event per run with its world-frame force."""
+        s = self.params
+        periods = max(1, round(s.duration / self.dt))
+        if s.force is not None:
+            force = np.asarray(s.force, dtype=float)
+        else:
+            force = np.asarray(s.impulse, dtype=float) / (periods * self.dt)
+        heading = ctx.plant.pose[:, 2]
+        for i in idx:
+            f = force
+            if s.frame == "robot":
+                c, sn = np.cos(heading[i]), np.sin(heading[i])
+                f = np.array([c * force[0] - sn * force[1], sn * force[0] + c * force[1]])
+            ctx.plant.push(int(i), (float(f[0]), float(f[1])), float(s.torque))
+            ctx.event(i, f"push {tuple(np.round(f, 3))} N for {periods * self.dt:g} s")
+        self._until_k, self._runs = ctx.k + periods, idx
+
+    def tick(self, ctx: WorldContext) -> None:
+        """End the push once its periods are over (on every pushed run, active or not)."""
+        if self._runs is not None and ctx.k >= self._until_k:
+            for i in self._runs:
+                ctx.plant.push(int(i), (0.0, 0.0), 0.0)
+            self._runs = None
