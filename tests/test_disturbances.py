@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.disturbances import DisturbanceSchedule, SensorFaults
+from haic_mj.disturbances import DisturbanceSchedule
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.plants.mujoco_robot import MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_rng, run_scenario
-from haic_mj.scenario import ScenarioError, load_scenario, typed_params
+from haic_mj.scenario import ScenarioError, from_mapping, load_scenario, typed_params
+from haic_mj.sensors import SensorFaults
 
 Caster, Drivetrain, Friction, Kidnap, Push, SensorFault = (
     typed_params("disturbances", name)
@@ -232,3 +236,64 @@ def test_end_pose_follows_a_late_kidnap_while_x_N_freezes_at_convergence():
     (row,) = run_scenario(sc).rows
     assert row["converged"] and row["t_conv"] == 0.0 and row["x_N"] == 0.0
     assert row["x_end"] > 0.1
+
+
+class StepParams(DisturbanceParams):
+    """Moves the robot ``dx`` along global x."""
+
+    dx: float = 0.2
+
+
+class Step(WorldDisturbance):
+    """An out-of-tree world disturbance, written against the contract of base.py only."""
+
+    Params = StepParams
+    ticks: ClassVar[list[int]] = []  # periods this class's tick saw (class-wide: the test reads it)
+
+    def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
+        pose = ctx.plant.pose
+        pose[idx, 0] += self.params.dx
+        mask = np.zeros(len(pose), dtype=bool)
+        mask[idx] = True
+        ctx.plant.set_pose(mask, pose)
+        for i in idx:
+            ctx.event(i, f"stepped {self.params.dx} m at k={ctx.k}")
+
+    def tick(self, ctx: WorldContext) -> None:
+        Step.ticks.append(ctx.k)
+
+
+class Windy(Step):
+    requires = frozenset({"wind"})
+
+
+def _mapping(dist: dict) -> dict:
+    return {
+        "description": "a plugin disturbance on the unicycle",
+        "plant": {"type": "unicycle"},
+        "dt": 0.1,
+        "controllers": [{"type": "polar"}],
+        "starts": {"type": "poses", "poses": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]},
+        "goals": [[0.0, 0.0, 0.0]],
+        "stop": {"rule": "duration", "timeout": 1.0},
+        "record": {"enabled": True},
+        "disturbances": [dist],
+    }
+
+
+def test_a_world_disturbance_from_a_dotted_path_fires_through_a_scenario():
+    Step.ticks.clear()
+    sc = from_mapping(_mapping({"type": f"{__name__}:Step", "at": 0.5, "dx": 0.3}))
+    res = run_scenario(sc)
+    assert [e["event"] for e in res.events] == ["stepped 0.3 m at k=5"] * 2
+    assert sorted(e["run"] for e in res.events) == [0, 1]
+    x = res.series[0]["pose"][:, :, 0]
+    assert np.all(x[:, :5] == 0.0) and np.all(x[:, 5] == pytest.approx(0.3))
+    # Each entry ticks in every period after the one it fired in, once per batch.
+    ticks = sorted(set(Step.ticks))
+    assert ticks == list(range(6, 10)) and len(Step.ticks) % len(ticks) == 0
+
+
+def test_a_dotted_world_disturbance_needing_a_missing_capability_is_rejected():
+    with pytest.raises(ScenarioError, match="needs the plant capability 'wind'"):
+        from_mapping(_mapping({"type": f"{__name__}:Windy"}))

@@ -3,7 +3,7 @@ import pytest
 
 from haic_mj.metrics import AttemptMetrics, is_converged, stage_cost
 from haic_mj.runner import run_rng
-from haic_mj.sensors import BLOCK, PoseSensor
+from haic_mj.sensors import BLOCK, BlockStream, PoseSensor, SensorFaults
 
 
 def test_noise_has_the_set_variance_and_zero_mean():
@@ -26,6 +26,23 @@ def test_zero_noise_is_the_true_pose():
     s = PoseSensor(0.0, [run_rng(0, 0)])
     z = np.array([[0.1, 0.2, 0.3]])
     assert np.array_equal(s.observe(z), z)
+
+
+@pytest.mark.parametrize("draw", [np.random.Generator.random, np.random.Generator.standard_normal])
+def test_block_stream_is_each_runs_own_generator_in_whole_blocks(draw):
+    stream = BlockStream([run_rng(3, r) for r in range(2)], 4, draw)
+    got = np.stack([stream.next().copy() for _ in range(BLOCK + 1)], axis=1)
+    want = []
+    for r in range(2):
+        rng = run_rng(3, r)
+        want.append(np.concatenate([draw(rng, (BLOCK, 4)), draw(rng, (BLOCK, 4))[:1]]))
+    assert np.array_equal(got, np.stack(want))
+
+
+def test_sensor_faults_are_still_importable_from_disturbances():
+    from haic_mj.disturbances import SensorFaults as Old
+
+    assert Old is SensorFaults
 
 
 def test_stage_cost_is_4_3():
