@@ -38,7 +38,9 @@ AT_TOL = 1e-9
 class DisturbanceParams(StrictModel):
     """What every disturbance has: when it fires."""
 
-    at: Num = Field(0.0, ge=0, description="s of run time when it fires")
+    at: Num = Field(
+        0.0, ge=0, description="run time when it fires", json_schema_extra={"unit": "s"}
+    )
 
 
 @dataclass

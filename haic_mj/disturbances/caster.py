@@ -14,8 +14,8 @@ from haic_mj.params import Num
 class CasterParams(DisturbanceParams):
     """A caster jammed by dirt (thesis 5-1) gets sliding friction (MuJoCo)."""
 
-    which: Literal["front", "rear"] = "front"
-    friction: Num = Field(0.5, gt=0)
+    which: Literal["front", "rear"] = Field("front", description="the caster that jams")
+    friction: Num = Field(0.5, gt=0, description="sliding friction of its contact")
 
 
 class Caster(WorldDisturbance):

@@ -8,17 +8,24 @@ HAIC's weak spot (5-2, 5-3). Per wheel (left, right): the breakaway torque
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.params import Num
+
+NM = {"unit": "N·m"}
 
 
 class DrivetrainParams(DisturbanceParams):
     """Per-wheel (left, right) breakaway torque, torque limit, gain scale (MuJoCo)."""
 
-    frictionloss: tuple[Num, Num] | None = None
-    torque_limit: tuple[Num, Num] | None = None
-    gain: tuple[Num, Num] | None = None
+    frictionloss: tuple[Num, Num] | None = Field(
+        None, description="breakaway torque: a deadband", json_schema_extra=NM
+    )
+    torque_limit: tuple[Num, Num] | None = Field(
+        None, description="largest torque of the servo", json_schema_extra=NM
+    )
+    gain: tuple[Num, Num] | None = Field(None, description="servo gain scale (a weak wheel)")
 
     def describe(self) -> str:
         """The change in a few words, for events.csv."""

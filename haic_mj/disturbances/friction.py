@@ -17,17 +17,21 @@ from haic_mj.params import Num, StrictModel
 class Patch(StrictModel):
     """A disc of the floor with its own sliding friction."""
 
-    center: tuple[Num, Num]
-    radius: Num = Field(gt=0)
-    friction: Num = Field(gt=0)
+    center: tuple[Num, Num] = Field(json_schema_extra={"unit": "m"})
+    radius: Num = Field(gt=0, json_schema_extra={"unit": "m"})
+    friction: Num = Field(gt=0, description="sliding friction coefficient")
 
 
 class FrictionParams(DisturbanceParams):
     """Floor friction scale, per-tyre friction, low-friction patches (MuJoCo)."""
 
-    scale: Num | None = Field(None, gt=0)
-    wheels: tuple[Num | None, Num | None] | None = None
-    patches: list[Patch] = Field(default_factory=list)
+    scale: Num | None = Field(None, gt=0, description="factor on the floor's sliding friction")
+    wheels: tuple[Num | None, Num | None] | None = Field(
+        None, description="(left, right) tyre sliding friction; null keeps one"
+    )
+    patches: list[Patch] = Field(
+        default_factory=list, description="discs {center, radius, friction} of the floor"
+    )
 
     def describe(self) -> str:
         """The change in a few words, for events.csv."""

@@ -7,15 +7,18 @@ does for a sequence's next goal; the new goal holds until the attempt ends.
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.params import Pose
+
+POSE = {"unit": "m, m, rad"}
 
 
 class GoalChangeParams(DisturbanceParams):
     """The current attempt's goal moves (both plants)."""
 
-    goal: Pose
+    goal: Pose = Field(description="the new global goal", json_schema_extra=POSE)
 
 
 class GoalChange(WorldDisturbance):

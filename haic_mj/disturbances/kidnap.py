@@ -14,12 +14,18 @@ from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDist
 from haic_mj.frames import wrap_angle
 from haic_mj.params import Pose
 
+POSE = {"unit": "m, m, rad"}
+
 
 class KidnapParams(DisturbanceParams):
     """The robot is picked up and put down (both plants)."""
 
-    offset: Pose = (0.0, 0.0, 0.0)
-    spread: Pose = Field((0.0, 0.0, 0.0), description="± uniform jitter per run")
+    offset: Pose = Field(
+        (0.0, 0.0, 0.0), description="added to the global pose", json_schema_extra=POSE
+    )
+    spread: Pose = Field(
+        (0.0, 0.0, 0.0), description="± uniform jitter per run", json_schema_extra=POSE
+    )
 
 
 class Kidnap(WorldDisturbance):

@@ -19,11 +19,20 @@ from haic_mj.params import Num
 class PushParams(DisturbanceParams):
     """A force on the chassis for ``duration`` (MuJoCo); ``impulse`` = force × duration."""
 
-    duration: Num = Field(0.2, gt=0)
-    force: tuple[Num, Num] | None = None
-    impulse: tuple[Num, Num] | None = None
-    torque: Num = 0.0
-    frame: Literal["robot", "world"] = "robot"
+    duration: Num = Field(
+        0.2,
+        gt=0,
+        description="rounded to whole periods, at least one",
+        json_schema_extra={"unit": "s"},
+    )
+    force: tuple[Num, Num] | None = Field(
+        None, description="(x, y) in frame", json_schema_extra={"unit": "N"}
+    )
+    impulse: tuple[Num, Num] | None = Field(
+        None, description="(x, y) in frame, instead of force", json_schema_extra={"unit": "N·s"}
+    )
+    torque: Num = Field(0.0, description="about the vertical", json_schema_extra={"unit": "N·m"})
+    frame: Literal["robot", "world"] = Field("robot", description="of force or impulse")
 
     @model_validator(mode="after")
     def _one(self) -> PushParams:

@@ -33,13 +33,23 @@ WIDTH = 14
 class SensorFaultParams(DisturbanceParams):
     """What a real pose sensor adds, from ``at`` until ``until`` (both plants)."""
 
-    until: Num | None = None
-    noise: Num = Field(0.0, ge=0, description="extra variance on x, y, θ")
-    bias: Pose = (0.0, 0.0, 0.0)
-    outlier_prob: Num = Field(0.0, ge=0, le=1)
-    outlier_size: Num = Field(0.0, ge=0, description="std of an outlier's jump")
+    until: Num | None = Field(
+        None, description="run time when it ends", json_schema_extra={"unit": "s"}
+    )
+    noise: Num = Field(
+        0.0, ge=0, description="extra variance on x, y, θ", json_schema_extra={"unit": "m², rad²"}
+    )
+    bias: Pose = Field(
+        (0.0, 0.0, 0.0), description="added to x, y, θ", json_schema_extra={"unit": "m, m, rad"}
+    )
+    outlier_prob: Num = Field(0.0, ge=0, le=1, description="per period")
+    outlier_size: Num = Field(
+        0.0, ge=0, description="std of an outlier's jump", json_schema_extra={"unit": "m, rad"}
+    )
     dropout_prob: Num = Field(0.0, ge=0, le=1, description="missing frame: hold the last")
-    latency: int = Field(0, ge=0, le=1000, description="control periods")
+    latency: int = Field(
+        0, ge=0, le=1000, description="delay of a frame", json_schema_extra={"unit": "periods"}
+    )
 
     def describe(self) -> str:
         """The fault in a few words, for events.csv."""
