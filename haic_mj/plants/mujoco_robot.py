@@ -33,7 +33,7 @@ from pydantic import Field
 
 from haic_mj import REPO_ROOT
 from haic_mj import constants as C
-from haic_mj.frames import wrap_angle
+from haic_mj.frames import quat_yaw, wrap_angle, yaw_quat
 from haic_mj.params import Num, StrictModel
 from haic_mj.signals import Panel, Reduction, SignalSpec
 
@@ -63,21 +63,6 @@ _WARNING_NAMES = [
     for name, value in sorted(mujoco.mjtWarning.__members__.items(), key=lambda kv: int(kv[1]))
     if name != "mjNWARNING"
 ]
-
-
-def _yaw_from_quat(q: np.ndarray) -> np.ndarray:
-    """Yaw (rotation about world z) of unit quaternions ``[..., (w, x, y, z)]``.
-
-    Exact for a tilted body too: the yaw is the heading of the body x axis projected
-    on the floor, ``atan2(2(wz + xy), 1 − 2(y² + z²))``.
-    """
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def _quat_yaw(theta: float) -> np.ndarray:
-    """Unit quaternion of a rotation by ``theta`` about world z."""
-    return np.array([np.cos(theta / 2.0), 0.0, 0.0, np.sin(theta / 2.0)])
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -254,7 +239,7 @@ class MujocoRobot:
         q_rest = scratch.qpos[self._root_qpos + 3 : self._root_qpos + 7].copy()
         #: Chassis height and tilt at rest (yaw removed), reused by every reset / kidnap.
         self._rest_z = float(scratch.qpos[self._root_qpos + 2])
-        self._rest_tilt = _quat_mul(_quat_yaw(-float(_yaw_from_quat(q_rest))), q_rest)
+        self._rest_tilt = _quat_mul(yaw_quat(-float(quat_yaw(q_rest))), q_rest)
 
         self.data: list[mujoco.MjData] = []
         self._diag: dict[str, np.ndarray] = {}
@@ -422,7 +407,7 @@ class MujocoRobot:
         for i, d in enumerate(self.data):
             s = d.sensordata
             out[i, :2] = s[self._pos_adr : self._pos_adr + 2]
-            out[i, 2] = _yaw_from_quat(s[self._quat_adr : self._quat_adr + 4])
+            out[i, 2] = quat_yaw(s[self._quat_adr : self._quat_adr + 4])
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
@@ -592,7 +577,7 @@ class MujocoRobot:
         m, qa = m or self.model, self._root_qpos
         x, y, theta = (float(p) for p in pose)
         d.qpos[qa : qa + 3] = (x, y, self._rest_z)
-        d.qpos[qa + 3 : qa + 7] = _quat_mul(_quat_yaw(theta), self._rest_tilt)
+        d.qpos[qa + 3 : qa + 7] = _quat_mul(yaw_quat(theta), self._rest_tilt)
         d.qvel[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(m, d)
@@ -602,10 +587,10 @@ class MujocoRobot:
             s = d.sensordata
             ex = x - s[self._pos_adr]
             ey = y - s[self._pos_adr + 1]
-            eth = float(wrap_angle(theta - _yaw_from_quat(s[self._quat_adr : self._quat_adr + 4])))
+            eth = float(wrap_angle(theta - quat_yaw(s[self._quat_adr : self._quat_adr + 4])))
             if max(abs(ex), abs(ey), abs(eth)) < 1e-12:
                 break
-            d.qpos[qa + 3 : qa + 7] = _quat_mul(_quat_yaw(eth), d.qpos[qa + 3 : qa + 7])
+            d.qpos[qa + 3 : qa + 7] = _quat_mul(yaw_quat(eth), d.qpos[qa + 3 : qa + 7])
             mujoco.mj_forward(m, d)
             d.qpos[qa] += x - d.sensordata[self._pos_adr]
             d.qpos[qa + 1] += y - d.sensordata[self._pos_adr + 1]
@@ -734,8 +719,8 @@ def geom_description(scene_path: str | PathLike[str] | None = None) -> list[dict
         # The ground frame below the chassis origin, with the chassis' yaw.
         c_pos = d.xpos[chassis].copy()
         c_pos[2] = 0.0
-        yaw = float(_yaw_from_quat(d.xquat[chassis]))
-        inv = _quat_yaw(-yaw)
+        yaw = float(quat_yaw(d.xquat[chassis]))
+        inv = yaw_quat(-yaw)
     out = []
     for g in range(m.ngeom):
         body = int(m.geom_bodyid[g])
