@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from haic_mj import __version__
-from haic_mj.disturbances import Event
+from haic_mj.disturbances.base import Event
 from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
 from haic_mj.runner.results import BatchResult, Results, merge
 

@@ -26,7 +26,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from haic_mj.disturbances import Event
+    from haic_mj.disturbances.base import Event
     from haic_mj.runner.batches import plan_batches
     from haic_mj.runner.executors import default_workers, run_batches, run_into, run_scenario
     from haic_mj.runner.loop import ClosedLoop, Observer, make_plant, preflight, simulate_batch
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 #: Where each public name lives. Imported on first use, so that reading results
 #: (``record.py`` needs only ``results``) does not import the loop and its components.
 _HOME = {
-    "Event": "haic_mj.disturbances",
+    "Event": "haic_mj.disturbances.base",
     "plan_batches": "haic_mj.runner.batches",
     **dict.fromkeys(
         ("default_workers", "run_batches", "run_into", "run_scenario"), "haic_mj.runner.executors"

@@ -24,7 +24,7 @@ import numpy as np
 
 from haic_mj import registry
 from haic_mj.controllers.base import Observation, controller_class, make_controller
-from haic_mj.disturbances import DisturbanceSchedule, Event, SensorFaults
+from haic_mj.disturbances import DisturbanceSchedule, Event
 from haic_mj.frames import to_goal_frame
 from haic_mj.metrics import (
     AttemptMetrics,
@@ -37,7 +37,7 @@ from haic_mj.metrics import (
 from haic_mj.plants.base import Plant
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
-from haic_mj.sensors import PoseSensor
+from haic_mj.sensors import PoseSensor, SensorFaults
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario

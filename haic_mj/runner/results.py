@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from haic_mj.disturbances import Event
+from haic_mj.disturbances.base import Event
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario
