@@ -1,9 +1,11 @@
 """The Cody MuJoCo model and the MujocoRobot plant, on real physics (no mocks).
 
-Menagerie's ``model_test.py`` (every scene compiles, random control raises no warning),
-the analytic differential-drive checks of DESIGN.md (straight at ``v = r ω_w``, spin in
-place at ``2 r ω_w / b``), wheel slip on a slippery floor, and the plant contract:
-(v, ω) tracking at T = 0.1 s, whole-step control periods, reset and kidnap poses.
+Menagerie's ``model_test.py`` (every model folder has its README, LICENSE and CHANGELOG,
+every scene compiles, random control raises no warning), the analytic differential-drive
+checks (straight at ``v = r ω_w``, spin in place at ``2 r ω_w / b``), wheel slip on a
+slippery floor, and the plant contract: (v, ω) tracking at T = 0.1 s, whole-step control
+periods, reset and kidnap poses. The models are read where the package ships them
+(:data:`haic_mj.MODEL_DIR`), as an installed wheel reads them.
 """
 
 from __future__ import annotations
@@ -32,6 +34,9 @@ SPIN_UP = 1.0  # s before measuring, so the servo and the contacts are at steady
 MEASURE = 1.0  # s of steady-state driving that is measured
 
 ALL_XML = sorted(MODEL_DIR.glob("*/*.xml"))
+MODEL_FOLDERS = sorted(p for p in MODEL_DIR.iterdir() if p.is_dir())
+#: What every model folder holds (MuJoCo Menagerie's rule, plus the scene we load).
+FOLDER_FILES = ("README.md", "LICENSE", "CHANGELOG.md", "scene.xml")
 
 
 def _yaw(q: np.ndarray) -> float:
@@ -84,6 +89,25 @@ def _drive_wheels(robot: MujocoRobot, w_left: float, w_right: float) -> dict[str
 def test_every_model_compiles(path):
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.nbody > 1
+
+
+@pytest.mark.parametrize("folder", MODEL_FOLDERS, ids=[p.name for p in MODEL_FOLDERS])
+def test_every_model_folder_is_complete(folder):
+    """README, LICENSE, CHANGELOG and a scene that compiles, in every model folder."""
+    missing = [name for name in FOLDER_FILES if not (folder / name).is_file()]
+    assert not missing, f"{folder.name}: missing {', '.join(missing)}"
+    assert "MIT" in (folder / "LICENSE").read_text().splitlines()[0]
+    model = mujoco.MjModel.from_xml_path(str(folder / "scene.xml"))
+    assert model.nbody > 1
+
+
+def test_shipped_models_are_found_from_anywhere(tmp_path, monkeypatch):
+    """A relative scene resolves from the working directory, else from the shipped models."""
+    monkeypatch.chdir(tmp_path)
+    for scene in ("models/cody/scene.xml", "cody/scene.xml"):
+        assert MujocoRobot(scene=scene).model.nbody == 4
+    with pytest.raises(FileNotFoundError, match="not found"):
+        MujocoRobot(scene="models/cody/nothing.xml")
 
 
 def test_scenes_exist():

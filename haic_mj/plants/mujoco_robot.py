@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 from pydantic import Field
 
-from haic_mj import REPO_ROOT
+from haic_mj import DATA_DIR, MODEL_DIR
 from haic_mj import constants as C
 from haic_mj.frames import wrap_angle
 from haic_mj.params import Num, StrictModel
@@ -87,14 +87,22 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _resolve_scene(scene: str | PathLike[str] | None) -> Path:
-    """The scene file to load (see ``MujocoRobot``); FileNotFoundError if there is none."""
+    """The scene file to load (see ``MujocoRobot``); FileNotFoundError if there is none.
+
+    A relative path is looked up from the working directory first, then in the models
+    shipped with the package, so ``models/cody/scene.xml`` (as written from the
+    repository root) and ``cody/scene.xml`` both work from anywhere.
+    """
     if scene is None:
         return C.CODY_SCENE_XML
     path = Path(scene)
-    if not path.is_absolute() and not path.exists() and (REPO_ROOT / path).exists():
-        path = REPO_ROOT / path
+    if not path.is_absolute() and not path.exists():
+        shipped = [base / path for base in (DATA_DIR, MODEL_DIR) if (base / path).is_file()]
+        path = shipped[0] if shipped else path
     if not path.is_file():
-        raise FileNotFoundError(f"MuJoCo scene {str(scene)!r} not found (nor under {REPO_ROOT})")
+        raise FileNotFoundError(
+            f"MuJoCo scene {str(scene)!r} not found (nor among the shipped models)"
+        )
     return path
 
 
@@ -145,8 +153,9 @@ class MujocoRobot:
 
     Args:
         scene: MJCF scene to load; default ``models/cody/scene.xml``. A relative path that
-            does not exist from the working directory is looked up from the repository
-            root, so scenario files can say ``models/cody/scene.xml`` from anywhere.
+            does not exist from the working directory is looked up among the models
+            shipped with the package, so scenario files can say
+            ``models/cody/scene.xml`` from anywhere.
         floor_friction: sliding friction of the floor, which is the tire–floor friction
             (the floor's geom priority beats the tires'); ``None`` keeps the model's 0.8.
         drivetrain_resistance: ``False`` zeroes the wheel joints' ``frictionloss`` and
