@@ -1,5 +1,10 @@
 """``haic-mj`` command line: run scenarios, list them, report on results, view recordings.
 
+Also ``haic-mj init FILE`` (a commented starter scenario), ``haic-mj components`` (every
+controller, plant and disturbance the registry knows, with its parameters) and
+``haic-mj --version``; ``python -m haic_mj`` is the same program. The scenario, run and
+results logic is :mod:`haic_mj.api`'s, shared with scripts and notebooks.
+
 Bad input (a scenario that does not validate, a missing file, a bad flag) prints one
 line to stderr and exits with code 2, before anything is written.
 """
@@ -16,11 +21,13 @@ import tempfile
 import threading
 from pathlib import Path
 
-from haic_mj import SCENARIO_DIR
+from haic_mj import DATA_DIR, __version__
+from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios, unsafe_out
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 
-DEFAULT_SCENARIO = "thesis_arena"
 EXIT_BAD_INPUT = 2
+#: The commented scenario ``haic-mj init`` writes.
+STARTER = DATA_DIR / "starter.yaml"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,19 +37,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def resolve_scenario_path(arg: str | None) -> Path:
-    """A path as given, or the name of a shipped scenario (``thesis_sweep``)."""
-    if arg is None:
-        arg = DEFAULT_SCENARIO
-    path = Path(arg)
-    if path.exists() or path.suffix in (".yaml", ".yml") or "/" in arg:
-        return path
-    shipped = SCENARIO_DIR / f"{arg}.yaml"
-    return shipped if shipped.exists() else path
-
-
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="haic-mj", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"haic-mj {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="run a scenario and write its results directory")
@@ -86,6 +83,20 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("list", help="list the shipped scenarios")
 
+    init = sub.add_parser("init", help="write a commented starter scenario to FILE")
+    init.add_argument("file", type=Path, help="the new scenario file (e.g. my.yaml)")
+
+    comp = sub.add_parser(
+        "components",
+        help="list every controller, plant and disturbance, with its parameters",
+    )
+    comp.add_argument(
+        "kind",
+        nargs="?",
+        choices=("controllers", "plants", "disturbances"),
+        help="only this kind",
+    )
+
     view = sub.add_parser("view", help="open DIR/recording.rrd in the Rerun viewer")
     view.add_argument("dir", type=Path, help="results directory of a run with --rerun save")
     view.add_argument(
@@ -112,6 +123,7 @@ def _fail(message: str) -> int:
 
 def cmd_run(args) -> int:
     from haic_mj import record, report
+    from haic_mj.api import run_into
     from haic_mj.runner import default_workers
     from haic_mj.scenario import ScenarioError, load_scenario
 
@@ -126,8 +138,7 @@ def cmd_run(args) -> int:
                 print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
                 return 0
         else:
-            path = resolve_scenario_path(args.scenario)
-            scenario = load_scenario(path, args.overrides)
+            scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
             writer = None
     except ScenarioError as err:
@@ -135,7 +146,7 @@ def cmd_run(args) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         return _fail(f"--workers: must be >= 1, got {workers}")
-    problem = _unsafe_out(out) if args.resume is None else None
+    problem = unsafe_out(out) if args.resume is None else None
     if problem:
         return _fail(problem)
     if args.resume is None:
@@ -167,7 +178,7 @@ def cmd_run(args) -> int:
         writer = record.ResultsWriter.create(out, scenario)
     progress = _progress(scenario, args.quiet, done=len(writer.done()))
     try:
-        results = record.run_into(writer, workers=workers, progress=progress, observer=observer)
+        results = run_into(writer, workers=workers, progress=progress, observer=observer)
     except KeyboardInterrupt:
         print(f"haic-mj: interrupted; the {len(writer.done())} finished run(s) are in {out}; "
               f"finish with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
@@ -187,26 +198,6 @@ def cmd_run(args) -> int:
             if not args.quiet:
                 print(f"figure: {fig}")
     return 0
-
-
-def _unsafe_out(out: Path) -> str | None:
-    """Why ``out`` must not be (re)written, or None.
-
-    A run replaces its results directory; anything else — a file, a non-empty folder
-    that is not haic-mj results, the working directory or one above it — is refused, so
-    a mistyped ``--out`` never deletes a user's files.
-    """
-    here = Path.cwd().resolve()
-    target = out.resolve()
-    if target == here or target in here.parents:
-        return f"--out {out}: is the working directory or above it; give a new directory"
-    if not out.exists():
-        return None
-    if not out.is_dir():
-        return f"--out {out}: exists and is not a directory"
-    if any(out.iterdir()) and not (out / "summary.json").exists():
-        return f"--out {out}: a non-empty directory that is not haic-mj results; not replacing it"
-    return None
 
 
 def _rerun_runs(args, scenario):
@@ -254,37 +245,83 @@ def _notes(notes: list[str], quiet: bool) -> None:
             print(note, file=sys.stderr)
 
 
-class _Progress:
-    """tqdm over goal attempts, on stderr, shown only once a run takes a few seconds."""
-
-    def __init__(self, total: int):
-        from tqdm import tqdm
-
-        self._bar = tqdm(total=total, unit="goal", delay=2.0, file=sys.stderr, leave=False)
-
-    def __call__(self, n: int) -> None:
-        self._bar.update(n)
-
-    def close(self) -> None:
-        self._bar.close()
-
-
 def _progress(scenario, quiet: bool, done: int = 0):
-    if quiet:
-        return None
-    return _Progress((scenario.run_count() - done) * len(scenario.goal_sequence()))
+    from haic_mj.api import Progress
+
+    return None if quiet else Progress(scenario, done)
 
 
 def cmd_list(_args) -> int:
     from haic_mj.scenario import ScenarioError, load_scenario
 
-    for path in sorted(SCENARIO_DIR.glob("*.yaml")):
+    for path in shipped_scenarios():
         try:
             desc = load_scenario(path).model.description.strip().splitlines()[0]
         except ScenarioError as err:
             desc = f"(invalid: {err})"
         print(f"{path.stem:<22} {desc}")
     return 0
+
+
+def cmd_init(args) -> int:
+    """Write the starter scenario; never over an existing file."""
+    path: Path = args.file
+    if path.exists():
+        return _fail(f"{path}: exists; not overwriting it (give a new file name)")
+    if path.suffix not in (".yaml", ".yml"):
+        return _fail(f"{path}: a scenario file ends in .yaml or .yml")
+    if not path.parent.is_dir():
+        return _fail(f"{path.parent}: no such directory")
+    text = STARTER.read_text().replace("FILE", str(path), 1)
+    with open(path, "x") as f:  # "x": fails rather than replace a file created meanwhile
+        f.write(text)
+    print(f"wrote {path}; run it with: haic-mj run {path}")
+    return 0
+
+
+def cmd_components(args) -> int:
+    print(components_text(args.kind), end="")
+    return 0
+
+
+def components_text(kind: str | None = None) -> str:
+    """Every registered component of ``kind`` (default: all kinds), with its parameters.
+
+    Built-ins and the entry points of installed plugins alike: name, where it comes from
+    (``registry.source``), its class, what it is (the first line of its docstring), a
+    plant's capabilities or a disturbance's requirements, and each parameter with its
+    type, default, unit and description (:func:`haic_mj.params.describe`). A component
+    that fails to import is listed with the reason instead of ending the listing.
+    """
+    from haic_mj import registry
+    from haic_mj.params import describe
+
+    lines: list[str] = []
+    for k in (kind,) if kind else registry.KINDS:
+        lines.append(f"{k}:")
+        for name in registry.names(k):  # type: ignore[arg-type]
+            try:
+                cls = registry.get(k, name)  # type: ignore[arg-type]
+            except registry.ComponentError as err:
+                lines += [f"  {name}  [{registry.source(k, name)}]", f"    error: {err}"]  # type: ignore[arg-type]
+                continue
+            where = f"{cls.__module__}:{cls.__qualname__}"
+            lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")  # type: ignore[arg-type]
+            doc = (cls.__doc__ or "").strip().splitlines()
+            if doc:
+                lines.append(f"    {doc[0]}")
+            for attr, label in (("capabilities", "capabilities"), ("requires", "requires")):
+                if hasattr(cls, attr):
+                    lines.append(f"    {label}: {', '.join(sorted(getattr(cls, attr))) or '-'}")
+            rows = describe(cls.Params)
+            width = max((len(r.name) for r in rows), default=0)
+            for r in rows:
+                default = "(required)" if r.default == "(required)" else f"= {r.default!r}"
+                unit = f" [{r.unit}]" if r.unit else ""
+                doc_ = f"  {r.doc}" if r.doc else ""
+                lines.append(f"    {r.name:<{width}}  {r.type} {default}{unit}{doc_}")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def cmd_report(args) -> int:
@@ -322,7 +359,14 @@ def cmd_view(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    handlers = {"run": cmd_run, "list": cmd_list, "report": cmd_report, "view": cmd_view}
+    handlers = {
+        "run": cmd_run,
+        "list": cmd_list,
+        "init": cmd_init,
+        "components": cmd_components,
+        "report": cmd_report,
+        "view": cmd_view,
+    }
     try:
         return handlers[args.command](args)
     except KeyboardInterrupt:
