@@ -62,7 +62,8 @@ def load(
 
     Args:
         source: ``"thesis_noise"`` (shipped), ``"my.yaml"`` / a :class:`~pathlib.Path`, a
-            dict with the keys of a scenario file (``extends`` is not read there), or a
+            dict with the keys of a scenario file (``extends`` is not read there; its
+            ``name`` defaults to ``"scenario"``), or a
             :class:`~haic_mj.scenario.Scenario` (returned as is when there are no
             overrides).
         overrides: ``"key.path=value"`` items, as ``haic-mj run --set`` takes them.
@@ -83,6 +84,8 @@ def load(
         raw = _plain(copy.deepcopy(dict(source)))
         for item in overrides:
             apply_override(raw, item)
+        if raw.get("name") is None:  # as a file's name is its stem: scenario.yaml keeps it
+            raw["name"] = "scenario"
         return from_mapping(raw, overrides=tuple(overrides))
     return load_scenario(scenario_path(source), list(overrides))
 
