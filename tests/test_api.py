@@ -22,7 +22,6 @@ import pytest
 import haic_mj
 from haic_mj import record
 from haic_mj.scenario import ScenarioError
-
 from tests.conftest import REPO, run_cli
 
 #: A small, fast scenario as a mapping: two controllers, two starts.
@@ -104,7 +103,7 @@ def test_read_refuses_a_directory_without_results(tmp_path):
 def test_series_without_a_record_says_how_to_get_one(tmp_path):
     res = haic_mj.run({**SMALL, "record": {"enabled": False}}, out=tmp_path / "r", workers=1)
     assert len(res.runs) == 4
-    with pytest.raises(FileNotFoundError, match="record.enabled"):
+    with pytest.raises(FileNotFoundError, match=r"record\.enabled"):
         res.series("polar", "pose")
 
 
