@@ -14,7 +14,9 @@ The Python API (:mod:`haic_mj.api`) is re-exported here::
     results.series(results.variants[0], "pose")  # (runs, samples, 3)
 
 The names are imported on first use, so ``import haic_mj`` stays cheap and no module of
-the package depends on the API.
+the package depends on the API. At import time this module imports only the standard
+library; every module of the package may import it (for :data:`__version__` and the
+shipped data folders :data:`SCENARIO_DIR`, :data:`MODEL_DIR`).
 """
 
 from __future__ import annotations

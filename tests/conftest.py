@@ -26,9 +26,9 @@ def write_scenario(tmp_path):
 
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """Run ``haic-mj`` as a user would (a fresh interpreter), capturing its output."""
+    """Run ``haic-mj`` as a user would (``python -m haic_mj`` in a fresh interpreter)."""
     return subprocess.run(
-        [sys.executable, "-m", "haic_mj.cli", *args],
+        [sys.executable, "-m", "haic_mj", *args],
         capture_output=True,
         text=True,
         cwd=cwd or REPO,
