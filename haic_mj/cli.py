@@ -294,34 +294,44 @@ def components_text(kind: str | None = None) -> str:
     that fails to import is listed with the reason instead of ending the listing.
     """
     from haic_mj import registry
-    from haic_mj.params import describe
 
     lines: list[str] = []
-    for k in (kind,) if kind else registry.KINDS:
+    for k in registry.KINDS:
+        if kind is not None and k != kind:
+            continue
         lines.append(f"{k}:")
-        for name in registry.names(k):  # type: ignore[arg-type]
+        for name in registry.names(k):
             try:
-                cls = registry.get(k, name)  # type: ignore[arg-type]
+                cls = registry.get(k, name)
             except registry.ComponentError as err:
-                lines += [f"  {name}  [{registry.source(k, name)}]", f"    error: {err}"]  # type: ignore[arg-type]
+                lines += [f"  {name}  [{registry.source(k, name)}]", f"    error: {err}"]
                 continue
             where = f"{cls.__module__}:{cls.__qualname__}"
-            lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")  # type: ignore[arg-type]
-            doc = (cls.__doc__ or "").strip().splitlines()
-            if doc:
-                lines.append(f"    {doc[0]}")
-            for attr, label in (("capabilities", "capabilities"), ("requires", "requires")):
-                if hasattr(cls, attr):
-                    lines.append(f"    {label}: {', '.join(sorted(getattr(cls, attr))) or '-'}")
-            rows = describe(cls.Params)
-            width = max((len(r.name) for r in rows), default=0)
-            for r in rows:
-                default = "(required)" if r.default == "(required)" else f"= {r.default!r}"
-                unit = f" [{r.unit}]" if r.unit else ""
-                doc_ = f"  {r.doc}" if r.doc else ""
-                lines.append(f"    {r.name:<{width}}  {r.type} {default}{unit}{doc_}")
+            lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")
+            lines += _component_lines(cls)
         lines.append("")
     return "\n".join(lines)
+
+
+def _component_lines(cls: type) -> list[str]:
+    """What ``haic-mj components`` prints under a component's name."""
+    from haic_mj.params import describe
+
+    lines = []
+    doc = (cls.__doc__ or "").strip().splitlines()
+    if doc:
+        lines.append(f"    {doc[0]}")
+    for attr in ("capabilities", "requires"):
+        if hasattr(cls, attr):
+            lines.append(f"    {attr}: {', '.join(sorted(getattr(cls, attr))) or '-'}")
+    rows = describe(cls.Params)  # type: ignore[attr-defined]
+    width = max((len(r.name) for r in rows), default=0)
+    for r in rows:
+        default = "(required)" if r.default == "(required)" else f"= {r.default!r}"
+        unit = f" [{r.unit}]" if r.unit else ""
+        doc_ = f"  {r.doc}" if r.doc else ""
+        lines.append(f"    {r.name:<{width}}  {r.type} {default}{unit}{doc_}")
+    return lines
 
 
 def cmd_report(args) -> int:
