@@ -327,6 +327,11 @@ class DeclaredColumns:
         self._periods = np.zeros(B, dtype=np.int64)
 
     @property
+    def names(self) -> tuple[str, ...]:
+        """The columns, counters first."""
+        return (*self.counters, *(column for _, column, _ in self.reductions))
+
+    @property
     def reduces(self) -> bool:
         """True when the plant's diagnostics are needed each period."""
         return bool(self.reductions)
@@ -378,8 +383,8 @@ class AttemptRows:
         n_goals: goals per lap (``lap`` and ``goal`` from the attempt index).
         dt: the control period, s.
         rule: the variant's :class:`StopRule` (whether ``settled`` is assessed).
-        declared: the header's declared columns (:func:`declared_columns`); those the
-            variant's components do not declare are left empty.
+        declared: the declared columns of the variant's own components
+            (:attr:`DeclaredColumns.names`); the writer leaves the header's others empty.
     """
 
     def __init__(self, variant, n_goals: int, dt: float, rule: StopRule, declared: Sequence[str]):

@@ -61,7 +61,7 @@ def _csv_text(columns, rows) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for row in rows:
-        w.writerow([_cell(row[c]) for c in columns])
+        w.writerow([_cell(row.get(c)) for c in columns])
     return buf.getvalue()
 
 
@@ -105,7 +105,7 @@ def _total(rows: list[dict], column: str) -> int | None:
     """The sum of a counter column, None when the variant's controller does not count it."""
     if not rows or rows[0].get(column) is None:
         return None
-    return sum(r[column] for r in rows)
+    return sum(r.get(column) or 0 for r in rows)
 
 
 PARTS = "parts"

@@ -31,7 +31,6 @@ from haic_mj.metrics import (
     AttemptRows,
     DeclaredColumns,
     StopRule,
-    declared_columns,
     stage_cost,
 )
 from haic_mj.plants.base import Plant
@@ -129,8 +128,9 @@ class ClosedLoop:
         if observer is not None:
             observer.on_batch(scenario, vi, runs)
         self._build(scenario)
-        declared = tuple(declared_columns(scenario))
-        self.rows_of = AttemptRows(v, len(m.goals), m.dt, self.rule, declared)
+        # Only this variant's own columns: the writer leaves the header's others empty, so
+        # a worker imports no component its batch does not use.
+        self.rows_of = AttemptRows(v, len(m.goals), m.dt, self.rule, self.columns.names)
         self.recorder = Recorder(len(runs), self.k_max, m.record.every, m.record.enabled)
         self._init_state()
 
