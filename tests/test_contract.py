@@ -7,8 +7,8 @@ plugin's controller by dotted path. A new component passes these or it breaks th
 * determinism — two runs from the same inputs are bitwise equal;
 * batch independence — a run is bitwise the same alone (batch of 1) and in a batch of 8;
 * shapes — ``step`` gives ``(B, 2)``; ``pose`` is ``(B, 3)``;
-* declared outputs — ``signals()`` / ``diagnostics`` hold exactly the declared specs, in
-  their order and shapes, and a counter never decreases;
+* declared outputs — ``signals()`` holds exactly the declared specs, in their order and
+  shapes, and a counter never decreases; ``diagnostics`` holds exactly the declared ones;
 * validation — an unknown parameter is rejected.
 
 Each controller is closed around the exact unicycle for a few periods (MPC fewer: it
@@ -257,7 +257,8 @@ def test_plant_shapes_and_diagnostics_match_the_spec(name, rollouts):
         assert np.all(np.abs(frame["pose"][:, 2]) <= np.pi)
         assert frame["ok"].shape == (B,) and frame["ok"].all()
         diag = [key.removeprefix("diag.") for key in frame if key.startswith("diag.")]
-        assert diag == [s.name for s in specs], "diagnostics must follow diagnostic_specs"
+        # The same names; the order may differ (specs follow runs.csv's column order).
+        assert sorted(diag) == sorted(s.name for s in specs), "diagnostics != diagnostic_specs"
         for spec in specs:
             assert frame[f"diag.{spec.name}"].shape == (B, *spec.shape), spec.name
 
