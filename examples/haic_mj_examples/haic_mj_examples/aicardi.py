@@ -89,8 +89,7 @@ class AicardiParams:
         lyap_lambda: λ of (A5), > 0; only the ``V`` signal uses it (the law does not).
         v_max: bound on |u| (None: no bound).
         omega_max: bound on |ω| (None: no bound).
-        e_stop: goal region radius (0: none, the pure law); inside it u = 0 and
-            ω = −k_phi φ.
+        e_stop: goal region radius, 0 for none; inside it u = 0 and ω = −k_phi φ.
         k_phi: heading gain inside the goal region, > 0.
     """
 
