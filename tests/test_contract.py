@@ -11,6 +11,9 @@ plugin's controller by dotted path. A new component passes these or it breaks th
   shapes, and a counter never decreases; ``diagnostics`` holds exactly the declared ones;
 * validation — an unknown parameter is rejected.
 
+Disturbances (the example's wind among them) are checked for their declarations: the
+stage, the capabilities they need, a firing time ``at``, and unknown parameters rejected.
+
 Each controller is closed around the exact unicycle for a few periods (MPC fewer: it
 solves one NLP per run and period), with a goal change half way for some runs, so its
 state evolves and ``goal_changed`` is exercised.
@@ -40,12 +43,13 @@ EXAMPLES = REPO / "examples" / "haic_mj_examples"
 if str(EXAMPLES) not in sys.path:
     sys.path.insert(0, str(EXAMPLES))
 
-#: The example plugin's controller, named the way a scenario can without installing it.
+#: The example plugin's components, named the way a scenario can without installing them.
 EXAMPLE_CONTROLLER = "haic_mj_examples.aicardi:Aicardi"
+EXAMPLE_DISTURBANCE = "haic_mj_examples.wind:Wind"
 
 CONTROLLERS = [*registry.names("controllers"), EXAMPLE_CONTROLLER]
 PLANTS = registry.names("plants")
-DISTURBANCES = registry.names("disturbances")
+DISTURBANCES = [*registry.names("disturbances"), EXAMPLE_DISTURBANCE]
 
 T = 0.1
 B = 8
@@ -311,5 +315,7 @@ def test_disturbance_declares_its_contract(name):
     assert cls.stage in ("world", "sensor")
     assert cls.requires <= set(CAPABILITIES), sorted(cls.requires - set(CAPABILITIES))
     assert "at" in cls.Params.model_fields, "every disturbance fires at a run time 'at'"
+    if cls.stage == "world":
+        assert callable(getattr(cls, "fire", None)), "a world disturbance has fire(ctx, idx)"
     with pytest.raises(ValidationError, match="no_such_parameter"):
         cls.Params.model_validate({"no_such_parameter": 1.0})
