@@ -129,6 +129,15 @@ def test_the_plugins_come_from_their_entry_points(venv, tmp_path):
     assert "site-packages" in where and not Path(where).is_relative_to(REPO)
 
 
+@pytest.mark.parametrize(
+    "path", sorted((EXAMPLES / "scenarios").glob("*.yaml")), ids=lambda p: p.stem
+)
+def test_every_example_scenario_validates(venv, tmp_path, path):
+    code = f"from haic_mj.scenario import load_scenario; load_scenario({str(path)!r})"
+    proc = run(venv, "-c", code, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+
+
 # ----------------------------------------------------------------------------- results
 
 
