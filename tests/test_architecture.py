@@ -190,7 +190,6 @@ def _tracked_files() -> list[Path]:
     return [REPO / name for name in out.split("\0") if name]
 
 
-@pytest.mark.xfail(strict=False, reason="README and docstrings are rewritten in other branches")
 def test_nothing_refers_to_files_outside_the_repository():
     found = []
     for path in _tracked_files():

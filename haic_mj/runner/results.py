@@ -45,8 +45,13 @@ class Results:
 def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> Results:
     """Combine batch results into one :class:`Results`, ordered by variant, run, attempt.
 
-    Variants without any finished batch are left out (an interrupted run).
+    Variants without any finished batch are left out (an interrupted run). A batch's rows
+    carry only its own components' columns; here every row gets the whole runs.csv
+    header, the columns its components do not declare empty (None).
     """
+    from haic_mj.metrics import run_columns
+
+    header = run_columns(scenario)
     parts = sorted(parts, key=lambda p: (p.variant, int(p.runs[0])))
     rows: list[dict] = []
     series: list[dict[str, np.ndarray]] = []
@@ -61,7 +66,7 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
         vrows = sorted(
             (r for p in mine for r in p.rows), key=lambda r: (r["run"], r["lap"], r["goal"])
         )
-        rows.extend(vrows)
+        rows.extend({c: r.get(c) for c in header} for r in vrows)
         merged, runs = _merge_series(mine)
         series.append(merged)
         series_runs.append(runs)
