@@ -20,6 +20,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
+from typing import NoReturn
 
 from haic_mj import DATA_DIR, __version__
 from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios, unsafe_out
@@ -33,7 +34,7 @@ STARTER = DATA_DIR / "starter.yaml"
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error in one line (and exit code 2)."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 

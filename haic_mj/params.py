@@ -57,7 +57,7 @@ def describe(model: type) -> list[ParamInfo]:
             if name == "type":
                 continue
             extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
-            default = None if f.is_required() else f.get_default(call_default_factory=True)
+            default: Any = None if f.is_required() else f.get_default(call_default_factory=True)
             out.append(
                 ParamInfo(
                     name,
@@ -70,22 +70,22 @@ def describe(model: type) -> list[ParamInfo]:
         return out
     if dataclasses.is_dataclass(model):
         hints = typing.get_type_hints(model)
-        for f in dataclasses.fields(model):
-            if f.name == "T" or not f.init:
+        for fld in dataclasses.fields(model):
+            if fld.name == "T" or not fld.init:
                 continue
-            if f.default is not dataclasses.MISSING:
-                default: Any = f.default
-            elif f.default_factory is not dataclasses.MISSING:
-                default = f.default_factory()
+            if fld.default is not dataclasses.MISSING:
+                default = fld.default
+            elif fld.default_factory is not dataclasses.MISSING:
+                default = fld.default_factory()
             else:
                 default = "(required)"
             out.append(
                 ParamInfo(
-                    f.name,
-                    _type_name(hints.get(f.name, f.type)),
+                    fld.name,
+                    _type_name(hints.get(fld.name, fld.type)),
                     default,
-                    str(f.metadata.get("unit", "")),
-                    str(f.metadata.get("doc", "")) or docs.get(f.name, ""),
+                    str(fld.metadata.get("unit", "")),
+                    str(fld.metadata.get("doc", "")) or docs.get(fld.name, ""),
                 )
             )
     return out

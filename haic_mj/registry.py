@@ -21,7 +21,12 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, overload
+
+if TYPE_CHECKING:
+    from haic_mj.controllers.base import Controller
+    from haic_mj.disturbances.base import Disturbance
+    from haic_mj.plants.base import Plant
 
 Kind = Literal["controllers", "plants", "disturbances"]
 KINDS: tuple[Kind, ...] = ("controllers", "plants", "disturbances")
@@ -94,7 +99,17 @@ def source(kind: Kind, name: str) -> str:
     return "dotted path"
 
 
-def get(kind: Kind, name: str) -> type:
+@overload
+def get(kind: Literal["controllers"], name: str) -> type[Controller]: ...
+@overload
+def get(kind: Literal["plants"], name: str) -> type[Plant]: ...
+@overload
+def get(kind: Literal["disturbances"], name: str) -> type[Disturbance]: ...
+@overload
+def get(kind: Kind, name: str) -> type[Controller] | type[Plant] | type[Disturbance]: ...
+
+
+def get(kind: Kind, name: str) -> Any:
     """The component class ``type: name`` stands for, imported and checked.
 
     Raises:
@@ -205,8 +220,9 @@ def check_contract(kind: str, cls: type, name: str = "") -> None:
     for attr in ("capabilities", "requires"):
         if attr in _REQUIRED[kind] and not isinstance(getattr(cls, attr), frozenset):
             raise ComponentError(f"{label}: {attr} must be a frozenset of names")
-    if kind == "disturbances" and cls.stage not in ("world", "sensor"):
-        raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {cls.stage!r}")
+    stage = getattr(cls, "stage", None)  # a disturbance has one: checked above
+    if kind == "disturbances" and stage not in ("world", "sensor"):
+        raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {stage!r}")
 
 
 # --------------------------------------------------------------------------- built-ins

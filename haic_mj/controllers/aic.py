@@ -69,7 +69,7 @@ class AICParams:
         for name in ("pi_o", "pi_o_p", "pi_mu", "pi_mu_p"):
             value = getattr(self, name)
             if np.isscalar(value):
-                value = (float(value),) * 3
+                value = (float(value),) * 3  # type: ignore[arg-type]  # isscalar's guard admits complex
             value = tuple(float(x) for x in value)
             if len(value) != 3 or min(value) < 0.0:
                 raise ValueError(f"{name}: must be 3 precisions >= 0, got {value!r}")

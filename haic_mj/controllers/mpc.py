@@ -77,7 +77,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
@@ -289,7 +289,7 @@ class MPC:
         ell, ell_star = _stage_cost(p, zs, us)
         ell_f = ca.Function("ell", [zs, us], [ell])
         self._ell_star = ca.Function("ell_star", [zs], [ell_star])
-        J = 0
+        J: ca.SX | int = 0
         g = [Z[:, 0] - P[:3]]
         for k in range(N):
             J += ell_f(Z[:, k], U[:, k])
@@ -299,7 +299,7 @@ class MPC:
         w = ca.vertcat(ca.vec(Z), ca.vec(U))
         self._nz = 3 * (N + 1)
         nlp = {"x": w, "f": P[3] * J, "g": ca.vertcat(*g), "p": P}
-        opts = {
+        opts: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -352,7 +352,7 @@ class MPC:
         self._dual_ok[changed] = False
         active = np.ones(self.batch, bool) if obs.active is None else np.asarray(obs.active)
         for b in np.flatnonzero(active):
-            self._step_one(b, pose[b])
+            self._step_one(int(b), pose[b])
         self._u[~active] = 0.0  # finished runs: no solve, no input
         return self._u.copy()
 
@@ -436,12 +436,12 @@ class MPC:
             sol, status, iters = self._solve(b, z, Zg, Ug)
         else:
             sol, status, iters = None, STATUS_BAD_OBSERVATION, 0
-        ok = sol is not None and status in OK_CODES
-        if ok:
+        ok = False
+        if sol is not None and status in OK_CODES:
             w = np.asarray(sol["x"]).ravel()
             ok = bool(np.all(np.isfinite(w)))
         self._status[b], self._iters[b], self._ok[b] = status, iters, ok
-        if ok:
+        if ok and sol is not None:  # ok implies a solution; said again for the type checker
             self._Zp[b] = w[: self._nz].reshape(N + 1, 3)
             self._Up[b] = w[self._nz :].reshape(N, 2)
             self._lam_g[b] = np.asarray(sol["lam_g"]).ravel()

@@ -24,7 +24,7 @@ This module imports only :mod:`haic_mj.params`; every disturbance module imports
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from pydantic import Field
@@ -41,6 +41,14 @@ class DisturbanceParams(StrictModel):
     at: Num = Field(
         0.0, ge=0, description="run time when it fires", json_schema_extra={"unit": "s"}
     )
+
+
+class Disturbance(Protocol):
+    """Structural type of every disturbance class: what the registry checks (module docstring)."""
+
+    Params: ClassVar[type[DisturbanceParams]]
+    requires: ClassVar[frozenset[str]]
+    stage: ClassVar[str]
 
 
 @dataclass

@@ -22,6 +22,7 @@ class Caster(WorldDisturbance):
     """Blocks the ``which`` caster of each active run: its contact gets sliding friction."""
 
     Params = CasterParams
+    params: CasterParams
     requires = frozenset({"caster"})
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
+from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.params import Num
 
-NM = {"unit": "N·m"}
+NM: JsonDict = {"unit": "N·m"}
 
 
 class DrivetrainParams(DisturbanceParams):
@@ -41,6 +42,7 @@ class Drivetrain(WorldDisturbance):
     """Changes the wheel drives of each active run."""
 
     Params = DrivetrainParams
+    params: DrivetrainParams
     requires = frozenset({"drivetrain"})
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:

@@ -49,6 +49,7 @@ class Friction(WorldDisturbance):
     """Changes the floor and tyre friction of each active run."""
 
     Params = FrictionParams
+    params: FrictionParams
     requires = frozenset({"friction"})
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
+from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.params import Pose
 
-POSE = {"unit": "m, m, rad"}
+POSE: JsonDict = {"unit": "m, m, rad"}
 
 
 class GoalChangeParams(DisturbanceParams):
@@ -25,6 +26,7 @@ class GoalChange(WorldDisturbance):
     """Writes the new goal into the rows of the active runs."""
 
     Params = GoalChangeParams
+    params: GoalChangeParams
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
         """Move the goal of rows ``idx``; one event per run."""

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
+from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.frames import wrap_angle
 from haic_mj.params import Pose
 
-POSE = {"unit": "m, m, rad"}
+POSE: JsonDict = {"unit": "m, m, rad"}
 
 
 class KidnapParams(DisturbanceParams):
@@ -32,6 +33,7 @@ class Kidnap(WorldDisturbance):
     """Moves each active run's robot by ``offset`` plus its own jitter, at rest."""
 
     Params = KidnapParams
+    params: KidnapParams
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
         """Teleport the robots of rows ``idx``; one event per run with the new pose."""

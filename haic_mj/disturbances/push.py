@@ -45,6 +45,7 @@ class Push(WorldDisturbance):
     """Pushes the chassis of each active run, and releases it ``duration`` later."""
 
     Params = PushParams
+    params: PushParams
     requires = frozenset({"push"})
 
     def __init__(self, params: PushParams, dt: float) -> None:

@@ -12,6 +12,8 @@ This module imports :mod:`haic_mj.registry` and :mod:`haic_mj.disturbances.base`
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from haic_mj import registry
@@ -43,7 +45,8 @@ class DisturbanceSchedule:
                     f"disturbance {s.type!r}: a world disturbance needs a method "
                     f"fire(ctx, idx); derive it from haic_mj.disturbances.base.WorldDisturbance"
                 )
-            self._pending.append((s.at, cls(s, dt)))
+            world = cast(type[WorldDisturbance], cls)  # a world stage with fire(): its contract
+            self._pending.append((s.at, world(s, dt)))
         self._fired: list[WorldDisturbance] = []
 
     def before_period(self, k: int, plant, goal: np.ndarray, active: np.ndarray):

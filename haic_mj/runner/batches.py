@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,7 +32,7 @@ def plan_batches(
         todo = [r for r in scenario.variant_runs(variant) if (vi, r) not in skip]
         if not todo:
             continue
-        plant: Any = registry.get("plants", variant.plant.type)
+        plant = registry.get("plants", variant.plant.type)
         plant_batched = plant.batched
         per_run = not (plant_batched and controller_class(variant.controller).batched)
         if per_run:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -62,7 +62,7 @@ class Observer(Protocol):
 
 def make_plant(cfg) -> Plant:
     """Build the plant a variant's ``plant`` section names (imported only when asked for)."""
-    cls: Any = registry.get("plants", cfg.type)
+    cls = registry.get("plants", cfg.type)
     return cls.from_params(cfg)
 
 
@@ -70,7 +70,7 @@ def split_disturbances(specs) -> tuple[list, list]:
     """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order."""
     stage: dict[str, str] = {}
     for d in specs:
-        cls: Any = registry.get("disturbances", d.type)
+        cls = registry.get("disturbances", d.type)
         stage[d.type] = cls.stage
     world = [d for d in specs if stage[d.type] == "world"]
     return world, [d for d in specs if stage[d.type] == "sensor"]

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any
 from pydantic import BaseModel
 
 if TYPE_CHECKING:
+    from pydantic_core import ErrorDetails
+
     from haic_mj.scenario.schema import Schema
 
 
@@ -94,7 +96,7 @@ def clean_loc(loc: tuple, schema: Schema) -> tuple:
     return tuple(out)
 
 
-def pydantic_message(err: dict, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
+def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
     """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
     msg = err["msg"]
     for prefix in ("Value error, ", "Assertion failed, "):
@@ -119,7 +121,7 @@ def pydantic_message(err: dict, loc: tuple, raw_loc: tuple, schema: Schema) -> s
 
 def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
     """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
-    model: Any = schema.model
+    model: type[BaseModel] | None = schema.model
     for part in loc[:-1]:
         if isinstance(part, int):
             continue

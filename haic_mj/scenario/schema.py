@@ -259,8 +259,9 @@ class Schema:
     def __init__(self, plants: tuple[str, ...], dists: tuple[str, ...]):
         plant_models = tuple(typed_params("plants", n) for n in plants)
         dist_models = tuple(typed_params("disturbances", n) for n in dists)
-        P = Annotated[typing.Union[plant_models], Field(discriminator="type")]  # noqa: UP007
-        D = Annotated[typing.Union[dist_models], Field(discriminator="type")]  # noqa: UP007
+        # Unions of the models this file names, built at run time (values, not aliases).
+        P: Any = Annotated[typing.Union[plant_models], Field(discriminator="type")]  # noqa: UP007
+        D: Any = Annotated[typing.Union[dist_models], Field(discriminator="type")]  # noqa: UP007
         default = typed_params("plants", "unicycle")
         self.model: type[ScenarioModel] = create_model(
             "ScenarioModel",

@@ -216,6 +216,7 @@ def check_capabilities(model: ScenarioModel) -> None:
     """
     plant_type = model.plant.type
     has = registry.get("plants", plant_type).capabilities
+    places: list[tuple[tuple[str | int, ...], Any]]
     places = [(("disturbances", i), d) for i, d in enumerate(model.disturbances)]
     places += [(("suite", c, lv, i), d) for c, levels in model.suite.items()
                for lv, ds in levels.items() for i, d in enumerate(ds)]  # fmt: skip

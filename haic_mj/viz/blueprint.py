@@ -107,7 +107,7 @@ def make_blueprint(layout: Layout, t_end: float | None = None) -> rrb.Blueprint:
         )
     )
     refs, active = layout.tabs(MAX_RUN_TABS)
-    tabs = [_run_tab(layout, ref, whole) for ref in refs]
+    tabs: list[rrb.Container | rrb.View] = [_run_tab(layout, ref, whole) for ref in refs]
     if layout.n_runs > 1:
         tabs.append(_sweep_tab(layout))
     tabs.append(rrb.TextDocumentView(name="scenario", origin="/scenario"))

@@ -29,7 +29,7 @@ INFO, WARN, ERROR, DEBUG = "INFO", "WARN", "ERROR", "DEBUG"
 Event = tuple[int, str, str]
 
 
-def goal_text(a: int, n_goals: int, goal: Sequence[float]) -> str:
+def goal_text(a: int, n_goals: int, goal: Iterable[float]) -> str:
     """``goal z<g> (lap <l>): drive to x = ..., y = ..., θ = ...°`` for attempt ``a``."""
     x, y, th = (float(v) for v in goal)
     return (

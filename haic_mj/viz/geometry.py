@@ -85,7 +85,7 @@ def _rgba8(rgba: Any) -> np.ndarray:
 def shape(g: dict, name: str) -> Shape | None:
     """The :class:`Shape` of one geom, or None for planes (the view's grid) and unknowns."""
     size, pos = np.asarray(g["size"], dtype=float), np.asarray(g["pos"], dtype=float)
-    base = {"name": name, "quat": xyzw(g["quat"]), "colour": _rgba8(g["rgba"])}
+    base: dict[str, Any] = {"name": name, "quat": xyzw(g["quat"]), "colour": _rgba8(g["rgba"])}
     kind = g["type"]
     if kind == "box":
         return Shape(kind="box", centre=pos, half_sizes=size, **base)

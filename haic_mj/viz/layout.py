@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from haic_mj import registry
-from haic_mj.controllers.base import controller_class, make_controller, plot_overlays
+from haic_mj.controllers.base import Controller, controller_class, make_controller, plot_overlays
 from haic_mj.controllers.base import panels as declared_panels
 from haic_mj.controllers.base import reference_lines as declared_lines
 from haic_mj.scenario import ArcStarts, Scenario
@@ -84,6 +84,11 @@ PALETTE = np.array(
 )  # fmt: skip
 
 
+def _rgb(row: np.ndarray) -> tuple[int, int, int]:
+    """A :data:`PALETTE` row as Python ints."""
+    return int(row[0]), int(row[1]), int(row[2])
+
+
 @dataclass(frozen=True)
 class Series:
     """One plotted line: component ``column`` of the record.npz key ``key``."""
@@ -122,14 +127,14 @@ class PlotPanel:
         A key ``d`` lacks, or a component beyond its width, is NaN (a gap), so the panel
         keeps the columns its names say.
         """
-        cols = []
+        cols: list[np.ndarray | None] = []
         for s in self.series:
             a = d.get(s.key)
             a = None if a is None else np.asarray(a, dtype=float).reshape(n, -1)
             cols.append(a[:, s.column] if a is not None and s.column < a.shape[1] else None)
-        cols = [np.full(n, np.nan) if c is None else c for c in cols]
-        cols += [np.full(n, float(line.value)) for line in self.lines]
-        return np.stack(cols, axis=1) if cols else np.zeros((n, 0))
+        full = [np.full(n, np.nan) if c is None else c for c in cols]
+        full += [np.full(n, float(line.value)) for line in self.lines]
+        return np.stack(full, axis=1) if full else np.zeros((n, 0))
 
 
 @dataclass
@@ -155,7 +160,7 @@ class _Groups:
 
 
 def build_panels(
-    controller: type,
+    controller: type[Controller],
     ctrl: Any = None,
     plant: type | None = None,
 ) -> tuple[PlotPanel, ...]:
@@ -208,7 +213,7 @@ def _panels(cls: type | None) -> tuple[Panel, ...]:
     return declared_panels(cls) if cls is not None else ()
 
 
-def event_series(controller: type) -> tuple[Series, ...]:
+def event_series(controller: type[Controller]) -> tuple[Series, ...]:
     """The scalar signals a controller lists in ``event_signals``, as record.npz series."""
     names = tuple(getattr(controller, "event_signals", ()))
     specs = {s.name: s for s in controller.signal_specs}
@@ -291,8 +296,9 @@ class Layout:
             key = repr(v.plant)
             if key not in cache:
                 cache[key] = scene_geoms(v.plant)
-                if cache[key][1]:
-                    self.notes.append(cache[key][1])
+                note = cache[key][1]
+                if note:
+                    self.notes.append(note)
             self.geoms.append(cache[key][0])
         seen: dict[str, int] = {}
         self.slugs = []
@@ -302,7 +308,7 @@ class Layout:
             self.slugs.append(s if seen[s] == 1 else f"{s}_{seen[s]}")
         self.refs = [
             RunRef(vi, int(r), v.name, f"runs/{self.slugs[vi]}/{int(r)}",
-                   tuple(int(c) for c in PALETTE[vi % len(PALETTE)]))
+                   _rgb(PALETTE[vi % len(PALETTE)]))
             for vi, v in enumerate(variants)
             for r in self.picked
             if r % v.runs_every == 0

@@ -88,16 +88,17 @@ class LiveObserver:
         if prev is None:
             log_run_static(rec, ref, self.layout.geoms[self._vi], plots.panels)
         x, y, th = now["pose"]
-        rec.log(f"{ref.path}/robot", rr.Transform3D(translation=[x, y, 0.0],
-                                                     quaternion=yaw_quats(th)))  # fmt: skip
+        quat = rr.Quaternion(xyzw=yaw_quats(th))
+        rec.log(f"{ref.path}/robot", rr.Transform3D(translation=[x, y, 0.0], quaternion=quat))
         if prev is not None:
             px, py, _ = prev["pose"]
             segment = [[[px, py, Z_LINE], [x, y, Z_LINE]]]
             rec.log(f"{ref.path}/trajectory", rr.LineStrips3D(segment))
         goal = now["goal"]
         if prev is None or np.any(prev["goal"] != goal):
-            rec.log(f"{ref.path}/goal", rr.Transform3D(translation=[goal[0], goal[1], 0.0],
-                                                        quaternion=yaw_quats(goal[2])))  # fmt: skip
+            quat = rr.Quaternion(xyzw=yaw_quats(goal[2]))
+            goal_tf = rr.Transform3D(translation=[goal[0], goal[1], 0.0], quaternion=quat)
+            rec.log(f"{ref.path}/goal", goal_tf)
         if prev is None or prev["attempt"] != now["attempt"]:
             self._attempt_start[i] = k
             n_goals = len(self.layout.scenario.model.goals)

@@ -8,7 +8,7 @@ simulated again with :func:`haic_mj.runner.replay`, which is bitwise the run of 
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +47,9 @@ def _results_events(results: Results, vi: int) -> Fired | None:
     return out
 
 
-def series_for(results: Results, vi: int, runs: np.ndarray) -> tuple[dict[str, np.ndarray], Fired]:
+def series_for(
+    results: Results, vi: int, runs: np.ndarray | Sequence[int]
+) -> tuple[dict[str, np.ndarray], Fired]:
     """The record.npz series of variant ``vi`` for ``runs``, and their disturbance events.
 
     Args:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import uuid
 from collections.abc import Sequence
+from typing import Any, cast
 
 import numpy as np
 import rerun as rr
@@ -41,22 +42,30 @@ def yaw_quats(theta: np.ndarray | float) -> np.ndarray:
     return xyzw(yaw_quat(theta))
 
 
-def archetype(s: Shape):
-    """The Rerun archetype that draws one :class:`Shape`."""
+def archetype(s: Shape) -> rr.AsComponents:
+    """The Rerun archetype that draws one :class:`Shape`.
+
+    The sizes a shape's kind uses are set (:func:`~haic_mj.viz.geometry.shape`); the casts
+    say so to the type checker.
+    """
     quat = rr.Quaternion(xyzw=s.quat)
     solid = rr.components.FillMode.Solid
-    common = {"quaternions": [quat], "colors": [s.colour], "fill_mode": solid}
+    common: dict[str, Any] = {"quaternions": [quat], "colors": [s.colour], "fill_mode": solid}
+    half = cast(np.ndarray, s.half_sizes)
+    length, radius = cast(float, s.length), cast(float, s.radius)
     if s.kind == "box":
-        return rr.Boxes3D(half_sizes=[s.half_sizes], centers=[s.centre], **common)
+        return rr.Boxes3D(half_sizes=[half], centers=[s.centre], **common)
     if s.kind == "ellipsoid":
-        return rr.Ellipsoids3D(half_sizes=[s.half_sizes], centers=[s.centre], **common)
+        return rr.Ellipsoids3D(half_sizes=[half], centers=[s.centre], **common)
     if s.kind == "cylinder":
-        return rr.Cylinders3D(lengths=[s.length], radii=[s.radius], centers=[s.centre], **common)
+        return rr.Cylinders3D(lengths=[length], radii=[radius], centers=[s.centre], **common)
     if s.kind == "capsule":
-        return rr.Capsules3D(
-            lengths=[s.length], radii=[s.radius], translations=[s.centre], **common
-        )
-    return rr.Mesh3D(vertex_positions=s.vertices, triangle_indices=s.faces, albedo_factor=s.colour)
+        return rr.Capsules3D(lengths=[length], radii=[radius], translations=[s.centre], **common)
+    return rr.Mesh3D(
+        vertex_positions=cast(np.ndarray, s.vertices),
+        triangle_indices=s.faces,
+        albedo_factor=s.colour,
+    )
 
 
 def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import socket
 import time
 from pathlib import Path
+from typing import cast
 
 from haic_mj.viz.layout import SIM_TIME
 
@@ -42,7 +43,7 @@ def screenshot(
         if at is None:
             timelines = {t.name: t for rec in state.recordings for t in rec.timelines}
             end = timelines.get(SIM_TIME)
-            at = end.end / 1e9 if end is not None else 0.0
+            at = cast(int, end.end) / 1e9 if end is not None else 0.0  # it has rows: an end
         viewer.set_time(SIM_TIME, duration=float(at), play_state="paused")
         # Chunks reach the views on demand after the index has loaded: wait until two
         # frames a second apart are the same picture.
