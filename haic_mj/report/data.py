@@ -69,10 +69,11 @@ def counter_columns(controller: str) -> tuple[str, ...]:
     not installed here) declares none.
     """
     from haic_mj.controllers.base import controller_class
+    from haic_mj.metrics import component_columns
     from haic_mj.registry import ComponentError
 
     try:
         cls = controller_class(controller)
     except ComponentError:
         return ()
-    return tuple(s.name for s in cls.signal_specs if s.kind == "counter")
+    return tuple(component_columns("controllers", cls))

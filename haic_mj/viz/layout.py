@@ -40,6 +40,7 @@ from haic_mj import registry
 from haic_mj.controllers.base import controller_class, make_controller, plot_overlays
 from haic_mj.controllers.base import panels as declared_panels
 from haic_mj.controllers.base import reference_lines as declared_lines
+from haic_mj.metrics import attempt_index
 from haic_mj.scenario import ArcStarts, Scenario
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 from haic_mj.viz import slug
@@ -369,4 +370,4 @@ class Layout:
 
 def attempt_of(row: dict, n_goals: int) -> int:
     """The attempt index of a runs.csv row (0-based, laps after each other)."""
-    return (row["lap"] - 1) * n_goals + row["goal"] - 1
+    return attempt_index(row["lap"], row["goal"], n_goals)
