@@ -96,18 +96,24 @@ CASES = {
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_scenario_is_one_line_exit_2_and_leaves_nothing(case, tmp_path):
-    text, where, what = CASES[case]
+    path = assert_one_line_exit_2(tmp_path, case, *CASES[case])
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def assert_one_line_exit_2(tmp_path, case, text, where, what, cwd=None):
+    """Run the scenario ``text``: exit 2, one line naming file, ``where`` and ``what``,
+    nothing on stdout, no results directory. Returns the scenario's path."""
     path = tmp_path / f"{case}.yaml"
     path.write_text(text)
     out = tmp_path / "results"
-    proc = run_cli("run", str(path), "--out", str(out), "--quiet", "--workers", "1")
+    proc = run_cli("run", str(path), "--out", str(out), "--quiet", "--workers", "1", cwd=cwd)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "Traceback" not in proc.stderr and proc.stdout == ""
     assert str(path) in lines[0] and where in lines[0] and what in lines[0], lines[0]
     assert not out.exists()
-    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+    return path
 
 
 def test_missing_file(tmp_path):
@@ -185,17 +191,7 @@ PLUGIN_CASES = {
 
 @pytest.mark.parametrize("case", sorted(PLUGIN_CASES))
 def test_bad_parameter_of_a_dotted_path_component_is_one_line_exit_2(case, tmp_path):
-    text, where, what = PLUGIN_CASES[case]
     plugin_dir = tmp_path / "plugin"
     plugin_dir.mkdir()
     (plugin_dir / "myplug.py").write_text(PLUGIN)
-    path = tmp_path / f"{case}.yaml"
-    path.write_text(text)
-    out = tmp_path / "results"
-    proc = run_cli("run", str(path), "--out", str(out), "--quiet", "--workers", "1",
-                   cwd=plugin_dir)  # fmt: skip
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert str(path) in lines[0] and where in lines[0] and what in lines[0], lines[0]
-    assert not out.exists()
+    assert_one_line_exit_2(tmp_path, case, *PLUGIN_CASES[case], cwd=plugin_dir)
