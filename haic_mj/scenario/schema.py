@@ -79,7 +79,7 @@ Starts = Annotated[ArcStarts | PoseStarts, Field(discriminator="type")]
 
 
 class Sensor(_Strict):
-    """Pose observation model (``sensors.py``).
+    """Pose observation model (``haic_mj/sensors``).
 
     ``sigma_n`` is the thesis' variance on each of x, y, θ (4-5); ``sigma_xy`` and
     ``sigma_theta`` override it per dimension (a motion-capture system is far better in
