@@ -7,7 +7,8 @@ floor and goal markers), which ships inside the package: the paths below are res
 paths under :data:`haic_mj.MODEL_DIR`, real files in a checkout and in a wheel alike. Its
 ``README.md`` says where every number comes from.
 
-This module imports no ``mujoco``: only :mod:`haic_mj.plants.mujoco_robot` does.
+This module imports no ``mujoco``: only :mod:`haic_mj.plants.mujoco_robot` and
+:mod:`haic_mj.plants.mujoco_geoms` do.
 """
 
 from __future__ import annotations

@@ -1,7 +1,6 @@
 """The MuJoCo plant: a Cody-like differential-drive robot, batched over B runs.
 
-This is the only module that imports ``mujoco`` (docs/architecture.md). It implements the
-:class:`~haic_mj.plants.base.Plant` contract on ``models/cody/scene.xml``:
+It implements the :class:`~haic_mj.plants.base.Plant` contract on ``models/cody/scene.xml``:
 
 * ``apply(u, T)`` turns ``u = (v, ω)`` into wheel-speed commands of the two velocity servos,
   ``ω_R = (v + ω b/2)/r`` and ``ω_L = (v − ω b/2)/r``, and holds them for ``T / timestep``
@@ -18,44 +17,63 @@ All B runs share one ``MjModel`` and each has its own ``MjData``; a disturbance 
 the physics of some runs (friction, drivetrain, casters) gives those runs their own copy
 of the model first, so the others are untouched. Runs are stepped one after the
 other, so run ``i`` gives bitwise the same result whatever ``B`` is.
+
+The plant is split by concern over the ``plants/mujoco_*`` modules, and every public name
+of them is importable from here:
+
+* :mod:`~haic_mj.plants.mujoco_spec`: what the plant declares (``MujocoParams``,
+  ``MUJOCO_DIAGNOSTICS``, panels, capabilities, sampling constants), without ``mujoco``;
+* :mod:`~haic_mj.plants.mujoco_diagnostics`: slip and wheel speeds from sampled velocities;
+* :mod:`~haic_mj.plants.mujoco_capabilities`: the methods disturbances call (a mixin);
+* :mod:`~haic_mj.plants.mujoco_geoms`: ``geom_description``, the scene for viewers;
+* this module: the plant itself (model facts, reset, stepping, pose, warnings).
+
+Only this module and :mod:`~haic_mj.plants.mujoco_geoms` import ``mujoco``
+(docs/architecture.md).
 """
 
 from __future__ import annotations
 
-import copy
 from os import PathLike
-from pathlib import Path
 from typing import ClassVar
 
 import mujoco
 import numpy as np
-from pydantic import Field
 
-from haic_mj import DATA_DIR, MODEL_DIR
 from haic_mj import constants as C
 from haic_mj.frames import quat_yaw, wrap_angle, yaw_quat
-from haic_mj.params import Num, StrictModel
-from haic_mj.signals import Panel, Reduction, SignalSpec
+from haic_mj.plants.mujoco_capabilities import MujocoCapabilities
+from haic_mj.plants.mujoco_diagnostics import empty_diagnostics, sample_points, summarise
+from haic_mj.plants.mujoco_geoms import GEOM_TYPE_NAMES, geom_description, quat_mul
+from haic_mj.plants.mujoco_spec import (
+    DIAG_SAMPLES,
+    DIAGNOSTIC_KEYS,
+    MUJOCO_CAPABILITIES,
+    MUJOCO_DIAGNOSTICS,
+    MUJOCO_PANELS,
+    PERIOD_RTOL,
+    RIM_SPEED_EPS,
+    SETTLE_TIME,
+    MujocoParams,
+    resolve_scene,
+)
+from haic_mj.signals import Panel, SignalSpec
 
-#: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
-#: the ratio 1 − ground/rim measures the servo's and tyre's compliance, not slip (a wheel
-#: starting from rest read 1.8 at 2.5 mm/s).
-RIM_SPEED_EPS = 1e-2
-#: Simulated time (s) the robot rests at the home keyframe to find its height on the floor.
-SETTLE_TIME = 0.5
-#: Substeps per control period at which slip and wheel speeds are sampled (evenly spaced;
-#: all substeps when a period has fewer). Means and peaks in ``diagnostics`` are over these.
-DIAG_SAMPLES = 10
-
-
-def _sample_points(n: int) -> list[int]:
-    """Substep counts (1..n) after which to sample: DIAG_SAMPLES evenly spaced, ending at n."""
-    k = min(n, DIAG_SAMPLES)
-    return [round(n * (j + 1) / k) for j in range(k)]
-
-
-#: Relative tolerance on ``T / timestep`` being a whole number.
-_PERIOD_RTOL = 1e-9
+__all__ = [
+    "DIAGNOSTIC_KEYS",
+    "DIAG_SAMPLES",
+    "GEOM_TYPE_NAMES",
+    "MUJOCO_CAPABILITIES",
+    "MUJOCO_DIAGNOSTICS",
+    "MUJOCO_PANELS",
+    "RIM_SPEED_EPS",
+    "SETTLE_TIME",
+    "MujocoCapabilities",
+    "MujocoParams",
+    "MujocoRobot",
+    "geom_description",
+    "resolve_scene",
+]
 
 #: MuJoCo's warning types in index order of ``data.warning`` (mjWARN_INERTIA, ... BADCTRL).
 _WARNING_NAMES = [
@@ -65,73 +83,7 @@ _WARNING_NAMES = [
 ]
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
-def _resolve_scene(scene: str | PathLike[str] | None) -> Path:
-    """The scene file to load (see ``MujocoRobot``); FileNotFoundError if there is none.
-
-    A relative path is looked up from the working directory first, then in the models
-    shipped with the package, so ``models/cody/scene.xml`` (as written from the
-    repository root) and ``cody/scene.xml`` both work from anywhere.
-    """
-    if scene is None:
-        return C.CODY_SCENE_XML
-    path = Path(scene)
-    if not path.is_absolute() and not path.exists():
-        shipped = [base / path for base in (DATA_DIR, MODEL_DIR) if (base / path).is_file()]
-        path = shipped[0] if shipped else path
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"MuJoCo scene {str(scene)!r} not found (nor among the shipped models)"
-        )
-    return path
-
-
-class MujocoParams(StrictModel):
-    """The MuJoCo Cody model of chapter 5 (scenario ``plant: {type: mujoco}``)."""
-
-    scene: str | None = Field(None, description="MJCF scene; default models/cody/scene.xml")
-    floor_friction: Num | None = Field(None, gt=0, description="floor (= tyre) friction")
-    drivetrain_resistance: bool = True
-    wheel_frictionloss: Num | None = Field(
-        None,
-        ge=0,
-        description="wheel breakaway torque N·m (model default 0.05)",
-        json_schema_extra={"unit": "N·m"},
-    )
-
-
-def _diag(name: str, unit: str, group: str, label: str, doc: str, *reduce: Reduction):
-    return SignalSpec(name, (), unit, group=group, labels=(label,), reduce=reduce, doc=doc)
-
-
-#: The diagnostics of :attr:`MujocoRobot.diagnostics` and their runs.csv columns: mean and
-#: peak slip per wheel, peak lateral slip speed per attempt. Listed in runs.csv's column
-#: order (each wheel's mean, then its peak), which differs from the dict's key order.
-MUJOCO_DIAGNOSTICS: tuple[SignalSpec, ...] = (
-    _diag("slip_left", "", "slip", "slip_left", "mean longitudinal slip ratio, left",
-          Reduction("slip_left_mean", "mean")),
-    _diag("slip_left_peak", "", "plant", "slip_left_peak", "largest |slip| of the left wheel",
-          Reduction("slip_left_peak", "peak")),
-    _diag("slip_right", "", "slip", "slip_right", "mean longitudinal slip ratio, right",
-          Reduction("slip_right_mean", "mean")),
-    _diag("slip_right_peak", "", "plant", "slip_right_peak", "largest |slip|, right wheel",
-          Reduction("slip_right_peak", "peak")),
-    _diag("lateral_slip", "m/s", "slip", "lateral_slip", "mean sideways speed of the axle"),
-    _diag("lateral_slip_peak", "m/s", "plant", "lateral_slip_peak", "largest sideways speed",
-          Reduction("lateral_slip_peak", "peak")),
-    _diag("wheel_speed_left", "rad/s", "wheels", "left", "mean wheel joint speed, left"),
-    _diag("wheel_speed_right", "rad/s", "wheels", "right", "mean wheel joint speed, right"),
-    _diag("saturated", "", "plant", "saturated", "1 if a wheel command was clipped"),
-    _diag("warnings", "", "plant", "warnings", "MuJoCo warnings since reset"),
-)  # fmt: skip
-
-
-class MujocoRobot:
+class MujocoRobot(MujocoCapabilities):
     """Cody in MuJoCo, behind the Plant contract (see module docstring).
 
     The batch size B is set by :meth:`reset` (the number of rows of ``pose0``), as for the
@@ -161,13 +113,9 @@ class MujocoRobot:
     Params: ClassVar[type] = MujocoParams
     #: Runs are stepped one after another in Python: big batches buy nothing.
     batched: ClassVar[bool] = False
-    capabilities: ClassVar[frozenset[str]] = frozenset({"push", "friction", "drivetrain", "caster"})
+    capabilities: ClassVar[frozenset[str]] = MUJOCO_CAPABILITIES
     diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = MUJOCO_DIAGNOSTICS
-    panels: ClassVar[tuple[Panel, ...]] = (
-        Panel("wheels", "wheel speeds (rad/s) — MuJoCo"),
-        Panel("slip", "wheel and lateral slip — MuJoCo"),
-        Panel("plant", "other plant diagnostics — MuJoCo"),
-    )
+    panels: ClassVar[tuple[Panel, ...]] = MUJOCO_PANELS
 
     @classmethod
     def from_params(cls, params: MujocoParams) -> MujocoRobot:
@@ -195,7 +143,7 @@ class MujocoRobot:
         drivetrain_resistance: bool = True,
         wheel_frictionloss: float | None = None,
     ) -> None:
-        path = _resolve_scene(scene)
+        path = resolve_scene(scene)
         self.model = mujoco.MjModel.from_xml_path(str(path))
         m = self.model
         self.timestep = float(m.opt.timestep)
@@ -249,7 +197,7 @@ class MujocoRobot:
         q_rest = scratch.qpos[self._root_qpos + 3 : self._root_qpos + 7].copy()
         #: Chassis height and tilt at rest (yaw removed), reused by every reset / kidnap.
         self._rest_z = float(scratch.qpos[self._root_qpos + 2])
-        self._rest_tilt = _quat_mul(yaw_quat(-float(quat_yaw(q_rest))), q_rest)
+        self._rest_tilt = quat_mul(yaw_quat(-float(quat_yaw(q_rest))), q_rest)
 
         self.data: list[mujoco.MjData] = []
         self._diag: dict[str, np.ndarray] = {}
@@ -278,6 +226,16 @@ class MujocoRobot:
         return radii[0]
 
     @property
+    def floor_friction(self) -> float:
+        """The model's floor sliding friction (before per-run disturbances)."""
+        return float(self.model.geom_friction[self._floor, 0])
+
+    @property
+    def mass(self) -> float:
+        """Total mass of the robot (kg), for push impulses."""
+        return float(np.sum(self.model.body_mass))  # the world body has no mass
+
+    @property
     def batch_size(self) -> int:
         """Number of runs B (0 before the first :meth:`reset`)."""
         return len(self.data)
@@ -292,7 +250,7 @@ class MujocoRobot:
     def substeps(self, T: float) -> int:
         """Physics steps in a control period ``T``; ValueError unless a whole number ≥ 1."""
         n = round(T / self.timestep)
-        if n < 1 or abs(n * self.timestep - T) > _PERIOD_RTOL * max(1.0, abs(T)):
+        if n < 1 or abs(n * self.timestep - T) > PERIOD_RTOL * max(1.0, abs(T)):
             raise ValueError(
                 f"control period T = {T!r} s is not a whole multiple of the physics timestep "
                 f"{self.timestep} s (T/timestep = {T / self.timestep:.6g}); use T = n × "
@@ -322,7 +280,7 @@ class MujocoRobot:
         B = pose0.shape[0]
         self._warn_seen = np.zeros((B, len(_WARNING_NAMES)), dtype=np.int64)
         self._warn_total = np.zeros((B, len(_WARNING_NAMES)), dtype=np.int64)
-        self._diag = self._empty_diagnostics(B)
+        self._diag = empty_diagnostics(B)
 
     def set_pose(self, mask: np.ndarray, pose: np.ndarray) -> None:
         """Teleport the runs where ``mask`` is true (a kidnap), at rest, velocities zeroed.
@@ -374,7 +332,7 @@ class MujocoRobot:
         cmd = np.clip(cmd, lo, hi)
 
         r = self.wheel_radius
-        diag = self._empty_diagnostics(self.batch_size)
+        diag = empty_diagnostics(self.batch_size)
         diag["saturated"] = saturated
         qa, da = self._root_qpos, self._root_dof
         for i, d in enumerate(self.data):
@@ -383,7 +341,7 @@ class MujocoRobot:
             self._apply_patches(i)
             # Diagnostics are sampled at DIAG_SAMPLES evenly spaced substeps (MuJoCo steps
             # in C in between): per-substep Python would cost more than the physics.
-            samples = _sample_points(n)
+            samples = sample_points(n)
             quat = np.empty((len(samples), 4))
             qvel = np.empty((len(samples), m.nv))
             done_steps = 0
@@ -396,14 +354,15 @@ class MujocoRobot:
             # Bring derived quantities (sensors, xpos) up to date with the new state, so
             # `pose` is not one substep old; mj_forward does not change the trajectory.
             mujoco.mj_forward(m, d)
-            self._summarise(
-                i,
+            summarise(
                 diag,
+                i,
                 quat,
                 qvel[:, da : da + 3],
                 qvel[:, da + 3 : da + 6],
                 qvel[:, self._wheel_dofs],
                 r,
+                self._wheel_offsets,
             )
             self._update_warnings(i)
         diag["warnings"] = self._warn_total.sum(axis=1).astype(float)
@@ -468,106 +427,6 @@ class MujocoRobot:
             if self._warn_total[i, k] > 0
         ]
 
-    # --- disturbances (haic_mj.disturbances drives these) ---------------------------------
-    def _own_model(self, i: int) -> mujoco.MjModel:
-        """Run ``i``'s model, copied from the shared one the first time it is changed."""
-        if self._models[i] is self.model:
-            self._models[i] = copy.deepcopy(self.model)
-        return self._models[i]
-
-    def set_floor_friction(self, i: int, friction: float) -> None:
-        """Sliding friction of the floor (and so of both tyres) in run ``i``."""
-        self._own_model(i).geom_friction[self._floor, 0] = float(friction)
-
-    def set_wheel_friction(self, i: int, left: float | None, right: float | None) -> None:
-        """Per-tyre sliding friction in run ``i``; ``None`` gives a tyre back to the floor's.
-
-        A tyre with its own friction gets a geom priority above the floor's, so MuJoCo
-        uses the tyre's value for that contact pair instead of the floor's.
-        """
-        self._wheel_base[i] = (left, right)
-        self._set_tyres(i, left, right)
-
-    def _set_tyres(self, i: int, left: float | None, right: float | None) -> None:
-        m = self._own_model(i)
-        floor_priority = int(self.model.geom_priority[self._floor])
-        for name, value in ((C.LEFT_TIRE_GEOM, left), (C.RIGHT_TIRE_GEOM, right)):
-            g = m.geom(name).id
-            if value is None:
-                m.geom_priority[g] = self.model.geom_priority[g]
-            else:
-                m.geom_priority[g] = floor_priority + 1
-                m.geom_friction[g, 0] = float(value)
-
-    def set_friction_patches(self, i: int, patches: list[tuple[float, float, float, float]]):
-        """Low-friction patches ``(x, y, radius, friction)`` on the floor of run ``i``.
-
-        Checked once per control period at each tyre's contact point: a tyre inside a patch
-        takes the patch's friction (the robot moves at most a few cm per period).
-        """
-        self._own_model(i)
-        self._patches[i] = list(patches)
-
-    def _apply_patches(self, i: int) -> None:
-        patches = self._patches.get(i)
-        if not patches:
-            return
-        d = self.data[i]
-        values = []
-        for name in (C.LEFT_TIRE_GEOM, C.RIGHT_TIRE_GEOM):
-            xy = d.geom_xpos[self.model.geom(name).id, :2]
-            inside = [f for (px, py, rad, f) in patches if np.hypot(xy[0] - px, xy[1] - py) < rad]
-            values.append(min(inside) if inside else None)
-        base = self._wheel_base.get(i, (None, None))
-        self._set_tyres(i, *(v if v is not None else b for v, b in zip(values, base, strict=True)))
-
-    def set_drivetrain(
-        self,
-        i: int,
-        frictionloss: tuple[float, float] | None = None,
-        torque_limit: tuple[float, float] | None = None,
-        gain: tuple[float, float] | None = None,
-    ) -> None:
-        """Drivetrain of run ``i``, per wheel ``(left, right)``: breakaway torque (N·m, a
-        deadband), motor torque limit (N·m) and servo gain scale (1 = as modelled; below 1
-        a weaker wheel that lags its command)."""
-        m = self._own_model(i)
-        if frictionloss is not None:
-            m.dof_frictionloss[self._wheel_dofs] = np.asarray(frictionloss, dtype=float)
-        if torque_limit is not None:
-            lim = np.asarray(torque_limit, dtype=float)
-            m.actuator_forcerange[self._act, 0] = -lim
-            m.actuator_forcerange[self._act, 1] = lim
-        if gain is not None:
-            # Velocity servo: force = kv (ctrl − qvel) = gainprm[0]·ctrl + biasprm[2]·qvel.
-            g = np.asarray(gain, dtype=float)
-            m.actuator_gainprm[self._act, 0] = self.model.actuator_gainprm[self._act, 0] * g
-            m.actuator_biasprm[self._act, 2] = self.model.actuator_biasprm[self._act, 2] * g
-
-    def block_caster(self, i: int, which: str, friction: float) -> None:
-        """A caster jammed by dirt (thesis 5-1): its contact gets sliding friction."""
-        m = self._own_model(i)
-        g = m.geom(C.FRONT_CASTER_GEOM if which == "front" else C.REAR_CASTER_GEOM).id
-        m.geom_condim[g] = 3
-        m.geom_friction[g, 0] = float(friction)
-
-    def push(self, i: int, force_xy: tuple[float, float], torque_z: float = 0.0) -> None:
-        """Apply a world-frame force (N) and yaw torque (N·m) to the chassis of run ``i``
-        until changed; ``push(i, (0, 0))`` ends it."""
-        f = self.data[i].xfrc_applied[self._chassis]
-        f[:] = 0.0
-        f[0], f[1], f[5] = float(force_xy[0]), float(force_xy[1]), float(torque_z)
-
-    @property
-    def floor_friction(self) -> float:
-        """The model's floor sliding friction (before per-run disturbances)."""
-        return float(self.model.geom_friction[self._floor, 0])
-
-    @property
-    def mass(self) -> float:
-        """Total mass of the robot (kg), for push impulses."""
-        return float(np.sum(self.model.body_mass))  # the world body has no mass
-
     # --- internals -----------------------------------------------------------------------
     def _require_reset(self) -> None:
         if not self.data:
@@ -587,7 +446,7 @@ class MujocoRobot:
         m, qa = m or self.model, self._root_qpos
         x, y, theta = (float(p) for p in pose)
         d.qpos[qa : qa + 3] = (x, y, self._rest_z)
-        d.qpos[qa + 3 : qa + 7] = _quat_mul(yaw_quat(theta), self._rest_tilt)
+        d.qpos[qa + 3 : qa + 7] = quat_mul(yaw_quat(theta), self._rest_tilt)
         d.qvel[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(m, d)
@@ -600,56 +459,11 @@ class MujocoRobot:
             eth = float(wrap_angle(theta - quat_yaw(s[self._quat_adr : self._quat_adr + 4])))
             if max(abs(ex), abs(ey), abs(eth)) < 1e-12:
                 break
-            d.qpos[qa + 3 : qa + 7] = _quat_mul(yaw_quat(eth), d.qpos[qa + 3 : qa + 7])
+            d.qpos[qa + 3 : qa + 7] = quat_mul(yaw_quat(eth), d.qpos[qa + 3 : qa + 7])
             mujoco.mj_forward(m, d)
             d.qpos[qa] += x - d.sensordata[self._pos_adr]
             d.qpos[qa + 1] += y - d.sensordata[self._pos_adr + 1]
             mujoco.mj_forward(m, d)
-
-    def _summarise(
-        self,
-        i: int,
-        diag: dict[str, np.ndarray],
-        quat: np.ndarray,
-        v_world: np.ndarray,
-        w_local: np.ndarray,
-        wheel_qvel: np.ndarray,
-        r: float,
-    ) -> None:
-        """Fill ``diag[...][i]`` from the sampled chassis and wheel velocities.
-
-        Written out component by component on the ``n`` samples: the same rigid-body
-        kinematics as rotation matrices and cross products, at a fraction of the
-        per-call cost of ``einsum``/``cross`` on such short arrays.
-        """
-        w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-        # Rotation matrix entries R[row][col] of the chassis orientation.
-        R = (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
-        yaw = np.arctan2(R[1][0], R[0][0])
-        hx, hy = np.cos(yaw), np.sin(yaw)  # heading on the floor
-        wl = (w_local[:, 0], w_local[:, 1], w_local[:, 2])
-        ww = [R[j][0] * wl[0] + R[j][1] * wl[1] + R[j][2] * wl[2] for j in range(3)]
-        vx, vy = v_world[:, 0], v_world[:, 1]
-        v_lat = np.abs(-hy * vx + hx * vy)
-        for side, col in (("left", 0), ("right", 1)):
-            o = self._wheel_offsets[col]
-            lev = [R[j][0] * o[0] + R[j][1] * o[1] + R[j][2] * o[2] for j in range(3)]
-            # v_centre = v + ω × lever (x and y components: the floor plane)
-            cx = vx + ww[1] * lev[2] - ww[2] * lev[1]
-            cy = vy + ww[2] * lev[0] - ww[0] * lev[2]
-            ground = hx * cx + hy * cy
-            rim = r * wheel_qvel[:, col]
-            rolling = np.abs(rim) >= RIM_SPEED_EPS
-            slip = np.where(rolling, 1.0 - ground / np.where(rolling, rim, 1.0), 0.0)
-            diag[f"slip_{side}"][i] = slip.mean()
-            diag[f"slip_{side}_peak"][i] = np.abs(slip).max()
-            diag[f"wheel_speed_{side}"][i] = wheel_qvel[:, col].mean()
-        diag["lateral_slip"][i] = v_lat.mean()
-        diag["lateral_slip_peak"][i] = v_lat.max()
 
     def _update_warnings(self, i: int) -> None:
         """Accumulate run i's warning counters (MuJoCo's auto-reset may zero them)."""
@@ -658,109 +472,3 @@ class MujocoRobot:
         seen = self._warn_seen[i]
         self._warn_total[i] += np.where(now >= seen, now - seen, now)
         self._warn_seen[i] = now
-
-    @staticmethod
-    def _empty_diagnostics(B: int) -> dict[str, np.ndarray]:
-        keys = (
-            "slip_left",
-            "slip_right",
-            "slip_left_peak",
-            "slip_right_peak",
-            "lateral_slip",
-            "lateral_slip_peak",
-            "wheel_speed_left",
-            "wheel_speed_right",
-            "saturated",
-            "warnings",
-        )
-        return {k: np.zeros(B) for k in keys}
-
-
-# --- description for viewers ---------------------------------------------------------------
-#: MuJoCo geom type -> the name viewers get (anything else is reported as its enum name).
-_GEOM_TYPE_NAMES = {
-    int(mujoco.mjtGeom.mjGEOM_PLANE): "plane",
-    int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
-    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
-    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "ellipsoid",
-    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
-    int(mujoco.mjtGeom.mjGEOM_BOX): "box",
-    int(mujoco.mjtGeom.mjGEOM_MESH): "mesh",
-}
-
-
-def geom_description(scene_path: str | PathLike[str] | None = None) -> list[dict]:
-    """Every geom of a scene as plain data, so a viewer can draw it without ``mujoco``.
-
-    The scene is compiled and put at its ``home`` keyframe (where it has one). Each geom
-    is reported in one of two frames:
-
-    * ``"world"`` for geoms fixed in the world (floor, arena tape, goal markers);
-    * ``"robot"`` for geoms of the chassis and its descendants (wheels), relative to the
-      chassis' ground frame: origin on the floor straight below the chassis origin
-      (the axle midpoint), x forward, z up. Moving that frame to a pose ``(x, y, θ)``
-      (translation ``(x, y, 0)``, yaw ``θ``) draws the robot where the plant says it is.
-      Wheel spin is not represented: the wheels are drawn at their home angle.
-
-    Args:
-        scene_path: MJCF file; default ``models/cody/scene.xml`` (resolved like
-            :class:`MujocoRobot`'s ``scene``).
-
-    Returns:
-        One dict per geom, in model order: ``name`` (``""`` if unnamed), ``frame``
-        (``"world"`` or ``"robot"``), ``type`` (``"box"``, ``"sphere"``, ``"cylinder"``,
-        ``"capsule"``, ``"ellipsoid"``, ``"plane"``, ``"mesh"``), ``size`` (MuJoCo's
-        half-sizes, 3 floats), ``pos`` (3 floats, m), ``quat`` (w, x, y, z), ``rgba``
-        (4 floats in 0..1, the material's colour where the geom has one), ``group``
-        (MuJoCo's visibility group: 2 visual, 3 collision in these models), and for meshes
-        ``vertices`` ((n, 3) list, in the geom frame) and ``faces`` ((m, 3) list of ints).
-    """
-    path = _resolve_scene(scene_path)
-    m = mujoco.MjModel.from_xml_path(str(path))
-    d = mujoco.MjData(m)
-    if m.nkey and C.HOME_KEY in [m.key(i).name for i in range(m.nkey)]:
-        mujoco.mj_resetDataKeyframe(m, d, m.key(C.HOME_KEY).id)
-    mujoco.mj_forward(m, d)
-    try:
-        chassis = m.body(C.CHASSIS_BODY).id
-    except KeyError:
-        chassis = -1
-    if chassis >= 0:
-        # The ground frame below the chassis origin, with the chassis' yaw.
-        c_pos = d.xpos[chassis].copy()
-        c_pos[2] = 0.0
-        yaw = float(quat_yaw(d.xquat[chassis]))
-        inv = yaw_quat(-yaw)
-    out = []
-    for g in range(m.ngeom):
-        body = int(m.geom_bodyid[g])
-        robot = chassis >= 0 and int(m.body_rootid[body]) == int(m.body_rootid[chassis])
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, d.geom_xmat[g])
-        pos = d.geom_xpos[g].copy()
-        if robot:
-            rot = np.empty(9)
-            mujoco.mju_quat2Mat(rot, inv)
-            pos = rot.reshape(3, 3) @ (pos - c_pos)
-            quat = _quat_mul(inv, quat)
-        mat = int(m.geom_matid[g])
-        rgba = m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
-        gtype = int(m.geom_type[g])
-        item = {
-            "name": m.geom(g).name,
-            "frame": "robot" if robot else "world",
-            "type": _GEOM_TYPE_NAMES.get(gtype, mujoco.mjtGeom(gtype).name),
-            "size": [float(v) for v in m.geom_size[g]],
-            "pos": [float(v) for v in pos],
-            "quat": [float(v) for v in quat],
-            "rgba": [float(v) for v in rgba],
-            "group": int(m.geom_group[g]),
-        }
-        if gtype == int(mujoco.mjtGeom.mjGEOM_MESH):
-            mesh = int(m.geom_dataid[g])
-            v0, nv = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
-            f0, nf = int(m.mesh_faceadr[mesh]), int(m.mesh_facenum[mesh])
-            item["vertices"] = m.mesh_vert[v0 : v0 + nv].tolist()
-            item["faces"] = m.mesh_face[f0 : f0 + nf].tolist()
-        out.append(item)
-    return out

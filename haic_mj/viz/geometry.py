@@ -2,7 +2,7 @@
 
 A plant class that can describe its scene has a classmethod ``scene_geoms(params)``
 returning one dict per geom (the format of
-:func:`haic_mj.plants.mujoco_robot.geom_description`: ``name``, ``frame`` ``"world"`` or
+:func:`haic_mj.plants.mujoco_geoms.geom_description`: ``name``, ``frame`` ``"world"`` or
 ``"robot"``, ``type``, ``size``, ``pos``, ``quat`` (w, x, y, z), ``rgba``, ``group``, and
 ``vertices``/``faces`` for meshes). A plant without it (the ideal unicycle) is drawn as a
 box with a heading arrow. This module turns geoms into :class:`Shape` records that

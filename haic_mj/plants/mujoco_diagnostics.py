@@ -1,0 +1,81 @@
+"""How far the MuJoCo robot is from the ideal unicycle: slip from sampled velocities.
+
+:meth:`MujocoRobot.apply <haic_mj.plants.mujoco_robot.MujocoRobot.apply>` samples the
+chassis orientation and velocities and the wheel speeds at :func:`sample_points` of each
+control period; :func:`summarise` turns those samples into one run's entries of the
+diagnostics (mean and peak slip per wheel, lateral slip, wheel speeds; their meaning is
+in :attr:`MujocoRobot.diagnostics`). Plain numpy on the samples: no ``mujoco`` here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from haic_mj.plants.mujoco_spec import DIAG_SAMPLES, DIAGNOSTIC_KEYS, RIM_SPEED_EPS
+
+
+def sample_points(n: int) -> list[int]:
+    """Substep counts (1..n) after which to sample: DIAG_SAMPLES evenly spaced, ending at n."""
+    k = min(n, DIAG_SAMPLES)
+    return [round(n * (j + 1) / k) for j in range(k)]
+
+
+def empty_diagnostics(B: int) -> dict[str, np.ndarray]:
+    """Zeroed diagnostics for ``B`` runs, keyed in :data:`DIAGNOSTIC_KEYS` order."""
+    return {k: np.zeros(B) for k in DIAGNOSTIC_KEYS}
+
+
+def summarise(
+    diag: dict[str, np.ndarray],
+    i: int,
+    quat: np.ndarray,
+    v_world: np.ndarray,
+    w_local: np.ndarray,
+    wheel_qvel: np.ndarray,
+    r: float,
+    wheel_offsets: np.ndarray,
+) -> None:
+    """Fill ``diag[...][i]`` from the sampled chassis and wheel velocities.
+
+    Args:
+        diag: the diagnostics being filled (:func:`empty_diagnostics`).
+        i: the run.
+        quat: ``(n, 4)`` chassis orientations (w, x, y, z) at the samples.
+        v_world: ``(n, 3)`` chassis linear velocities, world frame (m/s).
+        w_local: ``(n, 3)`` chassis angular velocities, chassis frame (rad/s).
+        wheel_qvel: ``(n, 2)`` wheel joint speeds ``[left, right]`` (rad/s).
+        r: wheel radius (m).
+        wheel_offsets: ``(2, 3)`` wheel-body positions in the chassis frame (lever arms).
+
+    Written out component by component on the ``n`` samples: the same rigid-body
+    kinematics as rotation matrices and cross products, at a fraction of the
+    per-call cost of ``einsum``/``cross`` on such short arrays.
+    """
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    # Rotation matrix entries R[row][col] of the chassis orientation.
+    R = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    yaw = np.arctan2(R[1][0], R[0][0])
+    hx, hy = np.cos(yaw), np.sin(yaw)  # heading on the floor
+    wl = (w_local[:, 0], w_local[:, 1], w_local[:, 2])
+    ww = [R[j][0] * wl[0] + R[j][1] * wl[1] + R[j][2] * wl[2] for j in range(3)]
+    vx, vy = v_world[:, 0], v_world[:, 1]
+    v_lat = np.abs(-hy * vx + hx * vy)
+    for side, col in (("left", 0), ("right", 1)):
+        o = wheel_offsets[col]
+        lev = [R[j][0] * o[0] + R[j][1] * o[1] + R[j][2] * o[2] for j in range(3)]
+        # v_centre = v + ω × lever (x and y components: the floor plane)
+        cx = vx + ww[1] * lev[2] - ww[2] * lev[1]
+        cy = vy + ww[2] * lev[0] - ww[0] * lev[2]
+        ground = hx * cx + hy * cy
+        rim = r * wheel_qvel[:, col]
+        rolling = np.abs(rim) >= RIM_SPEED_EPS
+        slip = np.where(rolling, 1.0 - ground / np.where(rolling, rim, 1.0), 0.0)
+        diag[f"slip_{side}"][i] = slip.mean()
+        diag[f"slip_{side}_peak"][i] = np.abs(slip).max()
+        diag[f"wheel_speed_{side}"][i] = wheel_qvel[:, col].mean()
+    diag["lateral_slip"][i] = v_lat.mean()
+    diag["lateral_slip_peak"][i] = v_lat.max()
