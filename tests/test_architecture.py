@@ -163,7 +163,6 @@ def test_leaf_modules_import_nothing_of_haic_mj_but_leaves(leaf):
     assert imported <= set(LEAVES), f"{leaf} imports {sorted(imported - set(LEAVES))}"
 
 
-@pytest.mark.xfail(strict=False, reason="rerun_log, runner, haic ... are split in other branches")
 def test_no_module_longer_than_500_lines():
     lengths = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
     offenders = {m: n for m, n in sorted(lengths.items()) if n > MAX_LINES}
