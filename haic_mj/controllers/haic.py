@@ -92,7 +92,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, ClassVar, cast
 
 import numpy as np
 
@@ -333,7 +333,7 @@ class HAIC:
 
     def _reinit(self, mask: np.ndarray, o: np.ndarray) -> None:
         """Algorithm 3: re-initialise the beliefs of the runs in ``mask``; keep their input."""
-        s = self._bottom
+        s = cast(BottomState, self._bottom)  # step() has checked that reset() ran
         fresh = bottom_init(o[mask], s.u[mask])
         s.mu[mask], s.mu_p[mask], s.mu_pp[mask] = fresh.mu, fresh.mu_p, fresh.mu_pp
         self._mu_r[mask] = 0.0

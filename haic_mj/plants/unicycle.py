@@ -89,7 +89,7 @@ class Unicycle:
     @property
     def ok(self) -> np.ndarray:
         """Only a non-finite pose (a diverging controller) makes an ideal run untrustworthy."""
-        return np.isfinite(self._pose).all(axis=1)
+        return np.all(np.isfinite(self._pose), axis=1)
 
     def warnings(self, i: int) -> list[str]:
         return [] if self.ok[i] else ["non-finite pose"]
