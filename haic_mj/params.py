@@ -101,13 +101,19 @@ def _type_name(hint: Any) -> str:
 
 
 def _attribute_docs(cls: type) -> dict[str, str]:
-    """``name -> first line`` from the ``Attributes:`` sections of ``cls`` and its bases."""
+    """``name -> first sentence`` from the ``Attributes:`` sections of ``cls`` and its bases.
+
+    An entry may continue on more deeply indented lines; the first sentence ends at the
+    first ". " (or the entry's end).
+    """
     out: dict[str, str] = {}
     for klass in reversed(getattr(cls, "__mro__", (cls,))):
         doc = inspect.getdoc(klass) or ""
         if "Attributes:" not in doc:
             continue
         section = doc.split("Attributes:", 1)[1]
-        for m in re.finditer(r"^\s{4}(\w+): (.+)$", section, flags=re.MULTILINE):
-            out[m.group(1)] = m.group(2).strip()
+        entries = re.finditer(r"^ {4}(\w+): (.+(?:\n {6,}.+)*)", section, flags=re.MULTILINE)
+        for m in entries:
+            text = " ".join(line.strip() for line in m.group(2).splitlines())
+            out[m.group(1)] = text.split(". ", 1)[0].rstrip(".") + "."
     return out

@@ -28,7 +28,7 @@ Discretisation is forward Euler with period ``T`` (3-16); defaults are the thesi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -54,13 +54,13 @@ class AICParams:
         pi_mu_p: diagonal of Π_μ', precision of f'(μ') = −μ'.
     """
 
-    T: float = 0.1
-    kappa_mu: float = 1.0
-    kappa_u: float = 1.0
-    pi_o: Vec3 = _ONES
-    pi_o_p: Vec3 = _ONES
-    pi_mu: Vec3 = _ONES
-    pi_mu_p: Vec3 = _ONES
+    T: float = field(default=0.1, metadata={"unit": "s"})
+    kappa_mu: float = field(default=1.0, metadata={"unit": "1/s"})
+    kappa_u: float = field(default=1.0, metadata={"unit": "1/s"})
+    pi_o: Vec3 = field(default=_ONES, metadata={"unit": "1/m², 1/m², 1/rad²"})
+    pi_o_p: Vec3 = field(default=_ONES, metadata={"unit": "s²/m², s²/m², s²/rad²"})
+    pi_mu: Vec3 = field(default=_ONES, metadata={"unit": "s²/m², s²/m², s²/rad²"})
+    pi_mu_p: Vec3 = field(default=_ONES, metadata={"unit": "s⁴/m², s⁴/m², s⁴/rad²"})
 
     def __post_init__(self) -> None:
         for name in ("T", "kappa_mu", "kappa_u"):

@@ -91,7 +91,7 @@ name               symbol      meaning, unit                                    
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -156,15 +156,15 @@ class HAICParams(AICParams):
             [0, π/2] (0 is the thesis' arctan, π/2 a fully continuous o_T).
     """
 
-    eps: float = 1e-3
-    kappa_r: float = 1.0
+    eps: float = field(default=1e-3, metadata={"unit": "m/s"})
+    kappa_r: float = field(default=1.0, metadata={"unit": "1/s"})
     reset_on_goal: bool = False
     clear_rate_on_switch: bool = False
-    hysteresis: float = 1.0
-    eps_adapt: float = 0.0
-    eps_adapt_tau: float = EPS_ADAPT_TAU
+    hysteresis: float = field(default=1.0, metadata={"unit": "—"})
+    eps_adapt: float = field(default=0.0, metadata={"unit": "—"})
+    eps_adapt_tau: float = field(default=EPS_ADAPT_TAU, metadata={"unit": "s"})
     continuous_o_T: bool = False
-    o_T_margin: float = O_T_MARGIN
+    o_T_margin: float = field(default=O_T_MARGIN, metadata={"unit": "rad"})
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -76,7 +76,7 @@ because the frame it was expressed in has jumped, and the solve starts cold.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import casadi as ca
@@ -159,20 +159,20 @@ class MPCParams:
     """
 
     cost: str = "worthmann"
-    N: int = 20
-    T: float = 0.1
+    N: int = field(default=20, metadata={"unit": "steps"})
+    T: float = field(default=0.1, metadata={"unit": "s"})
     q_x: float = 1.0
     q_y: float = 10.0
     q_theta: float = 1.0
     r_v: float = 0.1
     r_omega: float = 0.1
-    v_max: float = 0.6
-    omega_max: float = math.pi / 4
+    v_max: float = field(default=0.6, metadata={"unit": "m/s"})
+    omega_max: float = field(default=math.pi / 4, metadata={"unit": "rad/s"})
     discretisation: str = "exact"
     scale_objective: bool = True
     dual_warm_start: bool = True
-    max_iter: int = 200
-    tol: float = 1e-8
+    max_iter: int = field(default=200, metadata={"unit": "iterations"})
+    tol: float = field(default=1e-8, metadata={"unit": "—"})
 
     def __post_init__(self) -> None:
         if self.cost not in _COSTS:

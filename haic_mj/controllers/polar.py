@@ -56,7 +56,7 @@ reversing  True when the run drives backwards                           bool   (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -107,12 +107,12 @@ class PolarParams:
         clip_alpha: clip α to [−π/2, π/2], as in Corke's implementation.
     """
 
-    T: float = 0.1
-    k_rho: float = 1.0
-    k_alpha: float = 5.0
-    k_beta: float = -2.0
-    v_max: float | None = None
-    omega_max: float | None = None
+    T: float = field(default=0.1, metadata={"unit": "s"})
+    k_rho: float = field(default=1.0, metadata={"unit": "1/s"})
+    k_alpha: float = field(default=5.0, metadata={"unit": "1/s"})
+    k_beta: float = field(default=-2.0, metadata={"unit": "1/s"})
+    v_max: float | None = field(default=None, metadata={"unit": "m/s"})
+    omega_max: float | None = field(default=None, metadata={"unit": "rad/s"})
     rho_stop: float = 0.0
     k_theta: float = 1.0
     allow_reverse: bool = True
