@@ -20,11 +20,14 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from haic_mj import DATA_DIR, __version__
 from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios, unsafe_out
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
+
+if TYPE_CHECKING:
+    from haic_mj.registry import ComponentClass
 
 EXIT_BAD_INPUT = 2
 #: The commented scenario ``haic-mj init`` writes.
@@ -313,7 +316,7 @@ def components_text(kind: str | None = None) -> str:
     return "\n".join(lines)
 
 
-def _component_lines(cls: type) -> list[str]:
+def _component_lines(cls: ComponentClass) -> list[str]:
     """What ``haic-mj components`` prints under a component's name."""
     from haic_mj.params import describe
 
@@ -324,7 +327,7 @@ def _component_lines(cls: type) -> list[str]:
     for attr in ("capabilities", "requires"):
         if hasattr(cls, attr):
             lines.append(f"    {attr}: {', '.join(sorted(getattr(cls, attr))) or '-'}")
-    rows = describe(cls.Params)  # type: ignore[attr-defined]
+    rows = describe(cls.Params)
     width = max((len(r.name) for r in rows), default=0)
     for r in rows:
         default = "(required)" if r.default == "(required)" else f"= {r.default!r}"

@@ -24,9 +24,14 @@ import importlib.metadata
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 if TYPE_CHECKING:
+    from typing import TypeAlias
+
     from haic_mj.controllers.base import Controller
     from haic_mj.disturbances.base import Disturbance
     from haic_mj.plants.base import Plant
+
+    #: A component class of a kind not known statically (:func:`get` with a ``Kind``).
+    ComponentClass: TypeAlias = type[Controller] | type[Plant] | type[Disturbance]
 
 Kind = Literal["controllers", "plants", "disturbances"]
 KINDS: tuple[Kind, ...] = ("controllers", "plants", "disturbances")
@@ -106,7 +111,7 @@ def get(kind: Literal["plants"], name: str) -> type[Plant]: ...
 @overload
 def get(kind: Literal["disturbances"], name: str) -> type[Disturbance]: ...
 @overload
-def get(kind: Kind, name: str) -> type[Controller] | type[Plant] | type[Disturbance]: ...
+def get(kind: Kind, name: str) -> ComponentClass: ...
 
 
 def get(kind: Kind, name: str) -> Any:

@@ -23,12 +23,15 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,7 @@ class Controller(Protocol):
     def signals(self) -> dict[str, np.ndarray]: ...
 
 
-P = TypeVar("P")
+P = TypeVar("P", bound="DataclassInstance")
 
 
 def make_params(cls: type[P], values: dict[str, Any] | None) -> P:
@@ -92,7 +95,7 @@ def make_params(cls: type[P], values: dict[str, Any] | None) -> P:
         ValueError: naming the unknown key and the allowed ones.
     """
     values = dict(values or {})
-    allowed = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    allowed = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - allowed)
     if unknown:
         raise ValueError(
