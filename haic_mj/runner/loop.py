@@ -220,7 +220,32 @@ class ClosedLoop:
         t0 = time.perf_counter()
         u = self.ctrl.step(Observation(pose=o, goal_changed=self.changed, active=active))
         self.step_s[k] = time.perf_counter() - t0
+        if k == 0:
+            self._check_output(u)
         return np.where(active[:, None], u, 0.0)
+
+    def _check_output(self, u: np.ndarray) -> None:
+        """The first step's input and signals must be what the controller declares.
+
+        A plugin that returns the wrong shape, or leaves out a declared signal, is told so
+        by name here instead of failing deep in the metrics or silently losing a series.
+        """
+        B, name = len(self.runs), self.variant.controller
+        if np.shape(u) != (B, 2):
+            raise registry.ComponentError(
+                f"controller {name!r}: step() returned shape {np.shape(u)}, expected ({B}, 2)"
+            )
+        got = self.ctrl.signals()
+        for spec in controller_class(name).signal_specs:
+            if spec.name not in got:
+                raise registry.ComponentError(
+                    f"controller {name!r}: signals() lacks the declared signal {spec.name!r}"
+                )
+            if np.shape(got[spec.name]) != (B, *spec.shape):
+                raise registry.ComponentError(
+                    f"controller {name!r}: signal {spec.name!r} has shape "
+                    f"{np.shape(got[spec.name])}, declared ({B}, *{spec.shape})"
+                )
 
     def health(self, u: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Runs that end now for a non-finite input or a sick plant; their input is zeroed."""

@@ -1,0 +1,80 @@
+"""A controller whose output is not what it declares is named at the first step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from haic_mj.registry import ComponentError
+from haic_mj.runner import simulate_batch
+from haic_mj.scenario import from_mapping
+from haic_mj.signals import SignalSpec
+
+
+@dataclass(frozen=True)
+class _Params:
+    T: float = 0.1
+
+
+class _Base:
+    Params = _Params
+    batched = True
+    signal_specs = (SignalSpec("speed", unit="m/s"),)
+
+    def __init__(self, params):
+        self.B = 0
+
+    def reset(self, obs):
+        self.B = len(obs.pose)
+
+    def step(self, obs):
+        return np.zeros((self.B, 2))
+
+    def signals(self):
+        return {"speed": np.zeros(self.B)}
+
+
+class NarrowInput(_Base):
+    def step(self, obs):
+        return np.zeros((self.B, 1))
+
+
+class MissingSignal(_Base):
+    def signals(self):
+        return {}
+
+
+class WrongSignalShape(_Base):
+    def signals(self):
+        return {"speed": np.zeros((self.B, 3))}
+
+
+def _scenario(cls: str):
+    return from_mapping(
+        {
+            "description": "output checks",
+            "controllers": [{"type": f"tests.test_controller_output_checks:{cls}"}],
+            "starts": {"type": "poses", "poses": [[1, 0, 0], [0, 1, 0]]},
+            "stop": {"timeout": 1},
+        }
+    )
+
+
+def test_a_controller_that_meets_its_declaration_runs():
+    res = simulate_batch(_scenario("_Base"), 0, np.arange(2))
+    assert len(res.rows) == 2 and res.series["ctrl.speed"].shape[:2] == (2, 10)
+
+
+@pytest.mark.parametrize(
+    ("cls", "message"),
+    [
+        ("NarrowInput", r"step\(\) returned shape \(2, 1\), expected \(2, 2\)"),
+        ("MissingSignal", r"signals\(\) lacks the declared signal 'speed'"),
+        ("WrongSignalShape", r"signal 'speed' has shape \(2, 3\)"),
+    ],
+)
+def test_output_that_breaks_the_declaration_names_the_controller(cls, message):
+    with pytest.raises(ComponentError, match=message):
+        simulate_batch(_scenario(cls), 0, np.arange(2))
