@@ -67,4 +67,6 @@ def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
             "see scenarios/arena_deadband.yaml and README 'Chapter 5'"
         )  # fmt: skip
         lines.append(f"  {name}: {ours}/{n} reached (thesis {theirs}/{n}): {verdict}")
+    if len(lines) == 1:
+        lines.append(f"  (no variant with the thesis' ε and its {THESIS_ARENA_ATTEMPTS} attempts)")
     return "\n".join(lines)
