@@ -54,21 +54,29 @@ def where(path: Path | str, line: int | None) -> str:
     return f"{path}:{line}" if line else f"{path}"
 
 
-def locate(lines: dict[tuple, int], loc: tuple) -> tuple[int | None, tuple]:
-    """The line of the deepest existing prefix of ``loc`` (missing keys: their parent's)."""
+def locate(lines: dict[tuple, Any], loc: tuple) -> tuple[Any, tuple]:
+    """The line of the deepest existing prefix of ``loc`` (missing keys: their parent's).
+
+    A line is an ``int`` (of the file being loaded) or ``(file, line)`` for a key that
+    came from an ``extends:`` base.
+    """
     for n in range(len(loc), -1, -1):
         if tuple(loc[:n]) in lines:
             return lines[tuple(loc[:n])], tuple(loc[:n])
     return None, ()
 
 
-def source(path: Path, lines: dict[tuple, int], loc: tuple, overrides) -> str:
-    """``file:line`` of the bad key, or the ``--set`` that put it there."""
+def source(path: Path, lines: dict[tuple, Any], loc: tuple, overrides) -> str:
+    """``file:line`` of the bad key (its base file's for an ``extends:`` key), or the
+    ``--set`` that put it there (grid keys, ``grid.sensor.sigma_n``, included)."""
+    dotted = ".".join(str(p) for p in loc)
     for item in reversed(list(overrides)):
-        key = tuple(int(p) if p.isdigit() else p for p in item.partition("=")[0].split("."))
-        if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc):
+        key = item.partition("=")[0]
+        if not loc or dotted == key or dotted.startswith(f"{key}.") or key.startswith(f"{dotted}."):
             return f"{path}: --set {item}"
     line, _ = locate(lines, loc)
+    if isinstance(line, tuple):
+        return where(*line)
     return where(path, line)
 
 
@@ -146,9 +154,17 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 
 
 def _tagged_model(raw_loc: tuple, schema: Schema) -> type[BaseModel] | None:
-    """The union member an error is in, from the tag pydantic put in its location."""
-    for part in reversed(raw_loc[:-1]):
-        if isinstance(part, str) and part in schema.tagged:
+    """The union member an error is in, from the tag pydantic put in its location.
+
+    A tag follows a union field (``plant``, ``starts``) or a list index (disturbances); a
+    key merely named like a tag (the ``sensor`` section, not the ``sensor`` disturbance)
+    is not one.
+    """
+    for i in range(len(raw_loc) - 2, 0, -1):
+        part, before = raw_loc[i], raw_loc[i - 1]
+        if not (isinstance(part, str) and part in schema.tagged):
+            continue
+        if before in schema.union_fields or isinstance(before, int):
             return schema.tagged[part]
     return None
 

@@ -13,10 +13,10 @@ and :mod:`haic_mj.scenario.variants`; nothing imports this module at load time.
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from haic_mj.scenario.errors import (
@@ -29,8 +29,10 @@ from haic_mj.scenario.errors import (
     strip_key,
     where,
 )
+from haic_mj.scenario.limits import MAX_EXTENDS, MAX_SET_CHARS
 from haic_mj.scenario.schema import ScenarioModel, Schema, schema_for
 from haic_mj.scenario.variants import Scenario, check_capabilities, resolve_variants
+from haic_mj.scenario.yaml_io import FileProblem, load_checked, parse, read_text
 
 Overrides = list[str] | tuple[str, ...]
 
@@ -43,7 +45,7 @@ def load_scenario(path: str | Path, overrides: Overrides = ()) -> Scenario:
     """
     path = Path(path)
     text = _read(path)
-    raw, lines = _parse(path, text)
+    raw, lines = parse(path, text)
     raw = _extend(path, raw, lines, seen=(path.resolve(),))
     for item in overrides:
         apply_override(raw, item)
@@ -100,85 +102,84 @@ def _validate(schema: Schema, raw: dict, error) -> ScenarioModel:
 
 # ------------------------------------------------------------------------------- YAML
 
+#: Where a key was written: a line of the file being loaded, or ``(base file, line)`` for a
+#: key that came from an ``extends:`` base.
+Lines = dict[tuple, "int | tuple[Path, int]"]
+
 
 def _read(path: Path) -> str:
     try:
-        return path.read_text()
+        return read_text(path)
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such scenario file") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
-        raise ScenarioError(
-            f"{path}: cannot read scenario file ({err.__class__.__name__})"
-        ) from None
-
-
-def _parse(path: Path, text: str) -> tuple[dict, dict[tuple, int]]:
-    """The file's top-level mapping and the line of every key in it."""
-    try:
-        raw = yaml.safe_load(text)
-        lines = line_map(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        line = mark.line + 1 if mark else None
-        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise ScenarioError(f"{where(path, line)}: malformed YAML: {problem}") from None
-    if raw is None:
-        raise ScenarioError(f"{path}: empty scenario file; expected a mapping with at least "
-                            f"'description', 'controllers' and 'starts'")  # fmt: skip
-    if not isinstance(raw, dict):
-        raise ScenarioError(
-            f"{where(path, 1)}: top level must be a mapping of keys, got {type(raw).__name__}"
-        )
-    return raw, lines
-
-
-def line_map(text: str) -> dict[tuple, int]:
-    """Map every key path of the YAML document to its 1-based line (keys and list items)."""
-    lines: dict[tuple, int] = {}
-
-    def walk(node: yaml.Node, path: tuple) -> None:
-        lines[path] = node.start_mark.line + 1
-        if isinstance(node, yaml.MappingNode):
-            for key, value in node.value:
-                sub = (*path, key.value)
-                walk(value, sub)
-                lines[sub] = key.start_mark.line + 1
-        elif isinstance(node, yaml.SequenceNode):
-            for i, item in enumerate(node.value):
-                walk(item, (*path, i))
-
-    root = yaml.compose(text)
-    if root is not None:
-        walk(root, ())
-    return lines
+    except FileProblem as err:
+        raise ScenarioError(f"{path}: cannot be read as a scenario: {err}") from None
 
 
 def _extend(path: Path, raw: dict, lines: dict, seen: tuple) -> dict:
     """Resolve ``extends: base.yaml``: this file's keys deep-merged over the base's.
 
     Mappings merge key by key; anything else (lists included) replaces the base value.
-    The path is relative to the extending file.
+    The path is relative to the extending file; when no such file exists there, a
+    shipped scenario of that name (``thesis_arena`` or ``thesis_arena.yaml``) is used.
+    The base's keys keep their own file and line in ``lines`` (updated in place).
     """
     base_name = raw.pop("extends", None)
     if base_name is None:
         return raw
-    at = where(path, lines.get(("extends",)))
-    if not isinstance(base_name, str):
+    at = where(path, _line(lines.get(("extends",))))
+    if not isinstance(base_name, str) or not base_name.strip():
         raise ScenarioError(f"{at}: extends: must be the path of another scenario file")
-    base_path = (path.parent / base_name).resolve()
+    if len(seen) > MAX_EXTENDS:
+        raise ScenarioError(f"{at}: extends: more than {MAX_EXTENDS} files deep")
+    base_path = _base_path(path, base_name)
     if base_path in seen:
         raise ScenarioError(f"{at}: extends: {base_name} extends this file again (a cycle)")
     try:
-        base_text = base_path.read_text()
-        base = yaml.safe_load(base_text)
-    except (OSError, yaml.YAMLError) as err:
+        base_text = read_text(base_path)
+    except FileNotFoundError:
         raise ScenarioError(
-            f"{at}: extends: cannot read {base_name} ({err.__class__.__name__})"
+            f"{at}: extends: {base_name}: no such file (tried {base_path}) and no shipped "
+            f"scenario of that name"
         ) from None
-    if not isinstance(base, dict):
-        raise ScenarioError(f"{at}: extends: {base_name} is not a scenario mapping")
-    base = _extend(base_path, base, line_map(base_text), (*seen, base_path))
-    return _deep_merge(base, raw)
+    except FileProblem as err:
+        raise ScenarioError(f"{at}: extends: {base_name} ({base_path}): {err}") from None
+    base, base_lines = parse(base_path, base_text)
+    base = _extend(base_path, base, base_lines, (*seen, base_path))
+    merged = _deep_merge(base, raw)
+    for loc, line in base_lines.items():
+        if loc and loc[0] != "extends" and _from_base(raw, loc):
+            lines[loc] = line if isinstance(line, tuple) else (base_path, line)
+    return merged
+
+
+def _base_path(path: Path, base_name: str) -> Path:
+    """The ``extends:`` target beside the extending file, else a shipped scenario."""
+    beside = (path.parent / base_name).resolve()
+    if beside.exists() or "/" in base_name or os.sep in base_name:
+        return beside
+    from haic_mj import SCENARIO_DIR
+
+    stem = base_name[: -len(".yaml")] if base_name.endswith(".yaml") else base_name
+    shipped = SCENARIO_DIR / f"{stem}.yaml"
+    return shipped.resolve() if shipped.is_file() else beside
+
+
+def _from_base(raw: dict, loc: tuple) -> bool:
+    """True when the merged value at ``loc`` is the base's (the extending file did not
+    set it, nor replace a list or value above it)."""
+    node: Any = raw
+    for part in loc:
+        if not isinstance(node, dict):
+            return False
+        if part not in node:
+            return True
+        node = node[part]
+    return False
+
+
+def _line(value: Any) -> int | None:
+    return value[1] if isinstance(value, tuple) else value
 
 
 def _deep_merge(base: dict, over: dict) -> dict:
@@ -200,17 +201,20 @@ def apply_override(raw: dict, item: str) -> None:
     List items are addressed by index: ``controllers.0.grid.eps=[0.05]``.
 
     Raises:
-        ScenarioError: no ``=``, a value that is not YAML, or a path through something
-            that is not a mapping or a list.
+        ScenarioError: no ``=``, a value that is not YAML (or too large, as a file's),
+            or a path through something that is not a mapping or a list.
     """
     key, sep, value = item.partition("=")
     if not sep or not key:
         raise ScenarioError(f"--set {item!r}: expected key=value, e.g. stop.timeout=50")
-    try:
-        parsed = yaml.safe_load(value)
-    except yaml.YAMLError:
-        raise ScenarioError(f"--set {item!r}: the value is not valid YAML") from None
-    parts = _split_key(raw, key.split("."))
+    if len(item) > MAX_SET_CHARS:
+        raise ScenarioError(f"--set {item[:40]!r}...: {len(item)} characters; at most "
+                            f"{MAX_SET_CHARS} allowed")  # fmt: skip
+    parts = key.split(".")
+    if any(not p for p in parts):
+        raise ScenarioError(f"--set {item!r}: {key!r} has an empty part; write a.b.c=value")
+    parsed, _ = load_checked(f"--set {item!r}", value)
+    parts = _split_key(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
         nxt = _child(node, part)
@@ -221,6 +225,11 @@ def apply_override(raw: dict, item: str) -> None:
         if not isinstance(node, dict | list):
             raise ScenarioError(f"--set {item!r}: {'.'.join(parts[: i + 1])} is not a mapping")
     _assign(node, parts[-1], parsed, item)
+
+
+def _index(part: str) -> int | None:
+    """``part`` as a list index: ASCII digits only (``int('²')`` fails, ``'٣'`` is 3)."""
+    return int(part) if part.isascii() and part.isdigit() else None
 
 
 def _split_key(raw: Any, parts: list[str]) -> list[str]:
@@ -249,14 +258,18 @@ def _split_key(raw: Any, parts: list[str]) -> list[str]:
 
 def _child(node: Any, part: str) -> Any:
     if isinstance(node, list):
-        return node[int(part)] if part.isdigit() and int(part) < len(node) else None
+        index = _index(part)
+        return node[index] if index is not None and index < len(node) else None
     return node.get(part)
 
 
 def _assign(node: Any, part: str, value: Any, item: str) -> None:
     if isinstance(node, list):
-        if not (part.isdigit() and int(part) < len(node)):
-            raise ScenarioError(f"--set {item!r}: {part!r} is not an index of that list")
-        node[int(part)] = value
+        index = _index(part)
+        if index is None or index >= len(node):
+            raise ScenarioError(
+                f"--set {item!r}: {part!r} is not an index of that list (0 to {len(node) - 1})"
+            )
+        node[index] = value
     else:
         node[part] = value
