@@ -22,12 +22,59 @@ import typing
 from dataclasses import dataclass
 from typing import Annotated, Any
 
-from pydantic import AllowInfNan, BaseModel, BeforeValidator, ConfigDict
+from pydantic import AfterValidator, AllowInfNan, BaseModel, BeforeValidator, ConfigDict
 
 from haic_mj.expr import parse_number
 
-#: A finite number: inf and nan would only fail later, mid-run.
-Num = Annotated[float, BeforeValidator(parse_number), AllowInfNan(False)]
+# Bounds on parameter values (the README's "Bad input" lists them). Each is far beyond any
+# physical value of its kind, and keeps an absurd one (1e300, a typo of an exponent) from
+# reaching a simulation, where it would only overflow or hang mid-run.
+
+#: Largest magnitude of any number in a scenario, in its SI unit.
+NUM_MAX = 1e6
+#: Largest controller gain or learning rate (κ_μ, κ_u, κ_r, polar's k), 1/s.
+GAIN_MAX = 1e4
+#: Largest precision (a diagonal entry of Π), or MPC cost weight.
+PRECISION_MAX = 1e8
+#: Largest threshold of a switch or a solver (HAIC's ε, m/s; MPC's tol).
+THRESHOLD_MAX = 100.0
+#: Largest speed limit, m/s or rad/s.
+SPEED_MAX = 100.0
+#: Largest friction coefficient (sliding friction of a floor, a patch, a caster).
+FRICTION_MAX = 10.0
+#: Largest force (N), impulse (N·s) or torque (N·m) a disturbance applies.
+FORCE_MAX = 1e4
+#: Largest noise variance a sensor fault adds, m² or rad² (1 m, 1 rad standard deviation).
+NOISE_MAX = 1.0
+
+
+def _bounded(value: float) -> float:
+    if not -NUM_MAX <= value <= NUM_MAX:
+        raise ValueError(f"{value:g} is out of range; allowed: -{NUM_MAX:g} to {NUM_MAX:g}")
+    return value
+
+
+def check_range(name: str, value: Any, low: float, high: float, *, low_open: bool = False) -> None:
+    """Refuse a parameter outside ``[low, high]`` (``(low, high]`` with ``low_open``).
+
+    For the controllers' dataclass parameters, whose ``__post_init__`` calls it.
+
+    Raises:
+        ValueError: ``name: must be in [low, high], got value``.
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number, got {value!r}") from None
+    ok = (low < x if low_open else low <= x) and x <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ValueError(f"{name}: must be in {bracket}{low:g}, {high:g}], got {value!r}")
+
+
+#: A finite number no larger than :data:`NUM_MAX`: inf, nan and 1e300 would only fail
+#: later, mid-run.
+Num = Annotated[float, BeforeValidator(parse_number), AllowInfNan(False), AfterValidator(_bounded)]
 Pose = tuple[Num, Num, Num]
 
 

@@ -34,6 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from haic_mj.controllers.base import Observation
+from haic_mj.params import GAIN_MAX, PRECISION_MAX, check_range
 from haic_mj.signals import Panel, SignalSpec
 
 Vec3 = tuple[float, float, float]
@@ -66,13 +67,17 @@ class AICParams:
         for name in ("T", "kappa_mu", "kappa_u"):
             if not float(getattr(self, name)) > 0.0:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+        for name in ("kappa_mu", "kappa_u"):
+            check_range(name, getattr(self, name), 0.0, GAIN_MAX, low_open=True)
         for name in ("pi_o", "pi_o_p", "pi_mu", "pi_mu_p"):
             value = getattr(self, name)
             if np.isscalar(value):
                 value = (float(value),) * 3  # type: ignore[arg-type]  # isscalar's guard admits complex
             value = tuple(float(x) for x in value)
-            if len(value) != 3 or min(value) < 0.0:
-                raise ValueError(f"{name}: must be 3 precisions >= 0, got {value!r}")
+            if len(value) != 3 or not all(0.0 <= x <= PRECISION_MAX for x in value):
+                raise ValueError(
+                    f"{name}: must be 3 precisions in [0, {PRECISION_MAX:g}], got {value!r}"
+                )
             object.__setattr__(self, name, value)
 
 

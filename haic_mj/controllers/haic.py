@@ -107,6 +107,7 @@ from haic_mj.controllers.aic import (
     observed_velocity,
 )
 from haic_mj.controllers.base import Observation
+from haic_mj.params import GAIN_MAX, check_range
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 
 if TYPE_CHECKING:
@@ -123,6 +124,11 @@ EPS_ADAPT_TAU = 2.0
 ADAPT_CLIP = 3.0
 #: ... plus this fraction of ε/a, so that the estimate can grow from zero.
 ADAPT_FLOOR = 0.1
+#: Largest ε, m/s: finite, and so large that the σ switch never picks the heading branch
+#: (HAIC is then AIC with the o_T reference), the largest that still means something.
+EPS_MAX = 1e9
+#: Largest hysteresis factor h, largest ε adaptation gain a, longest ``eps_adapt_tau`` (s).
+HYSTERESIS_MAX, EPS_ADAPT_MAX, EPS_ADAPT_TAU_MAX = 1e3, 1e4, 1e5
 #: The robust preset's hysteresis factor h (module docstring, "The preset").
 ROBUST_HYSTERESIS = 2.0
 #: The robust preset's ε adaptation gain a (module docstring, "The preset").
@@ -178,6 +184,11 @@ class HAICParams(AICParams):
             raise ValueError(f"eps_adapt: must be >= 0, got {self.eps_adapt!r}")
         if not 0.0 <= float(self.o_T_margin) <= 0.5 * math.pi:
             raise ValueError(f"o_T_margin: must be in [0, pi/2], got {self.o_T_margin!r}")
+        check_range("eps", self.eps, 0.0, EPS_MAX, low_open=True)
+        check_range("kappa_r", self.kappa_r, 0.0, GAIN_MAX, low_open=True)
+        check_range("hysteresis", self.hysteresis, 1.0, HYSTERESIS_MAX)
+        check_range("eps_adapt", self.eps_adapt, 0.0, EPS_ADAPT_MAX)
+        check_range("eps_adapt_tau", self.eps_adapt_tau, 0.0, EPS_ADAPT_TAU_MAX)
         if not float(self.eps_adapt_tau) >= float(self.T):
             raise ValueError(
                 f"eps_adapt_tau: must be >= the control period {self.T}, got {self.eps_adapt_tau!r}"

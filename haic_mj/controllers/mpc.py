@@ -83,6 +83,7 @@ import casadi as ca
 import numpy as np
 
 from haic_mj.controllers.base import Observation, checked_pose
+from haic_mj.params import PRECISION_MAX, SPEED_MAX, THRESHOLD_MAX, check_range
 from haic_mj.signals import Panel, SignalSpec
 
 #: IPOPT return status → the small integer recorded in ``solver_status``.
@@ -114,6 +115,10 @@ _COSTS = ("worthmann", "quadratic")
 _DISCRETISATIONS = ("exact", "rk4")
 #: Lower bound on ℓ*(z) in the objective scale, so the scale stays finite at z = 0.
 _SCALE_FLOOR = 1e-12
+
+
+#: Longest horizon N (steps) and most IPOPT iterations per solve.
+N_MAX, MAX_ITER_MAX = 1000, 100_000
 
 
 @dataclass(frozen=True)
@@ -194,6 +199,13 @@ class MPCParams:
             val = getattr(self, name)
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
                 raise ValueError(f"MPCParams.{name} must be a finite number >= 0, got {val!r}")
+        for name, high in (("N", N_MAX), ("max_iter", MAX_ITER_MAX)):
+            check_range(name, getattr(self, name), 1, high)
+        for name in ("q_x", "q_y", "q_theta", "r_v", "r_omega"):
+            check_range(name, getattr(self, name), 0.0, PRECISION_MAX)
+        for name in ("v_max", "omega_max"):
+            check_range(name, getattr(self, name), 0.0, SPEED_MAX, low_open=True)
+        check_range("tol", self.tol, 0.0, THRESHOLD_MAX, low_open=True)
         for name in ("scale_objective", "dual_warm_start"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"MPCParams.{name} must be a bool, got {getattr(self, name)!r}")

@@ -63,6 +63,7 @@ import numpy as np
 
 from haic_mj.controllers.base import Observation, checked_pose
 from haic_mj.frames import wrap_angle
+from haic_mj.params import GAIN_MAX, NUM_MAX, SPEED_MAX, check_range
 from haic_mj.signals import Panel, SignalSpec
 
 
@@ -143,6 +144,11 @@ class PolarParams:
                 isinstance(val, (int, float)) and math.isfinite(val) and val > 0
             ):
                 raise ValueError(f"PolarParams.{name} must be None or a number > 0, got {val!r}")
+            if val is not None:
+                check_range(name, val, 0.0, SPEED_MAX, low_open=True)
+        for name in ("k_rho", "k_alpha", "k_beta", "k_theta"):
+            check_range(name, getattr(self, name), -GAIN_MAX, GAIN_MAX)
+        check_range("rho_stop", self.rho_stop, 0.0, NUM_MAX)
         for name in ("allow_reverse", "clip_alpha"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"PolarParams.{name} must be a bool, got {getattr(self, name)!r}")

@@ -30,7 +30,11 @@ MAX_LAPS = 1000
 MAX_REPEATS = 10_000
 #: Finest arc start spacing ``phi_step_deg``, degrees.
 MIN_PHI_STEP_DEG = 1e-3
-#: Largest arc radius and largest |coordinate| of a pose, m.
+#: Largest |phi_from_deg|, |phi_to_deg|, phi_step_deg, degrees.
+MAX_DEG = 3600.0
+#: Most poses in a ``starts: {type: poses}`` list or in ``goals``.
+MAX_POSES = 100_000
+#: Largest arc radius, m.
 MAX_DISTANCE = 1e3
 #: Largest sensor noise variance (sigma_n, sigma_xy, sigma_theta), m² or rad² (1 m, 1 rad sd).
 MAX_VARIANCE = 1.0

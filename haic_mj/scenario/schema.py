@@ -36,6 +36,21 @@ from haic_mj import registry
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
 from haic_mj.scenario.errors import ScenarioError, fmt_key
+from haic_mj.scenario.limits import (
+    DT_MAX,
+    DT_MIN,
+    MAX_DEG,
+    MAX_DISTANCE,
+    MAX_EVERY,
+    MAX_GRID_VALUES,
+    MAX_LAPS,
+    MAX_POSES,
+    MAX_REPEATS,
+    MAX_SEED,
+    MAX_TOLERANCE,
+    MAX_VARIANCE,
+    MIN_PHI_STEP_DEG,
+)
 
 # ---------------------------------------------------------------------------- sections
 
@@ -44,11 +59,13 @@ class ArcStarts(_Strict):
     """Starts on an arc around the goal, z0 = [R cos φ, R sin φ, φ] (4-2)."""
 
     type: Literal["arc"]
-    phi_from_deg: Num = 0.0
-    phi_to_deg: Num = 180.0
-    phi_step_deg: Num = Field(0.1, gt=0)
-    radius: Num = Field(1.0, gt=0)
-    every: int = Field(1, ge=1, description="keep every n-th start (a quick subsample)")
+    phi_from_deg: Num = Field(0.0, ge=-MAX_DEG, le=MAX_DEG)
+    phi_to_deg: Num = Field(180.0, ge=-MAX_DEG, le=MAX_DEG)
+    phi_step_deg: Num = Field(0.1, ge=MIN_PHI_STEP_DEG, le=MAX_DEG)
+    radius: Num = Field(1.0, gt=0, le=MAX_DISTANCE)
+    every: int = Field(
+        1, ge=1, le=MAX_EVERY, description="keep every n-th start (a quick subsample)"
+    )
 
     @model_validator(mode="after")
     def _order(self) -> ArcStarts:
@@ -69,7 +86,7 @@ class PoseStarts(_Strict):
     """An explicit list of global start poses."""
 
     type: Literal["poses"]
-    poses: list[Pose] = Field(min_length=1)
+    poses: list[Pose] = Field(min_length=1, max_length=MAX_POSES)
 
     def poses_array(self) -> np.ndarray:
         return np.asarray(self.poses, dtype=float)
@@ -86,9 +103,11 @@ class Sensor(_Strict):
     position than a thesis noise level, in m² and rad²).
     """
 
-    sigma_n: Num = Field(0.0, ge=0, description="variance of white noise on x, y, θ (4-5)")
-    sigma_xy: Num | None = Field(None, ge=0, description="variance on x and y, m²")
-    sigma_theta: Num | None = Field(None, ge=0, description="variance on θ, rad²")
+    sigma_n: Num = Field(
+        0.0, ge=0, le=MAX_VARIANCE, description="variance of white noise on x, y, θ (4-5)"
+    )
+    sigma_xy: Num | None = Field(None, ge=0, le=MAX_VARIANCE, description="variance on x and y, m²")
+    sigma_theta: Num | None = Field(None, ge=0, le=MAX_VARIANCE, description="variance on θ, rad²")
 
     def variances(self) -> tuple[float, float, float]:
         xy = self.sigma_n if self.sigma_xy is None else self.sigma_xy
@@ -114,11 +133,13 @@ class Stop(_Strict):
 
     rule: Literal["converged", "duration", "tolerance"] = "converged"
     timeout: Num = Field(300.0, gt=0, le=1e5, description="seconds per goal attempt")
-    x_tol: Num = Field(0.01, gt=0, description="m, tolerance rule")
-    y_tol: Num | None = Field(None, gt=0, description="m, tolerance rule (off by default)")
-    theta_tol: Num = Field(0.05, gt=0, description="rad, tolerance rule")
-    v_tol: Num = Field(0.01, gt=0, description="m/s, tolerance rule")
-    omega_tol: Num = Field(0.05, gt=0, description="rad/s, tolerance rule")
+    x_tol: Num = Field(0.01, gt=0, le=MAX_TOLERANCE, description="m, tolerance rule")
+    y_tol: Num | None = Field(
+        None, gt=0, le=MAX_TOLERANCE, description="m, tolerance rule (off by default)"
+    )
+    theta_tol: Num = Field(0.05, gt=0, le=MAX_TOLERANCE, description="rad, tolerance rule")
+    v_tol: Num = Field(0.01, gt=0, le=MAX_TOLERANCE, description="m/s, tolerance rule")
+    omega_tol: Num = Field(0.05, gt=0, le=MAX_TOLERANCE, description="rad/s, tolerance rule")
     hold: Num = Field(1.0, gt=0, description="s the tolerance must hold")
 
     @model_validator(mode="after")
@@ -131,11 +152,18 @@ class Stop(_Strict):
 class Metrics(_Strict):
     """Metric settings (``metrics.py``)."""
 
-    conv_tol: Num = Field(1e-3, gt=0, description="thesis' convergence bound (4-3)")
-    conv_y_tol: Num | None = Field(
-        None, gt=0, description="optional |y| bound added to the thesis rule, which omits y"
+    conv_tol: Num = Field(
+        1e-3, gt=0, le=MAX_TOLERANCE, description="thesis' convergence bound (4-3)"
     )
-    settle_theta: Num = Field(0.01, gt=0, description="|θ| bound for 'settled', rad")
+    conv_y_tol: Num | None = Field(
+        None,
+        gt=0,
+        le=MAX_TOLERANCE,
+        description="optional |y| bound added to the thesis rule, which omits y",
+    )
+    settle_theta: Num = Field(
+        0.01, gt=0, le=MAX_TOLERANCE, description="|θ| bound for 'settled', rad"
+    )
     settle_window: Num = Field(20.0, gt=0, description="final seconds |θ| must stay bounded")
 
 
@@ -143,7 +171,7 @@ class Record(_Strict):
     """Which time series go to record.npz."""
 
     enabled: bool = True
-    every: int = Field(1, ge=1, description="keep every n-th control period")
+    every: int = Field(1, ge=1, le=MAX_EVERY, description="keep every n-th control period")
 
 
 FigureSet = Literal["sweep", "noise", "timeseries", "arena", "compare", "robustness"]
@@ -163,7 +191,10 @@ class ControllerEntry(_Strict):
     params: dict[str, Any] = Field(default_factory=dict)
     grid: dict[str, list[Any]] = Field(default_factory=dict)
     runs_every: int = Field(
-        1, ge=1, description="run only every n-th run (an expensive controller on a big sweep)"
+        1,
+        ge=1,
+        le=MAX_EVERY,
+        description="run only every n-th run (an expensive controller on a big sweep)",
     )
 
     @field_validator("type")
@@ -176,9 +207,17 @@ class ControllerEntry(_Strict):
     @classmethod
     def _nonempty(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
         for key, values in v.items():
-            if not values:
-                raise ValueError(f"grid {key!r} needs at least one value")
+            _check_grid_values(key, values)
         return v
+
+
+def _check_grid_values(key: str, values: list[Any]) -> None:
+    if not values:
+        raise ValueError(f"grid {key!r} needs at least one value")
+    if len(values) > MAX_GRID_VALUES:
+        raise ValueError(
+            f"grid {key!r} has {len(values)} values; at most {MAX_GRID_VALUES} allowed"
+        )
 
 
 #: Sections a scenario-wide grid may vary (``plant``: the scenario's plant's own model).
@@ -192,16 +231,20 @@ class ScenarioModel(_Strict):
     description: str
     #: The plant's parameters, validated by the plant's own model (:func:`typed_params`).
     plant: Any = None
-    dt: Num = Field(0.1, gt=0, description="control period T, seconds")
+    dt: Num = Field(0.1, ge=DT_MIN, le=DT_MAX, description="control period T, seconds")
     controllers: list[ControllerEntry] = Field(min_length=1)
     grid: dict[str, list[Any]] = Field(
         default_factory=dict, description="scenario-wide grid, keys 'sensor.<key>'"
     )
     starts: Starts
-    goals: list[Pose] = Field(default_factory=lambda: [(0.0, 0.0, 0.0)], min_length=1)
-    laps: int = Field(1, ge=1)
-    repeats: int = Field(1, ge=1, description="runs per start, each with its own seed")
-    seed: int = Field(0, ge=0)
+    goals: list[Pose] = Field(
+        default_factory=lambda: [(0.0, 0.0, 0.0)], min_length=1, max_length=MAX_POSES
+    )
+    laps: int = Field(1, ge=1, le=MAX_LAPS)
+    repeats: int = Field(
+        1, ge=1, le=MAX_REPEATS, description="runs per start, each with its own seed"
+    )
+    seed: int = Field(0, ge=0, le=MAX_SEED)
     sensor: Sensor = Field(default_factory=Sensor)
     stop: Stop = Field(default_factory=Stop)
     metrics: Metrics = Field(default_factory=Metrics)
@@ -224,8 +267,7 @@ class ScenarioModel(_Strict):
             if field not in fields.get(section, []):
                 allowed = [f"{s}.{f}" for s, fs in fields.items() for f in fs]
                 raise ValueError(f"unknown grid key {key!r}; allowed: {', '.join(allowed)}")
-            if not values:
-                raise ValueError(f"grid {key!r} needs at least one value")
+            _check_grid_values(key, values)
         return v
 
 
