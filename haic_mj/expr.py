@@ -21,6 +21,11 @@ _BINOPS = {
     ast.Div: operator.truediv,
     ast.Pow: operator.pow,
 }
+#: Longest expression string, characters, and most AST nodes in one (``"-sqrt(3)/2"`` has 7):
+#: a 200 000-term expression is refused before it is parsed.
+MAX_EXPR_CHARS = 200
+MAX_EXPR_NODES = 100
+
 _NAMES = {"pi": math.pi, "e": math.e}
 _FUNCS = {"sqrt": math.sqrt, "cos": math.cos, "sin": math.sin, "radians": math.radians}
 
@@ -53,9 +58,20 @@ def parse_number(value: Any) -> Any:
         ValueError: for a string that is not such an expression.
     """
     if isinstance(value, str):
+        if len(value) > MAX_EXPR_CHARS:
+            raise ValueError(
+                f"an expression of at most {MAX_EXPR_CHARS} characters (got {len(value)})"
+            )
         try:
-            return _eval_expr(ast.parse(value.strip(), mode="eval").body)
-        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as err:
+            tree = ast.parse(value.strip(), mode="eval")
+            if sum(1 for _ in ast.walk(tree)) > MAX_EXPR_NODES:
+                raise ValueError(f"an expression of at most {MAX_EXPR_NODES} terms")
+            result = _eval_expr(tree.body)
+            if not isinstance(result, float):  # (-8) ** (1/3) is complex
+                raise ValueError("not a real number")
+            return result
+        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError, MemoryError,
+                RecursionError) as err:  # fmt: skip
             raise ValueError(
                 f"a number or an expression of numbers, pi, sqrt(), + - * / ** (got {value!r})"
             ) from err

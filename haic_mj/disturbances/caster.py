@@ -8,14 +8,14 @@ import numpy as np
 from pydantic import Field
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.params import Num
+from haic_mj.params import FRICTION_MAX, Num
 
 
 class CasterParams(DisturbanceParams):
     """A caster jammed by dirt (thesis 5-1) gets sliding friction (MuJoCo)."""
 
     which: Literal["front", "rear"] = Field("front", description="the caster that jams")
-    friction: Num = Field(0.5, gt=0, description="sliding friction of its contact")
+    friction: Num = Field(0.5, gt=0, le=FRICTION_MAX, description="sliding friction of its contact")
 
 
 class Caster(WorldDisturbance):

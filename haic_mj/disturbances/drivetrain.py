@@ -8,11 +8,14 @@ HAIC's weak spot (5-2, 5-3). Per wheel (left, right): the breakaway torque
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.params import Num
+from haic_mj.params import FORCE_MAX, Num
+
+#: Largest servo gain scale.
+GAIN_SCALE_MAX = 100.0
 
 NM: JsonDict = {"unit": "N·m"}
 
@@ -27,6 +30,19 @@ class DrivetrainParams(DisturbanceParams):
         None, description="largest torque of the servo", json_schema_extra=NM
     )
     gain: tuple[Num, Num] | None = Field(None, description="servo gain scale (a weak wheel)")
+
+    @model_validator(mode="after")
+    def _bounded(self) -> DrivetrainParams:
+        limits = (
+            ("frictionloss", 0.0, FORCE_MAX),
+            ("torque_limit", 0.0, FORCE_MAX),
+            ("gain", -GAIN_SCALE_MAX, GAIN_SCALE_MAX),
+        )
+        for name, low, high in limits:
+            for x in getattr(self, name) or ():
+                if not low <= x <= high:
+                    raise ValueError(f"{name}: {x:g} is out of range; allowed: {low:g} to {high:g}")
+        return self
 
     def describe(self) -> str:
         """The change in a few words, for events.csv."""

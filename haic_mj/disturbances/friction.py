@@ -11,21 +11,26 @@ import numpy as np
 from pydantic import Field
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.params import Num, StrictModel
+from haic_mj.params import FRICTION_MAX, Num, StrictModel
+
+#: Largest radius of a friction patch, m.
+PATCH_RADIUS_MAX = 1e3
 
 
 class Patch(StrictModel):
     """A disc of the floor with its own sliding friction."""
 
     center: tuple[Num, Num] = Field(json_schema_extra={"unit": "m"})
-    radius: Num = Field(gt=0, json_schema_extra={"unit": "m"})
-    friction: Num = Field(gt=0, description="sliding friction coefficient")
+    radius: Num = Field(gt=0, le=PATCH_RADIUS_MAX, json_schema_extra={"unit": "m"})
+    friction: Num = Field(gt=0, le=FRICTION_MAX, description="sliding friction coefficient")
 
 
 class FrictionParams(DisturbanceParams):
     """Floor friction scale, per-tyre friction, low-friction patches (MuJoCo)."""
 
-    scale: Num | None = Field(None, gt=0, description="factor on the floor's sliding friction")
+    scale: Num | None = Field(
+        None, gt=0, le=FRICTION_MAX, description="factor on the floor's sliding friction"
+    )
     wheels: tuple[Num | None, Num | None] | None = Field(
         None, description="(left, right) tyre sliding friction; null keeps one"
     )

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.params import Num
+from haic_mj.params import FORCE_MAX, Num
 
 
 class PushParams(DisturbanceParams):
@@ -38,6 +38,13 @@ class PushParams(DisturbanceParams):
     def _one(self) -> PushParams:
         if (self.force is None) == (self.impulse is None):
             raise ValueError("give exactly one of force [N] or impulse [N·s]")
+        for name in ("force", "impulse", "torque"):
+            value = getattr(self, name)
+            for x in (value,) if isinstance(value, float) else value or ():
+                if abs(x) > FORCE_MAX:
+                    raise ValueError(
+                        f"{name}: {x:g} is out of range; allowed: -{FORCE_MAX:g} to {FORCE_MAX:g}"
+                    )
         return self
 
 

@@ -16,7 +16,7 @@ from pydantic import Field
 
 from haic_mj import DATA_DIR, MODEL_DIR
 from haic_mj import constants as C
-from haic_mj.params import Num, StrictModel
+from haic_mj.params import FRICTION_MAX, Num, StrictModel
 from haic_mj.signals import Panel, Reduction, SignalSpec
 
 #: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
@@ -36,7 +36,9 @@ class MujocoParams(StrictModel):
     """The MuJoCo Cody model of chapter 5 (scenario ``plant: {type: mujoco}``)."""
 
     scene: str | None = Field(None, description="MJCF scene; default models/cody/scene.xml")
-    floor_friction: Num | None = Field(None, gt=0, description="floor (= tyre) friction")
+    floor_friction: Num | None = Field(
+        None, gt=0, le=FRICTION_MAX, description="floor (= tyre) friction"
+    )
     drivetrain_resistance: bool = True
     wheel_frictionloss: Num | None = Field(
         None,

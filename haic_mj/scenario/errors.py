@@ -116,6 +116,11 @@ def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Sche
         return f"unknown key{allowed}"
     if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
         return "a pose needs exactly 3 numbers [x, y, theta]"
+    if err["type"] in _BOUND_ERRORS:
+        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
+        bounds = _bounds(model, loc[-1]) if model and loc and isinstance(loc[-1], str) else None
+        got = f" (got {err.get('input')!r})"
+        return f"{msg}; allowed: {bounds}{got}" if bounds else f"{msg}{got}"
     if err["type"] == "missing":
         return "required key is missing"
     if err["type"] == "union_tag_invalid":
@@ -125,6 +130,32 @@ def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Sche
     if err["type"] == "union_tag_not_found":
         return "needs a 'type' key; " + msg.split("expected tags: ", 1)[-1].rstrip(")")
     return msg
+
+
+_BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def _bounds(model: type[BaseModel], name: str) -> str | None:
+    """A field's allowed range from its ``Field(ge=, le=, ...)``: ``0.0001 to 1``."""
+    field = model.model_fields.get(name)
+    if field is None:
+        return None
+    low = high = None
+    low_open = high_open = False
+    for m in field.metadata:
+        if getattr(m, "ge", None) is not None:
+            low = m.ge
+        elif getattr(m, "gt", None) is not None:
+            low, low_open = m.gt, True
+        elif getattr(m, "le", None) is not None:
+            high = m.le
+        elif getattr(m, "lt", None) is not None:
+            high, high_open = m.lt, True
+    if low is None and high is None:
+        return None
+    left = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
+    right = "" if high is None else (f"< {high:g}" if high_open else f"<= {high:g}")
+    return " and ".join(p for p in (left, right) if p)
 
 
 def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:

@@ -118,6 +118,7 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
         LocatedError: a bad controller parameter or grid value, or two variants that
             would have the same name.
     """
+    _check_grid_overrides(model)
     scenario_points = _points(model.grid)
     suite = [(c, lv, ds) for c, levels in model.suite.items() for lv, ds in levels.items()]
     variants: list[Variant] = []
@@ -144,6 +145,27 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
                     )
     _check_unique(variants)
     return variants
+
+
+def _check_grid_overrides(model: ScenarioModel) -> None:
+    """A key a grid varies may not also be set where the grid would silently override it."""
+    for ci, entry in enumerate(model.controllers):
+        for key in entry.params:
+            if key in entry.grid:
+                raise LocatedError(
+                    ("controllers", ci, "params", key),
+                    f"also varied by this controller's grid ({key}: {entry.grid[key]}), which "
+                    f"overrides it; set it in params or in grid, not both",
+                )
+    for key in model.grid:
+        section, _, field = key.partition(".")
+        sec = getattr(model, section, None)
+        if isinstance(sec, BaseModel) and field in sec.model_fields_set:
+            raise LocatedError(
+                (section, field),
+                f"also varied by the scenario's grid ({key}: {model.grid[key]}), which "
+                f"overrides it; set it in {section} or in grid, not both",
+            )
 
 
 def _points(grid: dict[str, list[Any]]) -> list[Point]:

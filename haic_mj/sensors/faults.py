@@ -23,8 +23,11 @@ from pydantic import Field, model_validator
 
 from haic_mj.disturbances.base import DisturbanceParams
 from haic_mj.frames import wrap_angle
-from haic_mj.params import Num, Pose
+from haic_mj.params import NOISE_MAX, Num, Pose
 from haic_mj.sensors.stream import BlockStream
+
+#: Largest standard deviation of an outlier's jump, m or rad.
+OUTLIER_MAX = 10.0
 
 #: Uniforms per sensor fault per period: 6 noise, 1 outlier hit, 6 outlier jump, 1 dropout.
 WIDTH = 14
@@ -37,14 +40,22 @@ class SensorFaultParams(DisturbanceParams):
         None, description="run time when it ends", json_schema_extra={"unit": "s"}
     )
     noise: Num = Field(
-        0.0, ge=0, description="extra variance on x, y, θ", json_schema_extra={"unit": "m², rad²"}
+        0.0,
+        ge=0,
+        le=NOISE_MAX,
+        description="extra variance on x, y, θ",
+        json_schema_extra={"unit": "m², rad²"},
     )
     bias: Pose = Field(
         (0.0, 0.0, 0.0), description="added to x, y, θ", json_schema_extra={"unit": "m, m, rad"}
     )
     outlier_prob: Num = Field(0.0, ge=0, le=1, description="per period")
     outlier_size: Num = Field(
-        0.0, ge=0, description="std of an outlier's jump", json_schema_extra={"unit": "m, rad"}
+        0.0,
+        ge=0,
+        le=OUTLIER_MAX,
+        description="std of an outlier's jump",
+        json_schema_extra={"unit": "m, rad"},
     )
     dropout_prob: Num = Field(0.0, ge=0, le=1, description="missing frame: hold the last")
     latency: int = Field(
