@@ -96,12 +96,24 @@ def clean_loc(loc: tuple, schema: Schema) -> tuple:
     for i, part in enumerate(loc):
         if i > 0 and loc[i - 1] in schema.union_fields and isinstance(part, str):
             continue  # the tag ('arc', 'poses', 'unicycle', 'mujoco')
-        if isinstance(part, str) and part in schema.dist_tags and isinstance(loc[i - 1], int):
+        if _is_dist_tag(loc, i, schema):
             continue  # a list of tagged unions: disturbances[0].kidnap.offset, suite ...[0]
         if isinstance(part, str) and "[" in part:
             continue  # 'function-after[...]' and similar
         out.append(part)
     return tuple(out)
+
+
+def _is_dist_tag(loc: tuple, i: int, schema: Schema) -> bool:
+    """Whether ``loc[i]`` is the tag pydantic puts after a disturbance list's index
+    (``disturbances, 0, kidnap`` or ``suite, class, level, 0, kidnap``), not a key that is
+    named like one (a friction patch's ``friction``)."""
+    part = loc[i]
+    if not (isinstance(part, str) and part in schema.dist_tags and i >= 2):
+        return False
+    if not isinstance(loc[i - 1], int):
+        return False
+    return loc[i - 2] == "disturbances" or (i == 4 and loc[0] == "suite")
 
 
 def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
@@ -192,10 +204,10 @@ def _tagged_model(raw_loc: tuple, schema: Schema) -> type[BaseModel] | None:
     is not one.
     """
     for i in range(len(raw_loc) - 2, 0, -1):
-        part, before = raw_loc[i], raw_loc[i - 1]
+        part = raw_loc[i]
         if not (isinstance(part, str) and part in schema.tagged):
             continue
-        if before in schema.union_fields or isinstance(before, int):
+        if raw_loc[i - 1] in schema.union_fields or _is_dist_tag(raw_loc, i, schema):
             return schema.tagged[part]
     return None
 

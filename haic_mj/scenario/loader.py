@@ -213,7 +213,8 @@ def apply_override(raw: dict, item: str) -> None:
     parts = key.split(".")
     if any(not p for p in parts):
         raise ScenarioError(f"--set {item!r}: {key!r} has an empty part; write a.b.c=value")
-    parsed, _ = load_checked(f"--set {item!r}", value)
+    label = repr(item) if len(item) <= 80 else repr(item[:60]) + "..."
+    parsed, _ = load_checked(f"--set {label}", value)
     parts = _split_key(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
