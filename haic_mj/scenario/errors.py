@@ -23,7 +23,21 @@ if TYPE_CHECKING:
 
 
 class ScenarioError(ValueError):
-    """A scenario that cannot be run; ``str(err)`` is the one-line message for the user."""
+    """A scenario that cannot be run; ``str(err)`` is the one-line message for the user.
+
+    Characters that are not printable (a newline in a key or a value) are written as
+    escapes, so the message stays one line whatever the file holds.
+    """
+
+    def __init__(self, msg: str) -> None:
+        super().__init__(one_line(msg))
+
+
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character escaped (``\\n``, ``\\x00``)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class LocatedError(Exception):
