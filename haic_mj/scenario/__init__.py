@@ -3,8 +3,12 @@
 This package is the only code that knows the file format (``scenarios/README.md`` lists
 every key). It is split by concern, each module importing only those before it:
 
+* :mod:`~haic_mj.scenario.limits` — the bounds on scenario input (file size, YAML depth
+  and alias expansion, dt, laps, repeats, noise levels ...), one constant each;
 * :mod:`~haic_mj.scenario.errors` — :class:`ScenarioError` and the one-line messages
   (file, line, key, what is allowed) made from pydantic's errors;
+* :mod:`~haic_mj.scenario.yaml_io` — reading a regular text file within the size bound,
+  and YAML within the depth, alias and duplicate-key rules, with the line of every key;
 * :mod:`~haic_mj.scenario.schema` — the sections as pydantic models, and the model built
   per file for the plants and disturbances it names (:func:`typed_params`);
 * :mod:`~haic_mj.scenario.variants` — :class:`Scenario`, :class:`Variant` and
