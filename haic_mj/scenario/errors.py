@@ -23,7 +23,21 @@ if TYPE_CHECKING:
 
 
 class ScenarioError(ValueError):
-    """A scenario that cannot be run; ``str(err)`` is the one-line message for the user."""
+    """A scenario that cannot be run; ``str(err)`` is the one-line message for the user.
+
+    Characters that are not printable (a newline in a key or a value) are written as
+    escapes, so the message stays one line whatever the file holds.
+    """
+
+    def __init__(self, msg: str) -> None:
+        super().__init__(one_line(msg))
+
+
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character escaped (``\\n``, ``\\x00``)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class LocatedError(Exception):
@@ -54,21 +68,29 @@ def where(path: Path | str, line: int | None) -> str:
     return f"{path}:{line}" if line else f"{path}"
 
 
-def locate(lines: dict[tuple, int], loc: tuple) -> tuple[int | None, tuple]:
-    """The line of the deepest existing prefix of ``loc`` (missing keys: their parent's)."""
+def locate(lines: dict[tuple, Any], loc: tuple) -> tuple[Any, tuple]:
+    """The line of the deepest existing prefix of ``loc`` (missing keys: their parent's).
+
+    A line is an ``int`` (of the file being loaded) or ``(file, line)`` for a key that
+    came from an ``extends:`` base.
+    """
     for n in range(len(loc), -1, -1):
         if tuple(loc[:n]) in lines:
             return lines[tuple(loc[:n])], tuple(loc[:n])
     return None, ()
 
 
-def source(path: Path, lines: dict[tuple, int], loc: tuple, overrides) -> str:
-    """``file:line`` of the bad key, or the ``--set`` that put it there."""
+def source(path: Path, lines: dict[tuple, Any], loc: tuple, overrides) -> str:
+    """``file:line`` of the bad key (its base file's for an ``extends:`` key), or the
+    ``--set`` that put it there (grid keys, ``grid.sensor.sigma_n``, included)."""
+    dotted = ".".join(str(p) for p in loc)
     for item in reversed(list(overrides)):
-        key = tuple(int(p) if p.isdigit() else p for p in item.partition("=")[0].split("."))
-        if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc):
+        key = item.partition("=")[0]
+        if not loc or dotted == key or dotted.startswith(f"{key}.") or key.startswith(f"{dotted}."):
             return f"{path}: --set {item}"
     line, _ = locate(lines, loc)
+    if isinstance(line, tuple):
+        return where(*line)
     return where(path, line)
 
 
@@ -88,12 +110,24 @@ def clean_loc(loc: tuple, schema: Schema) -> tuple:
     for i, part in enumerate(loc):
         if i > 0 and loc[i - 1] in schema.union_fields and isinstance(part, str):
             continue  # the tag ('arc', 'poses', 'unicycle', 'mujoco')
-        if isinstance(part, str) and part in schema.dist_tags and isinstance(loc[i - 1], int):
+        if _is_dist_tag(loc, i, schema):
             continue  # a list of tagged unions: disturbances[0].kidnap.offset, suite ...[0]
         if isinstance(part, str) and "[" in part:
             continue  # 'function-after[...]' and similar
         out.append(part)
     return tuple(out)
+
+
+def _is_dist_tag(loc: tuple, i: int, schema: Schema) -> bool:
+    """Whether ``loc[i]`` is the tag pydantic puts after a disturbance list's index
+    (``disturbances, 0, kidnap`` or ``suite, class, level, 0, kidnap``), not a key that is
+    named like one (a friction patch's ``friction``)."""
+    part = loc[i]
+    if not (isinstance(part, str) and part in schema.dist_tags and i >= 2):
+        return False
+    if not isinstance(loc[i - 1], int):
+        return False
+    return loc[i - 2] == "disturbances" or (i == 4 and loc[0] == "suite")
 
 
 def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
@@ -108,6 +142,11 @@ def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Sche
         return f"unknown key{allowed}"
     if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
         return "a pose needs exactly 3 numbers [x, y, theta]"
+    if err["type"] in _BOUND_ERRORS:
+        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
+        bounds = _bounds(model, loc[-1]) if model and loc and isinstance(loc[-1], str) else None
+        got = f" (got {err.get('input')!r})"
+        return f"{msg}; allowed: {bounds}{got}" if bounds else f"{msg}{got}"
     if err["type"] == "missing":
         return "required key is missing"
     if err["type"] == "union_tag_invalid":
@@ -117,6 +156,32 @@ def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Sche
     if err["type"] == "union_tag_not_found":
         return "needs a 'type' key; " + msg.split("expected tags: ", 1)[-1].rstrip(")")
     return msg
+
+
+_BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def _bounds(model: type[BaseModel], name: str) -> str | None:
+    """A field's allowed range from its ``Field(ge=, le=, ...)``: ``0.0001 to 1``."""
+    field = model.model_fields.get(name)
+    if field is None:
+        return None
+    low = high = None
+    low_open = high_open = False
+    for m in field.metadata:
+        if getattr(m, "ge", None) is not None:
+            low = m.ge
+        elif getattr(m, "gt", None) is not None:
+            low, low_open = m.gt, True
+        elif getattr(m, "le", None) is not None:
+            high = m.le
+        elif getattr(m, "lt", None) is not None:
+            high, high_open = m.lt, True
+    if low is None and high is None:
+        return None
+    left = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
+    right = "" if high is None else (f"< {high:g}" if high_open else f"<= {high:g}")
+    return " and ".join(p for p in (left, right) if p)
 
 
 def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
@@ -146,9 +211,17 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 
 
 def _tagged_model(raw_loc: tuple, schema: Schema) -> type[BaseModel] | None:
-    """The union member an error is in, from the tag pydantic put in its location."""
-    for part in reversed(raw_loc[:-1]):
-        if isinstance(part, str) and part in schema.tagged:
+    """The union member an error is in, from the tag pydantic put in its location.
+
+    A tag follows a union field (``plant``, ``starts``) or a list index (disturbances); a
+    key merely named like a tag (the ``sensor`` section, not the ``sensor`` disturbance)
+    is not one.
+    """
+    for i in range(len(raw_loc) - 2, 0, -1):
+        part = raw_loc[i]
+        if not (isinstance(part, str) and part in schema.tagged):
+            continue
+        if raw_loc[i - 1] in schema.union_fields or _is_dist_tag(raw_loc, i, schema):
             return schema.tagged[part]
     return None
 
