@@ -8,6 +8,9 @@ results directory holds every finished run even when the scenario is interrupted
 from __future__ import annotations
 
 import os
+import signal
+import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -28,6 +31,51 @@ if TYPE_CHECKING:
 def _worker(args):
     scenario, vi, runs = args
     return simulate_batch(scenario, vi, runs)
+
+
+#: How often (s) a pool worker's watchdog checks that the process that started it lives.
+PARENT_POLL_S = 0.5
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _die_with_parent(parent: int) -> None:
+    """Pool worker initializer: exit when ``parent`` dies; leave Ctrl-C to the parent.
+
+    On Linux the kernel sends SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``);
+    everywhere a daemon thread polls ``os.getppid()`` every :data:`PARENT_POLL_S` seconds
+    and exits the worker once it is no longer ``parent``'s child. SIGINT (a terminal's
+    Ctrl-C reaches the whole process group) is ignored here: the parent handles it, stops
+    the pool and prints one line, so no worker prints a traceback.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl: the poll below
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    if os.getppid() != parent:  # it died before the kernel was told
+        os._exit(1)
+    threading.Thread(target=watch, name="haic-mj-parent-watchdog", daemon=True).start()
+
+
+def _stop_pool(ex: ProcessPoolExecutor) -> None:
+    """Stop ``ex`` now: drop queued batches and end the running ones' processes."""
+    processes = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5.0)
 
 
 def run_batches(
@@ -52,18 +100,24 @@ def run_batches(
             done(simulate_batch(scenario, vi, runs, progress, observer))
         return results
     ctx = get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(batches)), mp_context=ctx) as ex:
+    ex = ProcessPoolExecutor(
+        max_workers=min(workers, len(batches)),
+        mp_context=ctx,
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
+    )
+    try:
         futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
-        try:
-            for fut in as_completed(futures):
-                res = fut.result()
-                if progress is not None:
-                    progress(len(res.rows))
-                done(res)
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+        for fut in as_completed(futures):
+            res = fut.result()
+            if progress is not None:
+                progress(len(res.rows))
+            done(res)
+    except BaseException:
+        # Ctrl-C or a failed batch: do not wait for the other batches to finish.
+        _stop_pool(ex)
+        raise
+    ex.shutdown(wait=True)
     return results
 
 
