@@ -174,7 +174,11 @@ def cmd_run(args) -> int:
         try:
             observer, notes = rerun_log.open_live(scenario, picked, args.rerun, args.rerun_url)
         except ConnectionError as err:
-            return _fail(str(err))
+            code = _fail(str(err))
+            if getattr(err, "stuck", False):  # a Rerun call still blocks a thread: do not
+                sys.stderr.flush()  # wait for it (or for Rerun's flush at exit)
+                os._exit(code)
+            return code
         _notes(notes, args.quiet)
         workers = 1  # a live stream needs the periods in order, in this process
     if writer is None:
