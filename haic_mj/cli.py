@@ -30,6 +30,10 @@ if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass
 
 EXIT_BAD_INPUT = 2
+#: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
+VIEW_BIND = "127.0.0.1"
+#: The first bytes of a Rerun recording (``RRF`` and a format version digit).
+RRD_MAGIC = b"RRF"
 #: The commented scenario ``haic-mj init`` writes.
 STARTER = DATA_DIR / "starter.yaml"
 
@@ -112,6 +116,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     view.add_argument(
         "--time", type=float, metavar="S", help="sim_time of the screenshot (default: the end)"
+    )
+    view.add_argument(
+        "--bind",
+        default=VIEW_BIND,
+        metavar="ADDR",
+        help=f"IP address the viewer's server listens on (default {VIEW_BIND}: this machine "
+        "only; 0.0.0.0 opens it to the network)",
     )
 
     rep = sub.add_parser("report", help="print tables and write figures for a results dir")
@@ -355,23 +366,71 @@ def cmd_report(args) -> int:
 
 
 def cmd_view(args) -> int:
+    problem = _view_problem(args)
+    if problem:
+        return _fail(problem)
     rrd = args.dir / "recording.rrd"
-    if not rrd.is_file():
-        return _fail(
-            f"{args.dir}: no recording (recording.rrd); make one with "
-            f"haic-mj run SCENARIO --out {args.dir} --rerun save"
-        )
     if args.screenshot is not None:
         from haic_mj.viz import rerun_log
+        from haic_mj.viz.screenshot import ScreenshotError
 
         try:
             print(f"screenshot: {rerun_log.screenshot(rrd, args.screenshot, at=args.time)}")
-        except Exception as err:  # the viewer process: no GPU/Vulkan driver, crashed, timed out
+        except ScreenshotError as err:
+            return _fail(str(err))
+        except Exception as err:  # the viewer process: crashed, timed out
             return _fail(f"--screenshot: the headless Rerun viewer failed ({err})")
         return 0
+    from haic_mj.viz.live import has_display
+
+    if not has_display():
+        return _fail(
+            "view: no display here (DISPLAY and WAYLAND_DISPLAY are unset); render a picture "
+            f"with haic-mj view {args.dir} --screenshot PNG, or copy {rrd} to a machine with "
+            "a display and open it there"
+        )
     exe = shutil.which("rerun")
     cmd = [exe] if exe else [sys.executable, "-m", "rerun_cli"]
-    return subprocess.call([*cmd, str(rrd)])
+    return subprocess.call([*cmd, "--bind", args.bind, str(rrd)])
+
+
+def _view_problem(args) -> str | None:
+    """What is wrong with ``haic-mj view``'s arguments (one line), before a viewer starts."""
+    import ipaddress
+    import math
+
+    d: Path = args.dir
+    rrd = d / "recording.rrd"
+    make = f"make one with haic-mj run SCENARIO --out {d} --rerun save"
+    if not d.is_dir():
+        return f"{d}: {'not a directory' if d.exists() else 'no such directory'}; {make}"
+    if not rrd.is_file():
+        return f"{d}: no recording (recording.rrd); {make}"
+    try:
+        with open(rrd, "rb") as f:
+            head = f.read(len(RRD_MAGIC) + 1)
+    except OSError as err:
+        return f"{rrd}: cannot read it ({err.strerror})"
+    if not (head.startswith(RRD_MAGIC) and head[-1:].isdigit()):
+        return f"{rrd}: not a Rerun recording (it does not start with RRF); {make}"
+    if args.time is not None:
+        if args.screenshot is None:
+            return "--time: needs --screenshot PNG"
+        if not math.isfinite(args.time) or args.time < 0:
+            return f"--time: must be a finite sim_time >= 0 (seconds), got {args.time}"
+    if args.screenshot is not None:
+        png: Path = args.screenshot
+        if png.suffix.lower() != ".png":
+            return f"--screenshot: {png}: the picture's name must end in .png"
+        if png.is_dir():
+            return f"--screenshot: {png}: is a directory; give a file name ending in .png"
+        if not png.parent.is_dir():
+            return f"--screenshot: {png.parent}: no such directory"
+    try:
+        ipaddress.ip_address(args.bind)
+    except ValueError:
+        return f"--bind: must be an IP address (127.0.0.1, 0.0.0.0, ::), got {args.bind!r}"
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:

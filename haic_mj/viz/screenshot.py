@@ -8,12 +8,46 @@ blueprint, and paints one frame into the PNG.
 
 from __future__ import annotations
 
+import re
 import socket
+import tempfile
 import time
 from pathlib import Path
 from typing import cast
 
 from haic_mj.viz.layout import SIM_TIME
+
+#: What to install when the headless viewer finds no graphics adapter.
+VULKAN_PACKAGE = "mesa-vulkan-drivers"
+#: How long (s) the headless viewer may take to load a recording and settle its picture.
+SCREENSHOT_WAIT_S = 60.0
+_NO_ADAPTER = re.compile(r"graphics adapter|render context|vulkan|no suitable", re.IGNORECASE)
+
+
+def has_vulkan() -> bool:
+    """Whether a Vulkan driver is installed (its loader's ICD files; not Linux: assumed)."""
+    import os
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return True
+    if os.environ.get("VK_ICD_FILENAMES") or os.environ.get("VK_DRIVER_FILES"):
+        return True
+    data = os.environ.get("XDG_DATA_DIRS") or "/usr/local/share:/usr/share"
+    dirs = ["/etc", str(Path.home() / ".local/share"), *data.split(":")]
+    return any(any(Path(d, "vulkan", "icd.d").glob("*.json")) for d in dirs if d)
+
+
+class ScreenshotError(RuntimeError):
+    """The headless viewer could not make the picture; ``str(err)`` is one line."""
+
+
+def _no_driver() -> ScreenshotError:
+    return ScreenshotError(
+        "--screenshot: the headless Rerun viewer found no graphics adapter (no Vulkan "
+        f"driver); install one, e.g. `apt-get install {VULKAN_PACKAGE}` (Mesa's lavapipe), "
+        "or copy the .rrd to a machine with a display and open it with `haic-mj view DIR`"
+    )
 
 
 def screenshot(
@@ -21,39 +55,80 @@ def screenshot(
 ) -> Path:
     """Render a saved recording in a headless viewer and write a PNG of the whole window.
 
+    The viewer listens on 127.0.0.1 only (:data:`haic_mj.viz.live.LOCAL_BIND`) and its
+    stderr goes to a temporary log, so a viewer that cannot start prints no Rust panic.
+
     Args:
         rrd: the recording.
-        png: where to write the picture.
+        png: where to write the picture (its folder must exist).
         at: ``sim_time`` (s) to put the time cursor at; default the end of the recording.
         port: gRPC port of the headless viewer; default a free one.
+
+    Raises:
+        ScreenshotError: no graphics adapter (naming the package to install), or the
+            viewer failed otherwise; one line.
     """
     from rerun.experimental import ViewerClient
+
+    from haic_mj.viz.live import SPAWN_WAIT_S, _last_line, _wait_for, spawn_local
 
     if port is None:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
-    viewer = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
-    try:
-        viewer.open(str(Path(rrd).resolve()))
-        deadline = time.monotonic() + 60.0
-        while viewer.get_state().loading and time.monotonic() < deadline:
-            time.sleep(0.2)
-        state = viewer.get_state()
-        if at is None:
-            timelines = {t.name: t for rec in state.recordings for t in rec.timelines}
-            end = timelines.get(SIM_TIME)
-            at = cast(int, end.end) / 1e9 if end is not None else 0.0  # it has rows: an end
-        viewer.set_time(SIM_TIME, duration=float(at), play_state="paused")
-        # Chunks reach the views on demand after the index has loaded: wait until two
-        # frames a second apart are the same picture.
-        data, previous = viewer.take_screenshot(), b""
-        while data != previous and time.monotonic() < deadline:
-            time.sleep(1.0)
-            data, previous = viewer.take_screenshot(), data
-    finally:
-        viewer.quit()
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
+        log = str(Path(tmp) / "viewer.log")
+
+        def failure(err: object) -> ScreenshotError:
+            text = _last_line(log) or str(err)
+            try:
+                full = Path(log).read_text(errors="replace")
+            except OSError:
+                full = ""
+            if _NO_ADAPTER.search(text) or _NO_ADAPTER.search(full) or not has_vulkan():
+                return _no_driver()
+            return ScreenshotError(f"--screenshot: the headless Rerun viewer failed ({text})")
+
+        try:
+            pid = spawn_local(port, headless=True, log=log)
+        except (RuntimeError, OSError) as err:  # no `rerun` executable, ...
+            raise ScreenshotError(f"--screenshot: could not start `rerun` ({err})") from None
+        viewer = ViewerClient(url, _pid=pid, _kill_on_exit=True)
+        try:
+            why = _wait_for(url, SPAWN_WAIT_S, log)
+            if why is not None:
+                raise failure(why)
+            try:
+                data = _take(viewer, rrd, at)
+            except Exception as err:  # the viewer process: crashed, timed out, ...
+                raise failure(err) from None
+        finally:
+            try:
+                viewer.quit(timeout=5.0)
+            except Exception:  # it is gone already
+                pass
     out = Path(png)
-    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_bytes(data)
     return out
+
+
+def _take(viewer, rrd: str | Path, at: float | None) -> bytes:
+    """Open ``rrd`` in ``viewer``, put the cursor at ``at`` and take a settled picture."""
+    viewer.open(str(Path(rrd).resolve()))
+    deadline = time.monotonic() + SCREENSHOT_WAIT_S
+    while viewer.get_state().loading and time.monotonic() < deadline:
+        time.sleep(0.2)
+    state = viewer.get_state()
+    if at is None:
+        timelines = {t.name: t for rec in state.recordings for t in rec.timelines}
+        end = timelines.get(SIM_TIME)
+        at = cast(int, end.end) / 1e9 if end is not None else 0.0  # it has rows: an end
+    viewer.set_time(SIM_TIME, duration=float(at), play_state="paused")
+    # Chunks reach the views on demand after the index has loaded: wait until two
+    # frames a second apart are the same picture.
+    data, previous = viewer.take_screenshot(), b""
+    while data != previous and time.monotonic() < deadline:
+        time.sleep(1.0)
+        data, previous = viewer.take_screenshot(), data
+    return data
