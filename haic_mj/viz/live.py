@@ -159,6 +159,8 @@ CONNECT_WAIT_S = 20.0
 LOCAL_BIND = "127.0.0.1"
 #: The port of the viewer ``--rerun spawn`` starts (or reuses, when one listens there).
 SPAWN_PORT = 9876
+#: The longest ``--rerun-url`` accepted.
+MAX_URL_CHARS = 2000
 _SCHEMES = {"rerun://": "https", "rerun+http://": "http", "rerun+https://": "https"}
 
 
@@ -175,19 +177,25 @@ class LiveError(ConnectionError):
 
 
 def check_url(url: str) -> tuple[str, str, int, str]:
-    """``(http scheme, host, port, path)`` of a ``--rerun-url``, or :class:`LiveError`."""
+    """``(http scheme, host, port, path)`` of a ``--rerun-url``, or :class:`LiveError`.
+
+    The form Rerun accepts, with the port spelled out (1..65535) and at most
+    :data:`MAX_URL_CHARS` characters, no spaces or control characters.
+    """
     from urllib.parse import urlsplit
 
     allowed = "rerun+http://HOST:PORT/proxy (or rerun+https://, rerun://)"
     scheme = next((v for k, v in _SCHEMES.items() if url.startswith(k)), None)
-    if scheme is None or any(c.isspace() or ord(c) < 32 for c in url) or len(url) > 2000:
+    if scheme is None or any(c.isspace() or ord(c) < 32 for c in url) or len(url) > MAX_URL_CHARS:
         raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
     parts = urlsplit("http://" + url.split("://", 1)[1])
     try:
-        port = parts.port if parts.port is not None else (443 if scheme == "https" else 80)
+        port = parts.port if parts.port is not None else 0
     except ValueError:
         raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}") from None
-    if not parts.hostname or port < 1:
+    if not 1 <= port <= 65535:
+        raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}")
+    if not parts.hostname:
         raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
     if parts.path != "/proxy" or parts.query or parts.fragment:
         raise LiveError(f"--rerun-url: the path must be /proxy ({allowed}), got {url[:80]!r}")
@@ -347,7 +355,7 @@ def open_live(
                         f"--rerun spawn: the viewer did not start ({why}); {_DO_INSTEAD}"
                     )
     elif mode == "connect":
-        url = url or DEFAULT_URL
+        url = DEFAULT_URL if url is None else url
         why = probe(url)
         if why is not None:
             raise LiveError(

@@ -94,23 +94,35 @@ def screenshot(
             pid = spawn_local(port, headless=True, log=log)
         except (RuntimeError, OSError) as err:  # no `rerun` executable, ...
             raise ScreenshotError(f"--screenshot: could not start `rerun` ({err})") from None
-        viewer = ViewerClient(url, _pid=pid, _kill_on_exit=True)
+        viewer = None
         try:
             why = _wait_for(url, SPAWN_WAIT_S, log)
             if why is not None:
                 raise failure(why)
             try:
+                viewer = ViewerClient(url, _pid=pid, _kill_on_exit=True)
                 data = _take(viewer, rrd, at)
             except Exception as err:  # the viewer process: crashed, timed out, ...
                 raise failure(err) from None
         finally:
-            try:
-                viewer.quit(timeout=5.0)
-            except Exception:  # it is gone already
-                pass
+            _stop(viewer, pid)
     out = Path(png)
     out.write_bytes(data)
     return out
+
+
+def _stop(viewer, pid: int | None) -> None:
+    """End the headless viewer (through its client, else by its pid)."""
+    import os
+    import signal
+
+    try:
+        if viewer is not None:
+            viewer.quit(timeout=5.0)
+        elif pid is not None:
+            os.kill(pid, signal.SIGKILL)
+    except Exception:  # it is gone already
+        pass
 
 
 def _take(viewer, rrd: str | Path, at: float | None) -> bytes:
