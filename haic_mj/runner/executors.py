@@ -12,8 +12,9 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from multiprocessing import get_context
 from typing import TYPE_CHECKING
 
@@ -67,6 +68,21 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="haic-mj-parent-watchdog", daemon=True).start()
 
 
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while the pool starts its processes (they inherit it through exec),
+    so a Ctrl-C while a worker is still importing prints no traceback there. Only the
+    main thread may change a handler; elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _stop_pool(ex: ProcessPoolExecutor) -> None:
     """Stop ``ex`` now: drop queued batches and end the running ones' processes."""
     processes = list((getattr(ex, "_processes", None) or {}).values())
@@ -107,7 +123,8 @@ def run_batches(
         initargs=(os.getpid(),),
     )
     try:
-        futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
+        with _sigint_ignored():  # the workers start with it ignored, even before importing
+            futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
         for fut in as_completed(futures):
             res = fut.result()
             if progress is not None:
