@@ -374,13 +374,13 @@ def open_live(
         log_scene(rec, layout)
         rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
 
-    err = _bounded(connect, CONNECT_WAIT_S)
-    if err is not None:
-        stuck = isinstance(err, TimeoutError)
+    failed = _bounded(connect, CONNECT_WAIT_S)
+    if failed is not None:
+        stuck = isinstance(failed, TimeoutError)
         if not stuck:
             rec.disconnect()
         raise LiveError(
-            f"--rerun {mode}: the viewer at {url} stopped answering ({err}); {_DO_INSTEAD}",
+            f"--rerun {mode}: the viewer at {url} stopped answering ({failed}); {_DO_INSTEAD}",
             stuck=stuck,
         ) from None
     return LiveObserver(rec, layout), layout.notes
