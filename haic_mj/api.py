@@ -107,23 +107,20 @@ def _plain(node: Any) -> Any:
     return node
 
 
-def unsafe_out(out: Path) -> str | None:
-    """Why ``out`` must not be (re)written by a run, or None.
+def unsafe_out(out: Path, overwrite: bool = False) -> str | None:
+    """Why ``out`` must not be written by a run, or None (:func:`haic_mj.ownership.check_out`).
 
-    A run replaces its results directory; anything else — a file, a non-empty folder
-    that is not haic-mj results, the working directory or one above it — is refused, so
-    a mistyped output directory never deletes a user's files.
+    A file, a non-empty folder that is not haic-mj results, the working directory or one
+    above it, a parent that is a file or not writable, and existing results without
+    ``overwrite`` are refused, so a mistyped output directory never loses a user's files.
     """
-    here = Path.cwd().resolve()
-    target = Path(out).resolve()
-    if target == here or target in here.parents:
-        return f"--out {out}: is the working directory or above it; give a new directory"
-    if not out.exists():
-        return None
-    if not out.is_dir():
-        return f"--out {out}: exists and is not a directory"
-    if any(out.iterdir()) and not (out / "summary.json").exists():
-        return f"--out {out}: a non-empty directory that is not haic-mj results; not replacing it"
+    from haic_mj.ownership import API_NAMES, check_out
+    from haic_mj.scenario import ScenarioError
+
+    try:
+        check_out(Path(out), overwrite, API_NAMES)
+    except ScenarioError as err:
+        return str(err)
     return None
 
 
@@ -133,6 +130,8 @@ def run(
     workers: int | None = None,
     resume: bool = False,
     progress: bool = False,
+    overwrite: bool = False,
+    force: bool = False,
 ) -> Results:
     """Run a scenario into a results directory and return its results.
 
@@ -140,19 +139,28 @@ def run(
         scenario: a :class:`~haic_mj.scenario.Scenario`, or anything :func:`load` takes.
             With ``resume`` it may be None: the directory's own scenario is finished.
         out: the results directory; default ``results/<scenario name>`` (as
-            ``haic-mj run``). An existing results directory there is replaced.
+            ``haic-mj run``). Existing results there need ``overwrite``; the run writes a
+            sibling and swaps it in when it has finished, keeping files it did not write.
         workers: processes (default: every usable core); results do not depend on it.
         resume: if ``out`` holds an interrupted run of the same scenario, simulate only
             its missing runs (a complete one is returned as it is); without such a
             directory the scenario runs from the start.
         progress: show a progress bar on stderr.
+        overwrite: replace the results already in ``out`` (as ``--overwrite``).
+        force: run a scenario over the work limit (as ``--force``); the memory limit stays.
 
     Raises:
-        ScenarioError: bad input, an ``out`` that must not be replaced, or (with
-            ``resume``) a directory that holds another scenario.
+        ScenarioError: bad input, an ``out`` that must not be written, a scenario over the
+            limits (:func:`haic_mj.runner.executors.check_budget`), another run writing
+            ``out``, or (with ``resume``) a directory that holds another scenario or is
+            damaged.
+        OSError: a failed write (a full disk, no permission); results that were in ``out``
+            stay as they were.
     """
+    from haic_mj.ownership import API_NAMES
     from haic_mj.record import ResultsWriter
     from haic_mj.runner import default_workers, preflight, run_into
+    from haic_mj.runner.executors import check_budget
     from haic_mj.scenario import ScenarioError
 
     scenario = load(scenario) if scenario is not None else None
@@ -168,13 +176,21 @@ def run(
     if writer is None:
         if scenario is None:
             raise ScenarioError(f"resume: {out} holds no results to resume")
-        problem = unsafe_out(out)
+        check_budget(scenario, force=force, flag="force=True")
+        problem = unsafe_out(out, overwrite)
         if problem:
-            raise ScenarioError(problem.replace("--out ", "out: ", 1))
+            raise ScenarioError(problem)
         preflight(scenario)
-        writer = ResultsWriter.create(out, scenario)
+        writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=API_NAMES)
     elif writer.complete:
+        writer.close(keep=True)
         return Results(out)
+    else:
+        try:
+            check_budget(writer.scenario, force=force, flag="force=True")
+        except ScenarioError:
+            writer.close(keep=True)
+            raise
     bar = Progress(writer.scenario, len(writer.done())) if progress else None
     try:
         run_into(writer, workers=workers, progress=bar)
@@ -186,16 +202,18 @@ def run(
 
 def _resumable(out: Path, scenario: Scenario | None):
     """The writer of an interrupted run in ``out``, or None where there is nothing to resume."""
+    from haic_mj.ownership import API_NAMES
     from haic_mj.record import ResultsWriter
     from haic_mj.scenario import ScenarioError
 
     if not (out / "summary.json").exists():
         return None
-    writer = ResultsWriter.resume(out)
+    writer = ResultsWriter.resume(out, names=API_NAMES)
     if scenario is not None and writer.scenario.resolved() != scenario.resolved():
+        writer.close(keep=True)
         raise ScenarioError(
             f"resume: {out} holds another scenario ({writer.scenario.name}); give another "
-            f"out, or resume=False to replace it"
+            f"out, or resume=False, overwrite=True to replace it"
         )
     return writer
 

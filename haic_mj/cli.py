@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from haic_mj import DATA_DIR, __version__
-from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios, unsafe_out
+from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 
 if TYPE_CHECKING:
@@ -64,6 +64,16 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="DIR",
         help="finish an interrupted run in DIR (its scenario and --set are kept there)",
+    )
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the results already in --out (files the run did not write are kept)",
+    )
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="run beyond the work limit (runs x control periods); the memory limit stays",
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     run.add_argument("--report", action="store_true", help="also write the report figures")
@@ -128,40 +138,45 @@ def _fail(message: str) -> int:
 def cmd_run(args) -> int:
     from haic_mj import record, report
     from haic_mj.runner import default_workers, run_into
+    from haic_mj.runner.executors import check_budget
     from haic_mj.scenario import ScenarioError, load_scenario
 
+    writer = None
     try:
         if args.resume is not None:
-            if args.scenario or args.overrides or args.out:
+            if args.scenario or args.overrides or args.out or args.overwrite:
                 return _fail("--resume DIR takes its scenario and overrides from DIR: "
-                             "give no scenario, --set or --out")  # fmt: skip
+                             "give no scenario, --set, --out or --overwrite")  # fmt: skip
             writer = record.ResultsWriter.resume(args.resume)
             scenario, out = writer.scenario, args.resume
             if writer.complete:
+                writer.close(keep=True)
                 print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
                 return 0
         else:
             scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
-            writer = None
-    except ScenarioError as err:
-        return _fail(str(err))
-    workers = args.workers if args.workers is not None else default_workers()
-    if workers < 1:
-        return _fail(f"--workers: must be >= 1, got {workers}")
-    problem = unsafe_out(out) if args.resume is None else None
-    if problem:
-        return _fail(problem)
-    if args.resume is None:
-        from haic_mj.runner import preflight
+        check_budget(scenario, force=args.force)
+        workers = args.workers if args.workers is not None else default_workers()
+        if workers < 1:
+            raise ScenarioError(f"--workers: must be >= 1, got {workers}")
+        if writer is None:
+            from haic_mj.ownership import check_out
+            from haic_mj.runner import preflight
 
-        try:
+            check_out(out, args.overwrite)
             preflight(scenario)
-        except ScenarioError as err:
-            return _fail(str(err))
-    picked, message = _rerun_runs(args, scenario)
-    if message:
-        return _fail(message)
+        picked, message = _rerun_runs(args, scenario)
+        if message:
+            raise ScenarioError(message)
+    except ScenarioError as err:
+        if writer is not None:
+            writer.close(keep=True)
+        return _fail(str(err))
+    except BaseException:
+        if writer is not None:
+            writer.close(keep=True)
+        raise
 
     observer = None
     if args.rerun == "save":
@@ -174,16 +189,24 @@ def cmd_run(args) -> int:
         try:
             observer, notes = rerun_log.open_live(scenario, picked, args.rerun, args.rerun_url)
         except ConnectionError as err:
+            if writer is not None:
+                writer.close(keep=True)
             return _fail(str(err))
         _notes(notes, args.quiet)
         workers = 1  # a live stream needs the periods in order, in this process
-    if writer is None:
-        writer = record.ResultsWriter.create(out, scenario)
-    progress = _progress(scenario, args.quiet, done=len(writer.done()))
+    progress = None
     try:
+        if writer is None:
+            writer = record.ResultsWriter.create(out, scenario, overwrite=args.overwrite)
+        progress = _progress(scenario, args.quiet, done=len(writer.done()))
         results = run_into(writer, workers=workers, progress=progress, observer=observer)
+    except ScenarioError as err:  # the lock: another run writes the directory
+        return _fail(str(err))
+    except OSError as err:  # a full disk, no permission: name the path, keep what was there
+        return _fail(_write_failed(err, out, writer))
     except KeyboardInterrupt:
-        print(f"haic-mj: interrupted; the {len(writer.done())} finished run(s) are in {out}; "
+        done = len(writer.done()) if writer is not None else 0
+        print(f"haic-mj: interrupted; the {done} finished run(s) are in {out}; "
               f"finish with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
         return 130
     finally:
@@ -201,6 +224,18 @@ def cmd_run(args) -> int:
             if not args.quiet:
                 print(f"figure: {fig}")
     return 0
+
+
+def _write_failed(err: OSError, out: Path, writer) -> str:
+    """One line for a failed write: the path, the reason, and what is left in ``out``."""
+    path = err.filename or out
+    what = err.strerror or type(err).__name__
+    if writer is not None and not writer.dropped and (out / "summary.json").exists():
+        left = (f"the {len(writer.done())} finished run(s) are kept in {out} "
+                f"(haic-mj run --resume {out} once it can be written)")  # fmt: skip
+    else:
+        left = f"{out} is as it was" if out.exists() else f"nothing was written to {out}"
+    return f"cannot write {path}: {what}; {left}"
 
 
 def _rerun_runs(args, scenario):

@@ -24,6 +24,7 @@ File input and output only: running the batches into a directory is
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -39,6 +40,7 @@ import numpy as np
 from haic_mj import __version__
 from haic_mj.disturbances.base import Event
 from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
+from haic_mj.ownership import CLI_NAMES, Lock, check_out, private_to_umask, swap_in
 from haic_mj.runner.results import BatchResult, Results, merge
 
 TIMING_COLUMNS = ("variant", "step_us_median", "step_us_p95", "step_us_max", "steps")
@@ -113,15 +115,26 @@ SOURCE = "scenario.yaml"
 
 
 def _atomic_write(path: Path, data: bytes | str) -> None:
-    """Write ``path`` through a temp file in the same directory and rename it into place."""
+    """Write ``path`` through a temp file in the same directory and rename it into place.
+
+    The file gets the mode the umask asks for (mkstemp would leave it 0600). A failed
+    write (a full disk, no permission) leaves the old file as it was.
+    """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
+        private_to_umask(Path(tmp))
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def scenario_digest(resolved: Any) -> str:
+    """A digest of a scenario as resolved: what a part and summary.json are checked against."""
+    text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
 def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None = None) -> None:
@@ -166,55 +179,98 @@ class ResultsWriter:
     leaves a valid directory holding every finished run, and ``--resume DIR`` runs only
     the missing ones. :meth:`finish` writes record.npz and removes ``parts/``.
 
+    Ownership (:mod:`haic_mj.ownership`): a new directory is put in place at once (so a
+    killed run leaves a resumable one); over existing results (``overwrite``) the run
+    writes a temporary sibling (:attr:`dir`) and swaps it in only when it has finished or
+    is interrupted, keeping the files it did not write; a failed run leaves the old
+    results as they were. A lock beside the directory stops a second writer.
+
     The scenario as run (``extends`` merged, ``--set`` applied) is kept as a
     self-contained ``scenario.yaml``, so a resumed run rebuilds exactly the same scenario.
     """
 
-    def __init__(self, out: Path, scenario, parts: list | None = None):
+    def __init__(self, out: Path, scenario, parts: list | None = None, directory=None, lock=None):
         self.out = Path(out)
+        #: where the files go while the scenario runs: ``out``, or a sibling that replaces it
+        self.dir = Path(directory) if directory is not None else self.out
         self.scenario = scenario
+        self.digest = scenario_digest(scenario.resolved())
         self.parts = list(parts or [])
         self.wall_s = 0.0
         self.complete = False
+        #: True once a failed run dropped its sibling: ``out`` holds what it held before
+        self.dropped = False
+        self._lock = lock
 
     @classmethod
-    def create(cls, out: Path, scenario):
-        """Start a fresh directory (an older one at ``out`` is replaced)."""
+    def create(cls, out: Path, scenario, overwrite: bool = False, names=CLI_NAMES):
+        """Start a fresh directory; existing results at ``out`` need ``overwrite``.
+
+        Raises:
+            ScenarioError: an ``out`` the run must not write (:func:`ownership.check_out`),
+                or one another run is writing.
+        """
         import yaml
 
         out = Path(out)
+        check_out(out, overwrite, names)
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-        (tmp / PARTS).mkdir()
-        (tmp / SOURCE).write_text(
-            f"# {scenario.name}, as run (extends merged, --set applied)\n"
-            + yaml.safe_dump(scenario.raw, sort_keys=False, allow_unicode=True)
-        )
-        _replace_dir(tmp, out)
-        writer = cls(out, scenario)
-        writer._refresh(complete=False)
-        return writer
+        lock = Lock(out, names)
+        tmp = None
+        try:
+            check_out(out, overwrite, names)  # again, now that no other run can change it
+            tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+            private_to_umask(tmp, directory=True)
+            (tmp / PARTS).mkdir()
+            _atomic_write(
+                tmp / SOURCE,
+                f"# {scenario.name}, as run (extends merged, --set applied)\n"
+                + yaml.safe_dump(scenario.raw, sort_keys=False, allow_unicode=True),
+            )
+            writer = cls(out, scenario, directory=tmp, lock=lock)
+            writer._refresh(complete=False)
+            if not (out.exists() and any(out.iterdir())):  # nothing to keep: in place now
+                swap_in(tmp, out)
+                writer.dir = out
+            return writer
+        except BaseException:
+            if tmp is not None and tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+            lock.release()
+            raise
 
     @classmethod
-    def resume(cls, out: Path):
-        """Reopen ``out``: its scenario, and the batches already finished.
+    def resume(cls, out: Path, names=CLI_NAMES):
+        """Reopen ``out``: its scenario, and the batches already finished, each verified.
 
         Raises:
-            ScenarioError: when ``out`` is not a resumable results directory.
+            ScenarioError: ``out`` is not a resumable results directory: not one, damaged
+                (summary.json, a part), edited after the run (scenario.yaml), holding a
+                part of another scenario or the same runs twice, or locked by a live run.
         """
         from haic_mj.scenario import ScenarioError, load_scenario
 
         out = Path(out)
-        if not (out / SOURCE).exists() or not (out / "summary.json").exists():
+        if not out.is_dir() or not (out / SOURCE).is_file() or not (out / "summary.json").is_file():
             raise ScenarioError(f"--resume {out}: not a results directory written by haic-mj run")
-        scenario = load_scenario(out / SOURCE)
-        writer = cls(out, scenario)
-        summary = read_summary(out)
-        writer.complete = bool(summary.get("complete"))
-        writer.wall_s = float(summary.get("wall_s") or 0.0)  # time already spent
-        for f in sorted((out / PARTS).glob("*.npz")) if (out / PARTS).exists() else []:
-            writer.parts.append(_load_part(f))
-        return writer
+        lock = Lock(out, names)
+        try:
+            scenario = load_scenario(out / SOURCE)
+            summary = _checked_summary(out)
+            writer = cls(out, scenario, lock=lock)
+            if scenario_digest(summary.get("resolved")) != writer.digest:
+                raise ScenarioError(
+                    f"{out / SOURCE}: edited after the run (it no longer matches "
+                    f"summary.json); restore it, or run it into a new directory"
+                )
+            writer.complete = summary.get("complete") is True
+            wall = summary.get("wall_s")
+            writer.wall_s = float(wall) if isinstance(wall, int | float) else 0.0
+            writer.parts = [] if writer.complete else _verified_parts(out, writer)
+            return writer
+        except BaseException:
+            lock.release()
+            raise
 
     def done(self) -> set[tuple[int, int]]:
         """``(variant, run)`` pairs already on disk."""
@@ -226,6 +282,7 @@ class ResultsWriter:
         buf = io.BytesIO()
         np.savez(
             buf,
+            digest=self.digest,
             variant=part.variant,
             runs=part.runs,
             rows=json.dumps(part.rows),
@@ -234,8 +291,8 @@ class ResultsWriter:
             events=json.dumps([[e.k, e.run, e.text] for e in part.events]),
             **{f"series/{k}": v for k, v in part.series.items()},
         )
-        (self.out / PARTS).mkdir(exist_ok=True)
-        _atomic_write(self.out / PARTS / name, buf.getvalue())
+        (self.dir / PARTS).mkdir(exist_ok=True)
+        _atomic_write(self.dir / PARTS / name, buf.getvalue())
         self.parts.append(part)
         self._refresh(complete=False)
 
@@ -244,20 +301,110 @@ class ResultsWriter:
 
     def _refresh(self, complete: bool) -> None:
         progress = {"runs_done": len(self.done()), "runs_expected": self.scenario.run_count()}
-        _write_tables(self.out, self.results(), complete, progress)
+        _write_tables(self.dir, self.results(), complete, progress)
+
+    def missing(self) -> str | None:
+        """What keeps the directory from being complete: a (variant, run) absent or twice."""
+        have = Counter((p.variant, int(r)) for p in self.parts for r in p.runs)
+        for vi, variant in enumerate(self.scenario.variants):
+            for r in self.scenario.variant_runs(variant):
+                if have.pop((vi, r), 0) != 1:
+                    return f"variant {vi} run {r} is missing or there twice"
+        return f"variant {next(iter(have))[0]} has runs the scenario lacks" if have else None
 
     def finish(self) -> Path:
-        """All batches are in: write record.npz, mark the directory complete."""
-        _write_record(self.out, self.results())
+        """All batches are in: write record.npz, mark the directory complete, put it in place.
+
+        Raises:
+            RuntimeError: when not every expected (variant, run) is present exactly once.
+        """
+        problem = self.missing()
+        if problem:
+            raise RuntimeError(f"{self.out}: not complete: {problem}")
+        _write_record(self.dir, self.results())
         self._refresh(complete=True)
-        shutil.rmtree(self.out / PARTS, ignore_errors=True)
+        shutil.rmtree(self.dir / PARTS, ignore_errors=True)
+        self.complete = True
+        self.close(keep=True)
         return self.out
 
+    def close(self, keep: bool) -> None:
+        """Release the directory: put a replacing sibling in place (``keep``: finished or
+        interrupted, resumable) or drop it (a failed write: the old results stay)."""
+        if self.dir != self.out:
+            if keep:
+                swap_in(self.dir, self.out)
+            else:
+                shutil.rmtree(self.dir, ignore_errors=True)
+                self.dropped = True
+            self.dir = self.out
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
-def _load_part(path: Path) -> BatchResult:
+
+def _checked_summary(out: Path) -> dict:
+    from haic_mj.scenario import ScenarioError
+
+    try:
+        summary = read_summary(out)
+    except (ValueError, OSError) as err:
+        raise ScenarioError(f"{out / 'summary.json'}: damaged ({_short(err)}); cannot resume "
+                            "it: run the scenario again with --overwrite") from None  # fmt: skip
+    if not isinstance(summary, dict):
+        raise ScenarioError(f"{out / 'summary.json'}: damaged (not an object); cannot resume it")
+    return summary
+
+
+def _short(err: Exception) -> str:
+    return str(err).splitlines()[0][:120] if str(err) else type(err).__name__
+
+
+def _verified_parts(out: Path, writer: ResultsWriter) -> list[BatchResult]:
+    """The parts of ``out``, each checked to be of this scenario, whole and not a duplicate."""
+    from haic_mj.scenario import ScenarioError
+
+    sc = writer.scenario
+    parts: list[BatchResult] = []
+    owner: dict[tuple[int, int], str] = {}
+    files = sorted((out / PARTS).glob("*.npz")) if (out / PARTS).is_dir() else []
+    for f in files:
+        try:
+            part, digest = _load_part(f)
+        except Exception as err:  # a truncated or altered file: whatever numpy/json raise
+            raise ScenarioError(f"{f}: a damaged part ({_short(err)}); delete it and resume "
+                                "again to run its runs again") from None  # fmt: skip
+        if digest != writer.digest:
+            raise ScenarioError(f"{f}: a part of another scenario (its digest is not "
+                                "scenario.yaml's); delete it and resume again")  # fmt: skip
+        runs = [int(r) for r in part.runs]
+        if (
+            not 0 <= part.variant < len(sc.variants)
+            or not runs
+            or any(r not in sc.variant_runs(sc.variants[part.variant]) for r in runs)
+        ):
+            raise ScenarioError(f"{f}: variant {part.variant} runs {runs[:3]}...: not in the "
+                                "scenario; delete it and resume again")  # fmt: skip
+        for r in runs:
+            if (part.variant, r) in owner or runs.count(r) > 1:
+                raise ScenarioError(f"{f}: variant {part.variant} run {r} is also in "
+                                    f"{owner.get((part.variant, r), f.name)}; delete one of "
+                                    "them and resume again")  # fmt: skip
+            owner[(part.variant, r)] = f.name
+        parts.append(part)
+    return parts
+
+
+def _load_part(path: Path) -> tuple[BatchResult, str | None]:
+    """One part and the scenario digest it carries (None for a part without one).
+
+    Raises:
+        ValueError: a part whose arrays disagree on the number of runs (or any error numpy,
+            zipfile or json raise for a damaged file).
+    """
     with np.load(path) as z:
         series = {k.split("/", 1)[1]: z[k] for k in z.files if k.startswith("series/")}
-        return BatchResult(
+        part = BatchResult(
             variant=int(z["variant"]),
             runs=z["runs"],
             rows=json.loads(str(z["rows"])),
@@ -266,18 +413,13 @@ def _load_part(path: Path) -> BatchResult:
             step_s=z["step_s"],
             events=[Event(k, r, t) for k, r, t in json.loads(str(z["events"]))],
         )
-
-
-def _replace_dir(src: Path, dst: Path) -> None:
-    """Move ``src`` to ``dst``; an existing ``dst`` is swapped out first, then deleted."""
-    if dst.exists():
-        trash = dst.with_name(f".{dst.name}.old")
-        shutil.rmtree(trash, ignore_errors=True)
-        dst.rename(trash)
-        src.rename(dst)
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        src.rename(dst)
+        digest = str(z["digest"]) if "digest" in z.files else None
+    n = len(part.runs)
+    if part.runs.ndim != 1 or len(part.lengths) != n or any(len(a) != n for a in series.values()):
+        raise ValueError("its arrays disagree on the number of runs")
+    if not {r.get("run") for r in part.rows} <= {int(r) for r in part.runs}:
+        raise ValueError("its rows are of other runs")
+    return part, digest
 
 
 def read_runs(path: Path) -> list[dict]:

@@ -72,9 +72,10 @@ def test_results_directory_contract(tmp_path):
 def test_rerun_replaces_results_atomically(tmp_path):
     out = tmp_path / "res"
     for _ in range(2):
-        proc = run_cli("run", "aic_limit", "--out", str(out), "--quiet", "--workers", "1")
+        proc = run_cli("run", "aic_limit", "--out", str(out), "--quiet", "--workers", "1",
+                       "--overwrite")  # fmt: skip
         assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no leftovers
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no leftovers (nor the lock)
 
 
 def test_list_shows_every_shipped_scenario():

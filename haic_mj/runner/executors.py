@@ -7,6 +7,7 @@ results directory holds every finished run even when the scenario is interrupted
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -99,10 +100,89 @@ def run_into(
     """
     batches = plan_batches(writer.scenario, workers, skip=writer.done())
     t0 = time.perf_counter()
-    run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
-    writer.wall_s += time.perf_counter() - t0
-    writer.finish()
+    try:
+        run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
+        writer.wall_s += time.perf_counter() - t0
+        writer.finish()
+    except KeyboardInterrupt:
+        writer.close(keep=True)  # a resumable partial, in place of what was there
+        raise
+    except BaseException:
+        writer.close(keep=False)  # a failed write: results that were there stay as they were
+        raise
     return writer.results()
+
+
+#: The most control periods (summed over every run's every goal attempt: runs × goals ×
+#: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped
+#: scenario (thesis_sweep) asks for about 1.1e7.
+MAX_RUN_PERIODS = 10**9
+#: The most memory the series of record.npz (and the per-period timing) may take before
+#: compression, in bytes; ``--force`` does not lift it. The largest shipped scenario
+#: (thesis_sweep) takes about 9e7.
+MAX_RECORD_BYTES = 2 * 2**30
+#: Loop series per sample besides the components' signals: t, attempt, goal (3), pose
+#: (3), pose_goal_frame (3), obs_goal_frame (3), u (2), c.
+_LOOP_FLOATS = 17
+
+
+def estimate(scenario: Scenario) -> tuple[int, int]:
+    """What a scenario asks for, computed without building a run: ``(control periods
+    over all runs, bytes of record.npz's series and the timing in memory)``."""
+    from haic_mj import registry
+    from haic_mj.controllers.base import controller_class
+    from haic_mj.metrics import periods
+    from haic_mj.scenario.schema import ArcStarts
+
+    m = scenario.model
+    s = m.starts
+    if isinstance(s, ArcStarts):
+        span = (s.phi_to_deg - s.phi_from_deg) / s.phi_step_deg
+        n = round(span) + 1 if math.isfinite(span) else 10**30
+        starts = -(-n // s.every)
+    else:
+        starts = len(s.poses)
+    goals = len(m.goals) * m.laps
+    work = memory = 0
+    for v in scenario.variants:
+        runs = -(-starts * m.repeats // v.runs_every)
+        per = v.stop.timeout / m.dt
+        k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
+        work += runs * k_max
+        floats = 0
+        if m.record.enabled:
+            specs = controller_class(v.controller).signal_specs
+            diag = registry.get("plants", v.plant.type).diagnostic_specs
+            floats = _LOOP_FLOATS + sum(math.prod(sp.shape) for sp in specs if sp.record)
+            floats += sum(math.prod(sp.shape) for sp in diag)
+            floats = floats * -(-k_max // m.record.every)
+        memory += runs * 8 * (floats + k_max)
+    return work, memory
+
+
+def check_budget(scenario: Scenario, force: bool = False, flag: str = "--force") -> None:
+    """Refuse a scenario beyond :data:`MAX_RUN_PERIODS` (unless ``force``) or
+    :data:`MAX_RECORD_BYTES`, before anything is written.
+
+    Raises:
+        ScenarioError: one line naming the keys that set the size and the estimate.
+    """
+    from haic_mj.scenario import ScenarioError
+
+    work, memory = estimate(scenario)
+    where = scenario.path or scenario.name
+    if memory > MAX_RECORD_BYTES:
+        raise ScenarioError(
+            f"{where}: record: the series of record.npz would take about {memory:.2g} bytes "
+            f"in memory, over the limit {MAX_RECORD_BYTES:.2g}; lower starts, repeats, laps or "
+            "stop.timeout, raise dt or record.every, or set record.enabled: false"
+        )
+    if work > MAX_RUN_PERIODS and not force:
+        raise ScenarioError(
+            f"{where}: runs x steps: about {work:.2g} control periods (starts x repeats x "
+            f"laps x goals x stop.timeout / dt), over the limit {MAX_RUN_PERIODS:.0e}; lower "
+            f"them, or give {flag} to run it anyway"
+        )
 
 
 def default_workers() -> int:
