@@ -117,18 +117,29 @@ def run_into(
 #: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped
 #: scenario (thesis_sweep) asks for about 1.1e7.
 MAX_RUN_PERIODS = 10**9
-#: The most memory the series of record.npz (and the per-period timing) may take before
-#: compression, in bytes; ``--force`` does not lift it. The largest shipped scenario
-#: (thesis_sweep) takes about 9e7.
-MAX_RECORD_BYTES = 2 * 2**30
+#: The most memory, in bytes, the series of record.npz (before compression), the
+#: per-period timing and the runs.csv rows may take; ``--force`` does not lift it. The
+#: largest shipped scenario (thesis_arena) takes about 7.3e7.
+MAX_MEMORY_BYTES = 2 * 2**30
 #: Loop series per sample besides the components' signals: t, attempt, goal (3), pose
 #: (3), pose_goal_frame (3), obs_goal_frame (3), u (2), c.
 _LOOP_FLOATS = 17
+#: An upper bound on the batches of a batched variant (plan_batches: 2 per worker).
+_MAX_BATCHES = 64
+#: About what one runs.csv row (a dict of ~40 cells) takes in memory.
+_ROW_BYTES = 4096
+_MEMORY_WHAT = {
+    "record": "the series of record.npz",
+    "stop.timeout": "the timing of every period",
+    "starts x repeats x laps": "the runs.csv rows",
+}
 
 
-def estimate(scenario: Scenario) -> tuple[int, int]:
-    """What a scenario asks for, computed without building a run: ``(control periods
-    over all runs, bytes of record.npz's series and the timing in memory)``."""
+def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
+    """What a scenario asks for, computed without building a run: control periods over
+    all runs, and the bytes in memory (by the key that sets them) of record.npz's series,
+    of the per-period timing and of the runs.csv rows. Upper bounds: every attempt may
+    last ``stop.timeout``."""
     from haic_mj import registry
     from haic_mj.controllers.base import controller_class
     from haic_mj.metrics import periods
@@ -138,31 +149,34 @@ def estimate(scenario: Scenario) -> tuple[int, int]:
     s = m.starts
     if isinstance(s, ArcStarts):
         span = (s.phi_to_deg - s.phi_from_deg) / s.phi_step_deg
-        n = round(span) + 1 if math.isfinite(span) else 10**30
+        n = round(span) + 1 if math.isfinite(span) and span < 1e30 else 10**30
         starts = -(-n // s.every)
     else:
         starts = len(s.poses)
     goals = len(m.goals) * m.laps
-    work = memory = 0
+    work = record = timing = rows = 0
     for v in scenario.variants:
         runs = -(-starts * m.repeats // v.runs_every)
         per = v.stop.timeout / m.dt
         k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
         work += runs * k_max
-        floats = 0
+        rows += runs * goals * _ROW_BYTES
+        ctrl, plant = controller_class(v.controller), registry.get("plants", v.plant.type)
+        batches = runs if not (ctrl.batched and plant.batched) else min(runs, _MAX_BATCHES)
+        timing += batches * k_max * 8
         if m.record.enabled:
-            specs = controller_class(v.controller).signal_specs
-            diag = registry.get("plants", v.plant.type).diagnostic_specs
-            floats = _LOOP_FLOATS + sum(math.prod(sp.shape) for sp in specs if sp.record)
-            floats += sum(math.prod(sp.shape) for sp in diag)
-            floats = floats * -(-k_max // m.record.every)
-        memory += runs * 8 * (floats + k_max)
+            floats = _LOOP_FLOATS + sum(
+                math.prod(sp.shape) for sp in ctrl.signal_specs if sp.record
+            )
+            floats += sum(math.prod(sp.shape) for sp in plant.diagnostic_specs)
+            record += runs * 8 * floats * -(-k_max // m.record.every)
+    memory = {"record": record, "stop.timeout": timing, "starts x repeats x laps": rows}
     return work, memory
 
 
 def check_budget(scenario: Scenario, force: bool = False, flag: str = "--force") -> None:
     """Refuse a scenario beyond :data:`MAX_RUN_PERIODS` (unless ``force``) or
-    :data:`MAX_RECORD_BYTES`, before anything is written.
+    :data:`MAX_MEMORY_BYTES`, before anything is written.
 
     Raises:
         ScenarioError: one line naming the keys that set the size and the estimate.
@@ -171,10 +185,13 @@ def check_budget(scenario: Scenario, force: bool = False, flag: str = "--force")
 
     work, memory = estimate(scenario)
     where = scenario.path or scenario.name
-    if memory > MAX_RECORD_BYTES:
+    total = sum(memory.values())
+    if total > MAX_MEMORY_BYTES:
+        key = max(memory, key=lambda k: memory[k])
+        what = _MEMORY_WHAT[key]
         raise ScenarioError(
-            f"{where}: record: the series of record.npz would take about {memory:.2g} bytes "
-            f"in memory, over the limit {MAX_RECORD_BYTES:.2g}; lower starts, repeats, laps or "
+            f"{where}: {key}: about {total:.2g} bytes in memory ({what}: {memory[key]:.2g}), "
+            f"over the limit {MAX_MEMORY_BYTES:.2g}; lower starts, repeats, laps or "
             "stop.timeout, raise dt or record.every, or set record.enabled: false"
         )
     if work > MAX_RUN_PERIODS and not force:
