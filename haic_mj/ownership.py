@@ -78,6 +78,9 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
     where = target.parent if target.parent.exists() else parent
     if not os.access(where, os.W_OK | os.X_OK):
         raise _error(f"{flag} {out}: cannot write in {where} (permission denied)")
+    holder = _holder(lock_path(out))
+    if holder is not None and _alive(holder):
+        raise _busy(out, holder, names)
     if not (out.exists() or out.is_symlink()):
         return
     if out.is_symlink() or not out.is_dir():
@@ -98,6 +101,20 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
 
 def lock_path(out: Path) -> Path:
     return Path(out).parent / f".{Path(out).name}.lock"
+
+
+def _holder(path: Path) -> int | None:
+    try:
+        return int(path.read_text().strip())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+
+
+def _busy(out: Path, holder: int, names: dict[str, str]) -> Exception:
+    return _error(
+        f"{names['out']} {out}: another haic-mj run (pid {holder}) is writing it "
+        f"({lock_path(out)}); wait for it, or give another directory"
+    )
 
 
 def _alive(pid: int) -> bool:
@@ -127,12 +144,9 @@ class Lock:
                     os.link(tmp, self.path)
                     return
                 except FileExistsError:
-                    holder = self._holder()
+                    holder = _holder(self.path)
                     if holder is not None and _alive(holder):
-                        raise _error(
-                            f"{names['out']} {out}: another haic-mj run (pid {holder}) is "
-                            f"writing it ({self.path}); wait for it, or give another directory"
-                        ) from None
+                        raise _busy(out, holder, names) from None
                     stale = self.path.with_name(f"{self.path.name}.stale.{os.getpid()}")
                     with contextlib.suppress(FileNotFoundError):
                         os.rename(self.path, stale)
@@ -141,14 +155,8 @@ class Lock:
         finally:
             Path(tmp).unlink(missing_ok=True)
 
-    def _holder(self) -> int | None:
-        try:
-            return int(self.path.read_text().strip())
-        except (OSError, ValueError):
-            return None
-
     def release(self) -> None:
-        if self._holder() == os.getpid():
+        if _holder(self.path) == os.getpid():
             self.path.unlink(missing_ok=True)
 
 
