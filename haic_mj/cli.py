@@ -215,7 +215,11 @@ def cmd_run(args) -> int:
         if observer is not None:
             rerun_log.close_live(observer)
     if args.rerun == "save":
-        _notes(_save_recording(out, results, picked), args.quiet)
+        try:
+            _notes(_save_recording(out, results, picked), args.quiet)
+        except OSError as err:  # the results are complete; only the recording is missing
+            return _fail(f"cannot write {err.filename or out}: {err.strerror}; the results "
+                         f"in {out} are complete, without recording.rrd")  # fmt: skip
     if not args.quiet:
         print(report.table(record.read_summary(out)))
         print(f"results: {out}  ({results.wall_s:.2f} s, {workers} worker(s))")
@@ -264,12 +268,14 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     The recording goes to a hidden temporary file in ``out`` and is renamed into place,
     so a crash leaves either no recording or a whole one, never a truncated file.
     """
+    from haic_mj.ownership import private_to_umask
     from haic_mj.viz import rerun_log
 
     fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
     os.close(fd)
     try:
         notes = rerun_log.SaveJob(tmp, results, picked).finish()
+        private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
         os.replace(tmp, out / "recording.rrd")
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

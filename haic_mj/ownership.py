@@ -100,7 +100,9 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
 
 
 def lock_path(out: Path) -> Path:
-    return Path(out).parent / f".{Path(out).name}.lock"
+    """``.<name>.lock`` beside ``out`` (``out`` made absolute, so ``.`` has a name)."""
+    path = Path(os.path.abspath(out))
+    return path.parent / f".{path.name}.lock"
 
 
 def _holder(path: Path) -> int | None:
