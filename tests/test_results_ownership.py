@@ -486,14 +486,12 @@ def test_overwrite_keeps_the_files_the_run_did_not_write(tiny, tmp_path):
     (out / "notes.txt").write_text("mine")
     (out / "figures").mkdir()
     (out / "figures" / "fig.png").write_bytes(b"png")
-    old = (out / "runs.csv").read_bytes()
     proc = run_cli("run", str(tiny), "--out", str(out), "--overwrite", "--quiet",
                    "--set", "seed=3", "--workers", "1", cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert (out / "notes.txt").read_text() == "mine"
     assert (out / "figures" / "fig.png").read_bytes() == b"png"
     assert read_summary(out)["complete"] and read_summary(out)["resolved"]["seed"] == 3
-    assert (out / "runs.csv").read_bytes() != old or True  # same polar runs, new scenario
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]  # no leftovers
 
 
