@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from haic_mj import DATA_DIR, __version__
-from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios, unsafe_out
+from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 
 if TYPE_CHECKING:
@@ -68,6 +68,16 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="DIR",
         help="finish an interrupted run in DIR (its scenario and --set are kept there)",
+    )
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the results already in --out (files the run did not write are kept)",
+    )
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="run beyond the work limit (runs x control periods); the memory limit stays",
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     run.add_argument("--report", action="store_true", help="also write the report figures")
@@ -139,40 +149,45 @@ def _fail(message: str) -> int:
 def cmd_run(args) -> int:
     from haic_mj import record, report
     from haic_mj.runner import default_workers, run_into
+    from haic_mj.runner.executors import check_budget
     from haic_mj.scenario import ScenarioError, load_scenario
 
+    writer = None
     try:
         if args.resume is not None:
-            if args.scenario or args.overrides or args.out:
+            if args.scenario or args.overrides or args.out or args.overwrite:
                 return _fail("--resume DIR takes its scenario and overrides from DIR: "
-                             "give no scenario, --set or --out")  # fmt: skip
+                             "give no scenario, --set, --out or --overwrite")  # fmt: skip
             writer = record.ResultsWriter.resume(args.resume)
             scenario, out = writer.scenario, args.resume
             if writer.complete:
+                writer.close(keep=True)
                 print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
                 return 0
         else:
             scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
-            writer = None
-    except ScenarioError as err:
-        return _fail(str(err))
-    workers = args.workers if args.workers is not None else default_workers()
-    if workers < 1:
-        return _fail(f"--workers: must be >= 1, got {workers}")
-    problem = unsafe_out(out) if args.resume is None else None
-    if problem:
-        return _fail(problem)
-    if args.resume is None:
-        from haic_mj.runner import preflight
+        check_budget(scenario, force=args.force)
+        workers = args.workers if args.workers is not None else default_workers()
+        if workers < 1:
+            raise ScenarioError(f"--workers: must be >= 1, got {workers}")
+        if writer is None:
+            from haic_mj.ownership import check_out
+            from haic_mj.runner import preflight
 
-        try:
+            check_out(out, args.overwrite)
             preflight(scenario)
-        except ScenarioError as err:
-            return _fail(str(err))
-    picked, message = _rerun_runs(args, scenario)
-    if message:
-        return _fail(message)
+        picked, message = _rerun_runs(args, scenario)
+        if message:
+            raise ScenarioError(message)
+    except ScenarioError as err:
+        if writer is not None:
+            writer.close(keep=True)
+        return _fail(str(err))
+    except BaseException:
+        if writer is not None:
+            writer.close(keep=True)
+        raise
 
     observer = None
     if args.rerun == "save":
@@ -185,6 +200,8 @@ def cmd_run(args) -> int:
         try:
             observer, notes = rerun_log.open_live(scenario, picked, args.rerun, args.rerun_url)
         except ConnectionError as err:
+            if writer is not None:
+                writer.close(keep=True)
             code = _fail(str(err))
             if getattr(err, "stuck", False):  # a Rerun call still blocks a thread: do not
                 sys.stderr.flush()  # wait for it (or for Rerun's flush at exit)
@@ -192,13 +209,19 @@ def cmd_run(args) -> int:
             return code
         _notes(notes, args.quiet)
         workers = 1  # a live stream needs the periods in order, in this process
-    if writer is None:
-        writer = record.ResultsWriter.create(out, scenario)
-    progress = _progress(scenario, args.quiet, done=len(writer.done()))
+    progress = None
     try:
+        if writer is None:
+            writer = record.ResultsWriter.create(out, scenario, overwrite=args.overwrite)
+        progress = _progress(scenario, args.quiet, done=len(writer.done()))
         results = run_into(writer, workers=workers, progress=progress, observer=observer)
+    except ScenarioError as err:  # the lock: another run writes the directory
+        return _fail(str(err))
+    except OSError as err:  # a full disk, no permission: name the path, keep what was there
+        return _fail(_write_failed(err, out, writer))
     except KeyboardInterrupt:
-        print(f"haic-mj: interrupted; the {len(writer.done())} finished run(s) are in {out}; "
+        done = len(writer.done()) if writer is not None else 0
+        print(f"haic-mj: interrupted; the {done} finished run(s) are in {out}; "
               f"finish with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
         return 130
     finally:
@@ -207,7 +230,11 @@ def cmd_run(args) -> int:
         if observer is not None:
             rerun_log.close_live(observer)
     if args.rerun == "save":
-        _notes(_save_recording(out, results, picked), args.quiet)
+        try:
+            _notes(_save_recording(out, results, picked), args.quiet)
+        except OSError as err:  # the results are complete; only the recording is missing
+            return _fail(f"cannot write {err.filename or out}: {err.strerror}; the results "
+                         f"in {out} are complete, without recording.rrd")  # fmt: skip
     if not args.quiet:
         print(report.table(record.read_summary(out)))
         print(f"results: {out}  ({results.wall_s:.2f} s, {workers} worker(s))")
@@ -216,6 +243,18 @@ def cmd_run(args) -> int:
             if not args.quiet:
                 print(f"figure: {fig}")
     return 0
+
+
+def _write_failed(err: OSError, out: Path, writer) -> str:
+    """One line for a failed write: the path, the reason, and what is left in ``out``."""
+    path = err.filename or out
+    what = err.strerror or type(err).__name__
+    if writer is not None and not writer.dropped and (out / "summary.json").exists():
+        left = (f"the {len(writer.done())} finished run(s) are kept in {out} "
+                f"(haic-mj run --resume {out} once it can be written)")  # fmt: skip
+    else:
+        left = f"{out} is as it was" if out.exists() else f"nothing was written to {out}"
+    return f"cannot write {path}: {what}; {left}"
 
 
 def _rerun_runs(args, scenario):
@@ -244,12 +283,14 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     The recording goes to a hidden temporary file in ``out`` and is renamed into place,
     so a crash leaves either no recording or a whole one, never a truncated file.
     """
+    from haic_mj.ownership import private_to_umask
     from haic_mj.viz import rerun_log
 
     fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
     os.close(fd)
     try:
         notes = rerun_log.SaveJob(tmp, results, picked).finish()
+        private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
         os.replace(tmp, out / "recording.rrd")
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

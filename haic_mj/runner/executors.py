@@ -7,6 +7,7 @@ results directory holds every finished run even when the scenario is interrupted
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
@@ -170,10 +171,106 @@ def run_into(
     """
     batches = plan_batches(writer.scenario, workers, skip=writer.done())
     t0 = time.perf_counter()
-    run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
-    writer.wall_s += time.perf_counter() - t0
-    writer.finish()
+    try:
+        run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
+        writer.wall_s += time.perf_counter() - t0
+        writer.finish()
+    except KeyboardInterrupt:
+        writer.close(keep=True)  # a resumable partial, in place of what was there
+        raise
+    except BaseException:
+        writer.close(keep=False)  # a failed write: results that were there stay as they were
+        raise
     return writer.results()
+
+
+#: The most control periods (summed over every run's every goal attempt: runs × goals ×
+#: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped
+#: scenario (thesis_sweep) asks for about 1.1e7.
+MAX_RUN_PERIODS = 10**9
+#: The most memory, in bytes, the series of record.npz (before compression), the
+#: per-period timing and the runs.csv rows may take; ``--force`` does not lift it. The
+#: largest shipped scenario (thesis_arena) takes about 7.3e7.
+MAX_MEMORY_BYTES = 2 * 2**30
+#: Loop series per sample besides the components' signals: t, attempt, goal (3), pose
+#: (3), pose_goal_frame (3), obs_goal_frame (3), u (2), c.
+_LOOP_FLOATS = 17
+#: An upper bound on the batches of a batched variant (plan_batches: 2 per worker).
+_MAX_BATCHES = 64
+#: About what one runs.csv row (a dict of ~40 cells) takes in memory.
+_ROW_BYTES = 4096
+_MEMORY_WHAT = {
+    "record": "the series of record.npz",
+    "stop.timeout": "the timing of every period",
+    "starts x repeats x laps": "the runs.csv rows",
+}
+
+
+def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
+    """What a scenario asks for, computed without building a run: control periods over
+    all runs, and the bytes in memory (by the key that sets them) of record.npz's series,
+    of the per-period timing and of the runs.csv rows. Upper bounds: every attempt may
+    last ``stop.timeout``."""
+    from haic_mj import registry
+    from haic_mj.controllers.base import controller_class
+    from haic_mj.metrics import periods
+    from haic_mj.scenario.schema import ArcStarts
+
+    m = scenario.model
+    s = m.starts
+    if isinstance(s, ArcStarts):
+        span = (s.phi_to_deg - s.phi_from_deg) / s.phi_step_deg
+        n = round(span) + 1 if math.isfinite(span) and span < 1e30 else 10**30
+        starts = -(-n // s.every)
+    else:
+        starts = len(s.poses)
+    goals = len(m.goals) * m.laps
+    work = record = timing = rows = 0
+    for v in scenario.variants:
+        runs = -(-starts * m.repeats // v.runs_every)
+        per = v.stop.timeout / m.dt
+        k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
+        work += runs * k_max
+        rows += runs * goals * _ROW_BYTES
+        ctrl, plant = controller_class(v.controller), registry.get("plants", v.plant.type)
+        batches = runs if not (ctrl.batched and plant.batched) else min(runs, _MAX_BATCHES)
+        timing += batches * k_max * 8
+        if m.record.enabled:
+            floats = _LOOP_FLOATS + sum(
+                math.prod(sp.shape) for sp in ctrl.signal_specs if sp.record
+            )
+            floats += sum(math.prod(sp.shape) for sp in plant.diagnostic_specs)
+            record += runs * 8 * floats * -(-k_max // m.record.every)
+    memory = {"record": record, "stop.timeout": timing, "starts x repeats x laps": rows}
+    return work, memory
+
+
+def check_budget(scenario: Scenario, force: bool = False, flag: str = "--force") -> None:
+    """Refuse a scenario beyond :data:`MAX_RUN_PERIODS` (unless ``force``) or
+    :data:`MAX_MEMORY_BYTES`, before anything is written.
+
+    Raises:
+        ScenarioError: one line naming the keys that set the size and the estimate.
+    """
+    from haic_mj.scenario import ScenarioError
+
+    work, memory = estimate(scenario)
+    where = scenario.path or scenario.name
+    total = sum(memory.values())
+    if total > MAX_MEMORY_BYTES:
+        key = max(memory, key=lambda k: memory[k])
+        what = _MEMORY_WHAT[key]
+        raise ScenarioError(
+            f"{where}: {key}: about {total:.2g} bytes in memory ({what}: {memory[key]:.2g}), "
+            f"over the limit {MAX_MEMORY_BYTES:.2g}; lower starts, repeats, laps or "
+            "stop.timeout, raise dt or record.every, or set record.enabled: false"
+        )
+    if work > MAX_RUN_PERIODS and not force:
+        raise ScenarioError(
+            f"{where}: runs x steps: about {work:.2g} control periods (starts x repeats x "
+            f"laps x goals x stop.timeout / dt), over the limit {MAX_RUN_PERIODS:.0e}; lower "
+            f"them, or give {flag} to run it anyway"
+        )
 
 
 def default_workers() -> int:
