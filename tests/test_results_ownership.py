@@ -268,15 +268,13 @@ def test_a_bad_flag_is_refused_in_one_line(case, tiny, tmp_path):
 # ------------------------------------------------------------------ budgets
 
 
+# Values inside the schema's bounds (scenario/limits.py) whose product is over the budget.
+ARC_1E3 = "starts={type: arc, phi_step_deg: 1.0e-3}"
 BUDGET = {
-    "laps 1e9": (["laps=1000000000"], "starts x repeats x laps"),
-    "repeats 1e9": (["repeats=1000000000"], "bytes in memory"),
-    "dt 1e-9": (["dt=1.0e-9"], "bytes in memory"),
+    "laps 1000 x repeats 10000": (["laps=1000", "repeats=10000"], "starts x repeats x laps"),
+    "repeats 1e4 at dt 1e-4": (["repeats=10000", "dt=1.0e-4"], "bytes in memory"),
     "timeout 1e5 at dt 1e-4": (["stop.timeout=100000", "dt=1.0e-4"], "bytes in memory"),
-    "arc of 1e14 starts": (
-        ["starts={type: arc, phi_step_deg: 1.0e-12}"],
-        "bytes in memory",
-    ),
+    "arc of 1.8e5 starts x 1e4 repeats": ([ARC_1E3, "repeats=10000"], "bytes in memory"),
     "work over the limit": (
         ["repeats=3000", "stop.timeout=20000", "record.enabled=false"],
         "--force",
@@ -286,8 +284,8 @@ BUDGET = {
         "--force",
     ),
     "record.every does not save rows": (
-        ["repeats=100000000", "record.every=1000"],
-        "bytes in memory",
+        [ARC_1E3, "repeats=10000", "record.every=1000"],
+        "the runs.csv rows",
     ),
 }
 
@@ -315,7 +313,7 @@ def test_force_lifts_the_work_limit_but_not_the_memory_one(tiny):
     with pytest.raises(ScenarioError, match="--force"):
         check_budget(sc)
     check_budget(sc, force=True)
-    big = load_scenario(tiny, ["repeats=1000000000"])
+    big = load_scenario(tiny, ["laps=1000", "repeats=10000"])
     with pytest.raises(ScenarioError, match="bytes in memory"):
         check_budget(big, force=True)
 
