@@ -281,3 +281,22 @@ def test_mujoco_warnings_are_reported_per_run():
     assert plant.ok.tolist() == [False, True]
     assert plant.diagnostics["warnings"][0] > 0 and plant.diagnostics["warnings"][1] == 0
     assert any("BADCTRL" in w for w in plant.warnings(0)) and plant.warnings(1) == []
+
+
+def test_a_scene_without_codys_parts_is_one_line_exit_2(tmp_path):
+    """A scene that compiles but lacks the robot's named parts: exit 2, one line naming it."""
+    from tests.conftest import run_cli
+
+    scene = tmp_path / "empty.xml"
+    scene.write_text('<mujoco><worldbody><geom name="floor" type="plane" size="1 1 .1"/>'
+                     "</worldbody></mujoco>")  # fmt: skip
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"description: x\nplant: {{type: mujoco, scene: {scene}}}\ncontrollers: [{{type: haic}}]\n"
+        "starts: {type: poses, poses: [[0, 1, 0]]}\n"
+    )
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "r"), "--quiet")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert "'chassis'" in line and str(scene) in line, line
+    assert not (tmp_path / "r").exists()

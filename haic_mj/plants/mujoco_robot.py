@@ -35,6 +35,7 @@ Only this module and :mod:`~haic_mj.plants.mujoco_geoms` import ``mujoco``
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 from typing import ClassVar
 
 import mujoco
@@ -144,6 +145,21 @@ class MujocoRobot(MujocoCapabilities):
         wheel_frictionloss: float | None = None,
     ) -> None:
         path = resolve_scene(scene)
+        try:
+            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss)
+        except KeyError as err:  # MuJoCo's lookup by name: a scene without Cody's parts
+            raise ValueError(
+                f"scene {path}: {err.args[0]} (the plant reads the robot's parts by the names "
+                f"of haic_mj/constants.py)"
+            ) from None
+
+    def _build(
+        self,
+        path: Path,
+        floor_friction: float | None,
+        drivetrain_resistance: bool,
+        wheel_frictionloss: float | None,
+    ) -> None:
         self.model = mujoco.MjModel.from_xml_path(str(path))
         m = self.model
         self.timestep = float(m.opt.timestep)
