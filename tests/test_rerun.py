@@ -112,7 +112,8 @@ def test_view_without_recording_exits_2(tmp_path):
 
 def test_importing_haic_mj_does_not_import_rerun():
     code = (
-        "import sys, haic_mj, haic_mj.cli, haic_mj.runner, haic_mj.record, haic_mj.viz; "
+        "import sys, haic_mj, haic_mj.cli, haic_mj.runner, haic_mj.record, haic_mj.viz, "
+        "haic_mj.viz.layout, haic_mj.viz.geometry, haic_mj.viz.events; "
         "print('rerun' in sys.modules)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

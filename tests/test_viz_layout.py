@@ -6,8 +6,6 @@ simulates beyond one tiny batch: the panels, series and event texts are plain da
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -263,12 +261,3 @@ def test_quaternion_helpers():
                                            [np.sin(0.3), np.cos(0.3)]])  # fmt: skip
     assert quat_matrix(q).shape == (4, 3, 3)
     np.testing.assert_array_equal(xyzw(q)[:, 3], q[:, 0])
-
-
-def test_layout_geometry_and_events_never_import_rerun():
-    code = (
-        "import sys, haic_mj.viz.layout, haic_mj.viz.geometry, haic_mj.viz.events; "
-        "print('rerun' in sys.modules)"
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.stdout.strip() == "False", proc.stderr
