@@ -16,6 +16,7 @@ import sys
 import time
 
 import numpy as np
+from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.controllers.base import Observation, controller_params, make_controller
@@ -64,7 +65,7 @@ def wall(workers: int) -> float:
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "haic_mj.cli", "run", str(SCENARIO_DIR / "compare.yaml"),
-         "--workers", str(workers), "--quiet", "--out", f"/tmp/haic_mj_bench_compare{workers}"],
+         "--workers", str(workers), "--quiet", "--out", fresh_out()],
         check=True,
     )  # fmt: skip
     return time.perf_counter() - t0

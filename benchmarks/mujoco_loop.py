@@ -18,6 +18,7 @@ import time
 
 import mujoco
 import numpy as np
+from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR, constants
 from haic_mj.runner import simulate_batch
@@ -64,7 +65,7 @@ def main() -> None:
         t0 = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "haic_mj.cli", "run", "thesis_arena", "--workers", "2",
-             "--quiet", "--out", "/tmp/haic_mj_bench_arena"],
+             "--quiet", "--out", fresh_out()],
             check=True,
         )  # fmt: skip
         print(f"haic-mj run thesis_arena --workers 2: {time.perf_counter() - t0:.1f} s "

@@ -20,6 +20,7 @@ import sys
 import time
 
 import numpy as np
+from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.controllers.base import Observation
@@ -89,7 +90,7 @@ def main() -> None:
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "haic_mj.cli", "run", str(SCENARIO_DIR / "thesis_sweep.yaml"),
-         "--set", haic_only, "--workers", "1", "--quiet", "--out", "/tmp/haic_mj_bench_sweep"],
+         "--set", haic_only, "--workers", "1", "--quiet", "--out", fresh_out()],
         check=True,
     )  # fmt: skip
     print(f"haic-mj run thesis_sweep.yaml (HAIC rows) --workers 1, start-up included: "
