@@ -42,9 +42,10 @@ def default_scenario() -> str:
 
 def run_once(args: list[str], out: Path) -> float:
     """Wall time (s) of one ``haic-mj run``; raises if it fails."""
+    again = ["--overwrite"] if out.exists() else []  # repeats replace their own results
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "haic_mj.cli", "run", *args, "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "haic_mj.cli", "run", *args, "--out", str(out), "--quiet", *again],
         capture_output=True,
         text=True,
         cwd=REPO,
