@@ -72,11 +72,14 @@ def _median(values) -> float | None:
     return float(np.median(values)) if values else None
 
 
-def summarize(results: Results) -> dict:
+def summarize(results: Results, intervals: bool = True) -> dict:
     """Per-variant aggregates for summary.json and the report table.
 
     Each declared counter column (failed solves) is summed per variant; a variant whose
-    controller does not declare it gets None.
+    controller does not declare it gets None. With ``intervals``, every rate gets its 95 %
+    Wilson interval and every median its 95 % bootstrap interval (:mod:`haic_mj.stats`),
+    as ``<key>_ci95 = [low, high]`` (fractions for rates); summaries of an unfinished run
+    leave them out, since they are rewritten after every batch.
     """
     counters = [c for c, how in declared_columns(results.scenario).items() if how == "counter"]
     out = {}
@@ -100,7 +103,28 @@ def summarize(results: Results) -> dict:
             "statuses": dict(sorted(Counter(r["status"] for r in rows).items())),
             **{c: _total(rows, c) for c in counters},
         }
+        if intervals:
+            out[variant.name].update(_intervals(rows, conv))
     return out
+
+
+def _intervals(rows: list[dict], conv: list[dict]) -> dict:
+    """The ``*_ci95`` entries of one variant (None where there is nothing to count)."""
+    from haic_mj.stats import bootstrap_median, wilson
+
+    def as_list(ci):
+        return list(ci) if ci is not None else None
+
+    assessed = [r for r in rows if r["settled"] is not None]
+    return {
+        "reached_ci95": as_list(wilson(sum(bool(r["reached"]) for r in rows), len(rows))),
+        "converged_ci95": as_list(wilson(len(conv), len(rows))),
+        "settled_ci95": as_list(wilson(sum(bool(r["settled"]) for r in assessed), len(assessed))),
+        "t_conv_median_ci95": as_list(bootstrap_median([r["t_conv"] for r in conv])),
+        "J_median_ci95": as_list(bootstrap_median([r["J"] for r in rows])),
+        "c_N_median_ci95": as_list(bootstrap_median([r["c_N"] for r in rows])),
+        "abs_y_N_median_ci95": as_list(bootstrap_median([abs(r["y_N"]) for r in rows])),
+    }
 
 
 def _total(rows: list[dict], column: str) -> int | None:
@@ -147,7 +171,7 @@ def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None
         "scenario": res.scenario.name,
         "complete": complete,
         **(progress or {}),
-        "variants": summarize(res),
+        "variants": summarize(res, intervals=complete),
         "wall_s": round(res.wall_s, 3),
         "resolved": res.scenario.resolved(),
     }
