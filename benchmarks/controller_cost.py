@@ -20,7 +20,8 @@ from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.controllers.base import Observation, controller_params, make_controller
-from haic_mj.controllers.haic import HAIC, HAICParams, HAICSingle
+from haic_mj.controllers.haic import HAIC, HAICParams
+from haic_mj.controllers.haic_single import HAICSingle
 from haic_mj.plants.unicycle import Unicycle
 
 

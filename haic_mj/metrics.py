@@ -265,9 +265,7 @@ def _builtins() -> tuple[tuple[registry.Kind, str], ...]:
     a short batch.
     """
     kinds: tuple[registry.Kind, ...] = ("plants", "controllers")
-    return tuple(
-        (k, n) for k in kinds for n in registry.names(k) if registry.source(k, n) == "built-in"
-    )
+    return tuple((k, n) for k in kinds for n in registry.names(k) if registry.is_builtin(k, n))
 
 
 def declared_columns(scenario=None) -> dict[str, str]:

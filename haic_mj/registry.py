@@ -92,11 +92,17 @@ def is_dotted(name: str) -> bool:
     return ":" in name
 
 
+def is_builtin(kind: Kind, name: str) -> bool:
+    """True for a component haic-mj itself registers (its target is under ``haic_mj.``)."""
+    target = _REGISTERED[kind].get(name)
+    return target is not None and _target(target).startswith("haic_mj.")
+
+
 def source(kind: Kind, name: str) -> str:
     """Where ``name`` comes from: ``built-in``, ``entry point (<dist>)`` or ``dotted path``."""
     if name in _REGISTERED[kind]:
         target = _target(_REGISTERED[kind][name])
-        return "built-in" if target.startswith("haic_mj.") else f"registered ({target})"
+        return "built-in" if is_builtin(kind, name) else f"registered ({target})"
     ep = _entry_points(kind).get(name)
     if ep is not None:
         dist = ep.dist.name if ep.dist is not None else "?"

@@ -16,7 +16,8 @@ import pytest
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.controllers.base import Observation, controller_class, controller_params
-from haic_mj.controllers.haic import HAIC, HAICParams, HAICSingle, RobustHAICParams
+from haic_mj.controllers.haic import HAIC, HAICParams, RobustHAICParams
+from haic_mj.controllers.haic_single import HAICSingle
 from haic_mj.metrics import is_converged, stage_cost
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_scenario

@@ -20,7 +20,7 @@ observation in the new frame. That is the thesis' remedy for the stale ``μ_r'``
 traj-4 (section 5-2).
 
 The same controller for one robot on plain Python floats, for a robot's own loop, is
-:class:`~haic_mj.controllers.haic_single.HAICSingle` (importable from here too).
+:class:`~haic_mj.controllers.haic_single.HAICSingle`.
 
 Robust HAIC
 -----------
@@ -92,7 +92,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar, cast
+from typing import ClassVar, cast
 
 import numpy as np
 
@@ -109,9 +109,6 @@ from haic_mj.controllers.aic import (
 from haic_mj.controllers.base import Observation
 from haic_mj.params import GAIN_MAX, check_range
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
-
-if TYPE_CHECKING:
-    from haic_mj.controllers.haic_single import HAICSingle as HAICSingle
 
 #: Algorithm 2 line 6: keeps arctan finite when μ'_x = 0.
 ATAN_GUARD = 1e-5
@@ -431,14 +428,3 @@ class RobustHAIC(HAIC):
 
     def __init__(self, params: HAICParams | None = None):
         super().__init__(params or RobustHAICParams())
-
-
-def __getattr__(name: str):
-    """Give ``HAICSingle`` on first use, so ``from haic_mj.controllers.haic import
-    HAICSingle`` keeps working: it lives in :mod:`haic_mj.controllers.haic_single`, which
-    imports this module's parameters, so importing it here at load time would be a cycle."""
-    if name == "HAICSingle":
-        from haic_mj.controllers.haic_single import HAICSingle
-
-        return HAICSingle
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
