@@ -4,7 +4,8 @@ A plant is batched over a leading run axis ``B`` and knows nothing about control
 goals or scenario files (docs/architecture.md: simulator and controller meet only in the runner).
 
 * ``reset(pose0)``: place every run at its global pose ``(B, 3)`` = ``[x, y, θ]``, at rest;
-* ``apply(u, T)``: hold ``u = (v, ω)`` of shape ``(B, 2)`` for ``T`` seconds;
+* ``apply(u, T, active=None)``: hold ``u = (v, ω)`` of shape ``(B, 2)`` for ``T`` seconds;
+  runs where the ``(B,)`` bool ``active`` is False (finished) may be left standing;
 * ``pose``: the true global pose ``(B, 3)``, θ wrapped to (−π, π];
 * ``diagnostics``: named ``(B, …)`` arrays from the last ``apply`` (wheel slip, warnings);
 * ``ok``: ``(B,)`` bool, False once a run's simulation is no longer trustworthy (a MuJoCo
@@ -35,8 +36,9 @@ class Plant(Protocol):
     """Structural type of every plant (see module docstring).
 
     Class attributes the registry checks: ``Params`` (a pydantic model of its scenario
-    section), ``from_params``, ``batched`` (True when ``apply`` steps the whole batch with
-    array operations; False when it loops over runs, so each run gets its own batch),
+    section), ``from_params``, ``batched`` (True when a batch of runs steps together, with
+    array operations or in lockstep; False when each run gets its own batch), an optional
+    ``max_batch`` (the most runs a batch should hold),
     ``capabilities`` (keys of :data:`CAPABILITIES` it offers) and ``diagnostic_specs``
     (what :attr:`diagnostics` holds, with per-attempt reductions for runs.csv).
     """
@@ -53,7 +55,7 @@ class Plant(Protocol):
 
     def reset(self, pose0: np.ndarray) -> None: ...
 
-    def apply(self, u: np.ndarray, T: float) -> None: ...
+    def apply(self, u: np.ndarray, T: float, active: np.ndarray | None = None) -> None: ...
 
     @property
     def pose(self) -> np.ndarray: ...

@@ -1,10 +1,11 @@
 """How far the MuJoCo robot is from the ideal unicycle: slip from sampled velocities.
 
-:meth:`MujocoRobot.apply <haic_mj.plants.mujoco_robot.MujocoRobot.apply>` samples the
+:meth:`MujocoRobot.apply <haic_mj.plants.mujoco_robot.MujocoRobot.apply>` takes the
 chassis orientation and velocities and the wheel speeds at :func:`sample_points` of each
-control period; :func:`summarise` turns those samples into one run's entries of the
-diagnostics (mean and peak slip per wheel, lateral slip, wheel speeds; their meaning is
-in :attr:`MujocoRobot.diagnostics`). Plain numpy on the samples: no ``mujoco`` here.
+control period from the substep states of :mod:`~haic_mj.plants.mujoco_stepping`;
+:func:`summarise` turns those samples into the batch's entries of the diagnostics
+(mean and peak slip per wheel, lateral slip, wheel speeds; their meaning is in
+:attr:`MujocoRobot.diagnostics`). Plain numpy on the samples: no ``mujoco`` here.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def empty_diagnostics(B: int) -> dict[str, np.ndarray]:
 
 def summarise(
     diag: dict[str, np.ndarray],
-    i: int,
+    rows: np.ndarray,
     quat: np.ndarray,
     v_world: np.ndarray,
     w_local: np.ndarray,
@@ -35,23 +36,24 @@ def summarise(
     r: float,
     wheel_offsets: np.ndarray,
 ) -> None:
-    """Fill ``diag[...][i]`` from the sampled chassis and wheel velocities.
+    """Fill ``diag[...][rows]`` from the sampled chassis and wheel velocities of those runs.
 
     Args:
         diag: the diagnostics being filled (:func:`empty_diagnostics`).
-        i: the run.
-        quat: ``(n, 4)`` chassis orientations (w, x, y, z) at the samples.
-        v_world: ``(n, 3)`` chassis linear velocities, world frame (m/s).
-        w_local: ``(n, 3)`` chassis angular velocities, chassis frame (rad/s).
-        wheel_qvel: ``(n, 2)`` wheel joint speeds ``[left, right]`` (rad/s).
+        rows: ``(R,)`` the runs the samples belong to.
+        quat: ``(R, n, 4)`` chassis orientations (w, x, y, z) at the ``n`` samples.
+        v_world: ``(R, n, 3)`` chassis linear velocities, world frame (m/s).
+        w_local: ``(R, n, 3)`` chassis angular velocities, chassis frame (rad/s).
+        wheel_qvel: ``(R, n, 2)`` wheel joint speeds ``[left, right]`` (rad/s).
         r: wheel radius (m).
         wheel_offsets: ``(2, 3)`` wheel-body positions in the chassis frame (lever arms).
 
-    Written out component by component on the ``n`` samples: the same rigid-body
-    kinematics as rotation matrices and cross products, at a fraction of the
-    per-call cost of ``einsum``/``cross`` on such short arrays.
+    Written out component by component on ``(R, n)`` arrays: the same rigid-body
+    kinematics as rotation matrices and cross products, elementwise, so each run's
+    numbers do not depend on which other runs share the call; means and peaks reduce
+    each run's own contiguous samples.
     """
-    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    w, x, y, z = (np.ascontiguousarray(quat[..., j]) for j in range(4))
     # Rotation matrix entries R[row][col] of the chassis orientation.
     R = (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
@@ -60,9 +62,9 @@ def summarise(
     )
     yaw = np.arctan2(R[1][0], R[0][0])
     hx, hy = np.cos(yaw), np.sin(yaw)  # heading on the floor
-    wl = (w_local[:, 0], w_local[:, 1], w_local[:, 2])
+    wl = (w_local[..., 0], w_local[..., 1], w_local[..., 2])
     ww = [R[j][0] * wl[0] + R[j][1] * wl[1] + R[j][2] * wl[2] for j in range(3)]
-    vx, vy = v_world[:, 0], v_world[:, 1]
+    vx, vy = v_world[..., 0], v_world[..., 1]
     v_lat = np.abs(-hy * vx + hx * vy)
     for side, col in (("left", 0), ("right", 1)):
         o = wheel_offsets[col]
@@ -71,11 +73,12 @@ def summarise(
         cx = vx + ww[1] * lev[2] - ww[2] * lev[1]
         cy = vy + ww[2] * lev[0] - ww[0] * lev[2]
         ground = hx * cx + hy * cy
-        rim = r * wheel_qvel[:, col]
+        speed = np.ascontiguousarray(wheel_qvel[..., col])
+        rim = r * speed
         rolling = np.abs(rim) >= RIM_SPEED_EPS
         slip = np.where(rolling, 1.0 - ground / np.where(rolling, rim, 1.0), 0.0)
-        diag[f"slip_{side}"][i] = slip.mean()
-        diag[f"slip_{side}_peak"][i] = np.abs(slip).max()
-        diag[f"wheel_speed_{side}"][i] = wheel_qvel[:, col].mean()
-    diag["lateral_slip"][i] = v_lat.mean()
-    diag["lateral_slip_peak"][i] = v_lat.max()
+        diag[f"slip_{side}"][rows] = slip.mean(axis=-1)
+        diag[f"slip_{side}_peak"][rows] = np.abs(slip).max(axis=-1)
+        diag[f"wheel_speed_{side}"][rows] = speed.mean(axis=-1)
+    diag["lateral_slip"][rows] = v_lat.mean(axis=-1)
+    diag["lateral_slip_peak"][rows] = v_lat.max(axis=-1)

@@ -15,20 +15,24 @@ size, tire centre distance), never restated here, so editing the MJCF is enough.
 
 All B runs share one ``MjModel`` and each has its own ``MjData``; a disturbance that changes
 the physics of some runs (friction, drivetrain, casters) gives those runs their own copy
-of the model first, so the others are untouched. Runs are stepped one after the
-other, so run ``i`` gives bitwise the same result whatever ``B`` is.
+of the model first, so the others are untouched. The runs of a batch advance in
+lockstep, period by period, each stepped in C on its own data
+(:mod:`~haic_mj.plants.mujoco_stepping`), so run ``i`` gives bitwise the same result
+whatever ``B`` is and however many threads step the batch.
 
 The plant is split by concern over the ``plants/mujoco_*`` modules, and every public name
 of them is importable from here:
 
 * :mod:`~haic_mj.plants.mujoco_spec`: what the plant declares (``MujocoParams``,
   ``MUJOCO_DIAGNOSTICS``, panels, capabilities, sampling constants), without ``mujoco``;
+* :mod:`~haic_mj.plants.mujoco_stepping`: a period of the whole batch in lockstep;
 * :mod:`~haic_mj.plants.mujoco_diagnostics`: slip and wheel speeds from sampled velocities;
 * :mod:`~haic_mj.plants.mujoco_capabilities`: the methods disturbances call (a mixin);
 * :mod:`~haic_mj.plants.mujoco_geoms`: ``geom_description``, the scene for viewers;
 * this module: the plant itself (model facts, reset, stepping, pose, warnings).
 
-Only this module and :mod:`~haic_mj.plants.mujoco_geoms` import ``mujoco``
+Only this module, :mod:`~haic_mj.plants.mujoco_stepping` and
+:mod:`~haic_mj.plants.mujoco_geoms` import ``mujoco``
 (docs/architecture.md).
 """
 
@@ -58,6 +62,7 @@ from haic_mj.plants.mujoco_spec import (
     MujocoParams,
     resolve_scene,
 )
+from haic_mj.plants.mujoco_stepping import Lockstep
 from haic_mj.signals import Panel, SignalSpec
 
 __all__ = [
@@ -97,6 +102,8 @@ class MujocoRobot(MujocoCapabilities):
             ``models/cody/scene.xml`` from anywhere.
         floor_friction: sliding friction of the floor, which is the tire–floor friction
             (the floor's geom priority beats the tires'); ``None`` keeps the model's 0.8.
+        threads: Python threads stepping the runs of a batch at once (results do not
+            depend on it).
         drivetrain_resistance: ``False`` zeroes the wheel joints' ``frictionloss`` and
             ``damping`` (the gearbox resistance the thesis reports), leaving an almost
             ideal drive for comparisons with the unicycle.
@@ -112,8 +119,10 @@ class MujocoRobot(MujocoCapabilities):
     """
 
     Params: ClassVar[type] = MujocoParams
-    #: Runs are stepped one after another in Python: big batches buy nothing.
-    batched: ClassVar[bool] = False
+    #: A batch's runs step in lockstep (controller and metrics once per period for all).
+    batched: ClassVar[bool] = True
+    #: At most this many runs a batch, so an interrupted scenario loses little (--resume).
+    max_batch: ClassVar[int] = 32
     capabilities: ClassVar[frozenset[str]] = MUJOCO_CAPABILITIES
     diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = MUJOCO_DIAGNOSTICS
     panels: ClassVar[tuple[Panel, ...]] = MUJOCO_PANELS
@@ -125,6 +134,7 @@ class MujocoRobot(MujocoCapabilities):
             floor_friction=params.floor_friction,
             drivetrain_resistance=params.drivetrain_resistance,
             wheel_frictionloss=params.wheel_frictionloss,
+            threads=params.threads,
         )
 
     @classmethod
@@ -143,10 +153,11 @@ class MujocoRobot(MujocoCapabilities):
         floor_friction: float | None = None,
         drivetrain_resistance: bool = True,
         wheel_frictionloss: float | None = None,
+        threads: int = 1,
     ) -> None:
         path = resolve_scene(scene)
         try:
-            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss)
+            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss, threads)
         except KeyError as err:  # MuJoCo's lookup by name: a scene without Cody's parts
             raise ValueError(
                 f"scene {path}: {err.args[0]} (the plant reads the robot's parts by the names "
@@ -159,6 +170,7 @@ class MujocoRobot(MujocoCapabilities):
         floor_friction: float | None,
         drivetrain_resistance: bool,
         wheel_frictionloss: float | None,
+        threads: int,
     ) -> None:
         self.model = mujoco.MjModel.from_xml_path(str(path))
         m = self.model
@@ -216,6 +228,7 @@ class MujocoRobot(MujocoCapabilities):
         self._rest_tilt = quat_mul(yaw_quat(-float(quat_yaw(q_rest))), q_rest)
 
         self.data: list[mujoco.MjData] = []
+        self._lockstep = Lockstep(m, threads)
         self._diag: dict[str, np.ndarray] = {}
         self._warn_seen: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
         self._warn_total: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
@@ -325,13 +338,15 @@ class MujocoRobot(MujocoCapabilities):
             )
         for i, p in zip(np.flatnonzero(mask), pose, strict=True):
             self._place(self.data[i], p, self._models[i])
+            self._update_warnings(int(i))  # before the next period's rollout clears the counters
 
-    def apply(self, u: np.ndarray, T: float) -> None:
+    def apply(self, u: np.ndarray, T: float, active: np.ndarray | None = None) -> None:
         """Hold ``u = (v, ω)`` ``(B, 2)`` for the control period ``T`` (s).
 
-        The wheel-speed commands are clipped to the servos' range; the run then takes
-        ``T / timestep`` physics steps. Diagnostics are sampled at ``DIAG_SAMPLES`` evenly
-        spaced substeps.
+        The wheel-speed commands are clipped to the servos' range; every run in
+        ``active`` (default: all) then takes ``T / timestep`` physics steps, all of them in
+        lockstep (:mod:`~haic_mj.plants.mujoco_stepping`); the others stand still.
+        Diagnostics are read at ``DIAG_SAMPLES`` evenly spaced substeps.
 
         Raises:
             ValueError: if ``T`` is not a whole multiple of the timestep, or ``u`` has the
@@ -346,40 +361,24 @@ class MujocoRobot(MujocoCapabilities):
         lo, hi = self.wheel_speed_limit
         saturated = np.any((cmd < lo) | (cmd > hi), axis=1).astype(float)
         cmd = np.clip(cmd, lo, hi)
-
-        r = self.wheel_radius
+        rows = np.arange(self.batch_size) if active is None else np.flatnonzero(active)
+        for i in rows.tolist():
+            self.data[i].ctrl[self._act] = cmd[i]
+            self._apply_patches(i)
+        states = self._lockstep.step(
+            [self._models[i] for i in rows], [self.data[i] for i in rows], n
+        )
         diag = empty_diagnostics(self.batch_size)
         diag["saturated"] = saturated
+        # The state after substep `at` (1..n) is row at - 1.
+        samples = states[:, np.array(sample_points(n)) - 1]
+        qpos, qvel = self._lockstep.qpos(samples), self._lockstep.qvel(samples)
         qa, da = self._root_qpos, self._root_dof
-        for i, d in enumerate(self.data):
-            m = self._models[i]
-            d.ctrl[self._act] = cmd[i]
-            self._apply_patches(i)
-            # Diagnostics are sampled at DIAG_SAMPLES evenly spaced substeps (MuJoCo steps
-            # in C in between): per-substep Python would cost more than the physics.
-            samples = sample_points(n)
-            quat = np.empty((len(samples), 4))
-            qvel = np.empty((len(samples), m.nv))
-            done_steps = 0
-            for k, at in enumerate(samples):
-                mujoco.mj_step(m, d, at - done_steps)
-                done_steps = at
-                # qpos and qvel are both post-integration here, so they are in step.
-                quat[k] = d.qpos[qa + 3 : qa + 7]
-                qvel[k] = d.qvel
-            # Bring derived quantities (sensors, xpos) up to date with the new state, so
-            # `pose` is not one substep old; mj_forward does not change the trajectory.
-            mujoco.mj_forward(m, d)
-            summarise(
-                diag,
-                i,
-                quat,
-                qvel[:, da : da + 3],
-                qvel[:, da + 3 : da + 6],
-                qvel[:, self._wheel_dofs],
-                r,
-                self._wheel_offsets,
-            )
+        summarise(diag, rows, qpos[..., qa + 3 : qa + 7], qvel[..., da : da + 3],
+                  qvel[..., da + 3 : da + 6], qvel[..., self._wheel_dofs], self.wheel_radius,
+                  self._wheel_offsets)  # fmt: skip
+        self._warn_seen[rows] = 0  # each rollout starts its run's counters from zero
+        for i in rows.tolist():
             self._update_warnings(i)
         diag["warnings"] = self._warn_total.sum(axis=1).astype(float)
         self._diag = diag
@@ -482,7 +481,7 @@ class MujocoRobot(MujocoCapabilities):
             mujoco.mj_forward(m, d)
 
     def _update_warnings(self, i: int) -> None:
-        """Accumulate run i's warning counters (MuJoCo's auto-reset may zero them)."""
+        """Accumulate run i's warning counters (a rollout or MuJoCo's auto-reset zeroes them)."""
         now = np.array(self.data[i].warning.number, dtype=np.int64)  # vectorised: ~0.5 µs
         now = now[: len(_WARNING_NAMES)]
         seen = self._warn_seen[i]

@@ -28,6 +28,8 @@ SETTLE_TIME = 0.5
 #: Substeps per control period at which slip and wheel speeds are sampled (evenly spaced;
 #: all substeps when a period has fewer). Means and peaks in ``diagnostics`` are over these.
 DIAG_SAMPLES = 10
+#: The most threads one plant may step its runs with.
+THREADS_MAX = 64
 #: Relative tolerance on ``T / timestep`` being a whole number.
 PERIOD_RTOL = 1e-9
 
@@ -45,6 +47,12 @@ class MujocoParams(StrictModel):
         ge=0,
         description="wheel breakaway torque N·m (model default 0.05)",
         json_schema_extra={"unit": "N·m"},
+    )
+    threads: int = Field(
+        1,
+        ge=1,
+        le=THREADS_MAX,
+        description="threads stepping a batch's runs at once (results do not depend on it)",
     )
 
 

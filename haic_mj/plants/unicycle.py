@@ -61,7 +61,8 @@ class Unicycle:
         self._pose[:, 2] = wrap_angle(self._pose[:, 2])
         self._u = np.zeros((pose0.shape[0], 2))
 
-    def apply(self, u: np.ndarray, T: float) -> None:
+    def apply(self, u: np.ndarray, T: float, active: np.ndarray | None = None) -> None:
+        # Every run is integrated (array operations: skipping the inactive buys nothing).
         u = np.asarray(u, dtype=float)
         v, w = u[:, 0], u[:, 1]
         h = T / self.substeps

@@ -19,10 +19,12 @@ def plan_batches(
 ) -> list[tuple[int, np.ndarray]]:
     """Split variants × runs into batches for ``workers`` processes.
 
-    Batched controllers on batched plants (HAIC, AIC, polar on the unicycle) get one batch
-    per variant, or a few to feed the workers. A controller or plant that loops over runs
-    (``batched = False``: MPC, MuJoCo) gains nothing from big batches, so each run is a
-    batch — the pool balances them, and each finished run is written to disk at once.
+    Batched controllers on batched plants (HAIC, AIC, polar on the unicycle or on MuJoCo,
+    whose runs step in lockstep) get one batch per variant, or a few to feed the workers,
+    and no more runs a batch than the plant's ``max_batch`` (MuJoCo: 32), so an
+    interruption loses little. A controller or plant that loops over runs
+    (``batched = False``: MPC) gains nothing from big batches, so each run is a batch —
+    the pool balances them, and each finished run is written to disk at once.
     Runs in ``skip`` — ``(variant, run)`` pairs already on disk — are left out
     (``--resume``); a variant with ``runs_every = n`` runs only every n-th run.
     """
@@ -39,5 +41,8 @@ def plan_batches(
             n = len(todo)
         else:
             n = 1 if workers <= 1 else max(1, math.ceil(2 * workers / V))
+            limit = getattr(plant, "max_batch", None)
+            if limit:
+                n = max(n, math.ceil(len(todo) / limit))
         batches += [(vi, c) for c in np.array_split(np.array(todo), min(n, len(todo)))]
     return batches

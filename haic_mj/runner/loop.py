@@ -286,7 +286,7 @@ class ClosedLoop:
 
     def drive(self, u: np.ndarray, active: np.ndarray) -> None:
         """Hold ``u`` over the period; what the plant reports of it joins the attempt."""
-        self.plant.apply(u, self.dt)
+        self.plant.apply(u, self.dt, active)
         if self.columns.reduces:
             self.columns.accumulate(active, self.plant.diagnostics)
 

@@ -1,0 +1,166 @@
+"""Lockstep MuJoCo batches: the runs of a batch step together and each stays bitwise itself.
+
+* the lockstep period is the plain ``mj_step`` loop, bitwise, warm start included, also
+  with an applied force and through a MuJoCo warning;
+* a run is bitwise the same alone (B = 1) and in a batch of 32, and whatever the number
+  of stepping threads, with per-run disturbances (kidnap spread, push, friction patch,
+  sensor noise) that make every run different;
+* one worker and two give byte-identical runs.csv.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from haic_mj import constants as C
+from haic_mj.plants.mujoco_stepping import Lockstep
+from haic_mj.runner import simulate_batch
+from haic_mj.scenario import from_mapping
+
+N_STEP = 50  # physics steps per 0.1 s control period
+
+
+def _fresh(m: mujoco.MjModel) -> mujoco.MjData:
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key(C.HOME_KEY).id)
+    mujoco.mj_forward(m, d)
+    return d
+
+
+def _same_data(a: mujoco.MjData, b: mujoco.MjData) -> bool:
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        for f in ("qpos", "qvel", "qacc_warmstart", "sensordata", "time")
+    )
+
+
+def test_lockstep_period_is_the_plain_mj_step_loop_bitwise():
+    m = mujoco.MjModel.from_xml_path(str(C.CODY_SCENE_XML))
+    plain, stepped = _fresh(m), _fresh(m)
+    lock = Lockstep(m)
+    chassis = m.body(C.CHASSIS_BODY).id
+    for k in range(12):
+        ctrl = [4.0 + np.sin(k), 6.0 - np.cos(k)]
+        push = [0.0, 3.0 if 4 <= k < 6 else 0.0, 0, 0, 0, 0.2]
+        for d in (plain, stepped):
+            d.ctrl[:] = ctrl
+            d.xfrc_applied[chassis] = push
+        states = []
+        for _ in range(N_STEP):
+            mujoco.mj_step(m, plain)
+            states.append(plain.qpos.copy())
+        mujoco.mj_forward(m, plain)
+        out = lock.step([m], [stepped], N_STEP)
+        assert _same_data(plain, stepped), f"period {k}"
+        assert np.array_equal(lock.qpos(out[0]), np.array(states))
+
+
+def test_a_warning_mid_period_goes_on_as_the_plain_loop():
+    """MuJoCo's BADQVEL check resets the run and warns; the rollout stops there and the
+    rest of the period is stepped one by one, as the plain loop does."""
+    m = mujoco.MjModel.from_xml_path(str(C.CODY_SCENE_XML))
+    plain, stepped = _fresh(m), _fresh(m)
+    for d in (plain, stepped):
+        d.ctrl[:] = [5.0, 5.0]
+        d.qvel[:] = 1e11  # beyond MuJoCo's mjMAXVAL: the next step warns and resets
+    mujoco.mj_step(m, plain, N_STEP)
+    mujoco.mj_forward(m, plain)
+    Lockstep(m).step([m], [stepped], N_STEP)
+    bad = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+    assert plain.warning[bad].number > 0
+    assert stepped.warning[bad].number == plain.warning[bad].number
+    assert _same_data(plain, stepped)
+
+
+def _scenario(repeats: int, threads: int = 1):
+    return from_mapping(
+        {
+            "description": "lockstep test",
+            "plant": {"type": "mujoco", "threads": threads},
+            "dt": 0.1,
+            "controllers": [{"type": "haic", "params": {"eps": 0.05}}],
+            "starts": {"type": "poses", "poses": [[0, 0, 0]]},
+            "repeats": repeats,
+            "seed": 3,
+            "goals": [[0.5, 0.5, 0]],
+            "sensor": {"sigma_xy": 1e-6, "sigma_theta": 1e-5},
+            "stop": {"rule": "duration", "timeout": 4.0},
+            "disturbances": [
+                {"type": "kidnap", "at": 2.0, "offset": [0.1, 0, 0.3], "spread": [0.05, 0.05, 0.2]},
+                {"type": "push", "at": 1.0, "impulse": [0, 0.5], "duration": 0.2},
+                {"type": "friction", "patches": [{"center": [0.05, 0.0], "radius": 0.1,
+                                                  "friction": 0.1}]},
+            ],
+            "record": {"enabled": True, "every": 5},
+        }
+    )  # fmt: skip
+
+
+def _drop_timing(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if "time" not in k} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def batch32():
+    return simulate_batch(_scenario(32), 0, np.arange(32))
+
+
+def test_a_run_is_bitwise_the_same_alone_and_in_a_batch_of_32(batch32):
+    sc = _scenario(32)
+    rows = {r["run"]: r for r in _drop_timing(batch32.rows)}
+    assert len({r["x_end"] for r in rows.values()}) == 32, "the runs should all differ"
+    for run in (0, 13, 31):
+        alone = simulate_batch(sc, 0, np.array([run]))
+        assert _drop_timing(alone.rows) == [rows[run]]
+        for name, series in alone.series.items():
+            assert np.array_equal(series[0], batch32.series[name][run], equal_nan=True), name
+
+
+def test_threads_do_not_change_a_run(batch32):
+    two = simulate_batch(_scenario(32, threads=2), 0, np.arange(32))
+    assert _drop_timing(two.rows) == _drop_timing(batch32.rows)
+    for name, series in two.series.items():
+        assert np.array_equal(series, batch32.series[name], equal_nan=True), name
+
+
+def test_one_worker_and_two_give_the_same_runs_csv(tmp_path):
+    from haic_mj.cli import main
+
+    args = ["--set", "repeats=3", "--set", "stop.timeout=3", "--quiet"]
+    suite = ["--set", "suite={nominal: {none: []}, push: {hard: [{type: push, at: 1, "
+             "impulse: [0, 5.0], duration: 0.2}]}}"]  # fmt: skip
+    for w in ("1", "2"):
+        assert main(["run", "robustness", *args, *suite, "--workers", w,
+                     "--set", "controllers=[{type: haic, params: {eps: 0.05}}, {type: polar}]",
+                     "--out", str(tmp_path / w)]) == 0  # fmt: skip
+    assert (tmp_path / "1" / "runs.csv").read_bytes() == (tmp_path / "2" / "runs.csv").read_bytes()
+
+
+def test_a_run_with_a_warning_is_flagged_and_the_others_go_on():
+    from haic_mj.plants.mujoco_robot import MujocoRobot
+
+    poses = np.array([[0, 0, 0], [0.3, 0, 1.0], [0, 0.3, -1.0]], dtype=float)
+    sick, well = MujocoRobot(), MujocoRobot()
+    sick.reset(poses)
+    well.reset(poses)
+    sick.data[1].qvel[:] = 1e11
+    u = np.array([[0.1, 0.2], [0.1, 0.0], [0.05, -0.3]])
+    for plant in (sick, well):
+        plant.apply(u, 0.1)
+    assert sick.ok.tolist() == [True, False, True]
+    assert any(w.startswith("mjWARN_BADQVEL") for w in sick.warnings(1))
+    assert np.array_equal(sick.pose[[0, 2]], well.pose[[0, 2]])
+
+
+def test_runs_not_active_stand_still():
+    from haic_mj.plants.mujoco_robot import MujocoRobot
+
+    plant = MujocoRobot()
+    plant.reset(np.zeros((2, 3)))
+    before = plant.pose
+    plant.apply(np.array([[0.2, 0.0], [0.2, 0.0]]), 0.1, active=np.array([True, False]))
+    after = plant.pose
+    assert after[0, 0] > before[0, 0] + 1e-3
+    assert np.array_equal(after[1], before[1])
