@@ -18,7 +18,6 @@ viewed with ``haic-mj``, and the other way round. Bad input raises
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -81,7 +80,7 @@ def load(
             return source
         source = source.raw
     if isinstance(source, Mapping):
-        raw = _plain(copy.deepcopy(dict(source)))
+        raw = _plain(dict(source), _Budget())
         for item in overrides:
             apply_override(raw, item)
         if raw.get("name") is None:  # as a file's name is its stem: scenario.yaml keeps it
@@ -90,18 +89,43 @@ def load(
     return load_scenario(scenario_path(source), list(overrides))
 
 
-def _plain(node: Any) -> Any:
-    """Tuples to lists and numpy scalars to Python numbers, as YAML would have given them.
+class _Budget:
+    """How much of a mapping :func:`_plain` has copied, against the YAML file limits."""
+
+    def __init__(self) -> None:
+        self.nodes = 0
+
+    def take(self, depth: int) -> None:
+        from haic_mj.scenario import ScenarioError
+        from haic_mj.scenario.limits import MAX_YAML_DEPTH, MAX_YAML_NODES
+
+        self.nodes += 1
+        if depth > MAX_YAML_DEPTH:
+            raise ScenarioError(
+                f"<mapping>: nested deeper than {MAX_YAML_DEPTH} levels (the limit of a "
+                "scenario file)"
+            )
+        if self.nodes > MAX_YAML_NODES:
+            raise ScenarioError(
+                f"<mapping>: more than {MAX_YAML_NODES} values (the limit of a scenario file)"
+            )
+
+
+def _plain(node: Any, budget: _Budget, depth: int = 0) -> Any:
+    """A plain copy: tuples to lists and numpy scalars to Python numbers, as YAML would
+    have given them, within the size and depth limits of a scenario file.
 
     The scenario is written to its results directory as YAML (scenario.yaml), which
-    ``yaml.safe_dump`` can only do for plain types.
+    ``yaml.safe_dump`` can only do for plain types; the limits keep a mapping from code
+    (or a cycle in it) from ending in a RecursionError instead of one line.
     """
-    if isinstance(node, dict):
-        return {k: _plain(v) for k, v in node.items()}
+    budget.take(depth)
+    if isinstance(node, Mapping):
+        return {k: _plain(v, budget, depth + 1) for k, v in node.items()}
     if isinstance(node, list | tuple):
-        return [_plain(v) for v in node]
+        return [_plain(v, budget, depth + 1) for v in node]
     if isinstance(node, np.ndarray):
-        return _plain(node.tolist())
+        return _plain(node.tolist(), budget, depth)
     if isinstance(node, np.generic):
         return node.item()
     return node
@@ -219,7 +243,7 @@ def _resumable(out: Path, scenario: Scenario | None):
 
 
 class Progress:
-    """A tqdm bar over goal attempts, on stderr, shown only once a run takes a few seconds."""
+    """A tqdm bar over goal attempts, on a terminal's stderr, once a run takes a few seconds."""
 
     def __init__(self, scenario: Scenario, done_runs: int = 0):
         import sys
@@ -227,7 +251,11 @@ class Progress:
         from tqdm import tqdm
 
         total = (scenario.run_count() - done_runs) * len(scenario.goal_sequence())
-        self._bar = tqdm(total=total, unit="goal", delay=2.0, file=sys.stderr, leave=False)
+        # disable=None: no bar where stderr is not a terminal (CI logs, pipes), where its
+        # carriage returns would only fill the log.
+        self._bar = tqdm(
+            total=total, unit="goal", delay=2.0, file=sys.stderr, leave=False, disable=None
+        )
 
     def __call__(self, n: int) -> None:
         self._bar.update(n)

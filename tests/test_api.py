@@ -63,6 +63,22 @@ def test_load_errors_name_the_source_and_key():
         haic_mj.load("aic_limit", "stop.timeout=20")
 
 
+def test_load_bounds_a_mapping_as_it_bounds_a_file():
+    deep: dict = {}
+    node = deep
+    for _ in range(100):
+        node["x"] = {}
+        node = node["x"]
+    with pytest.raises(ScenarioError, match=r"^<mapping>: nested deeper than"):
+        haic_mj.load({"description": "deep", "extra": deep})
+    cyclic: dict = {"description": "cycle"}
+    cyclic["self"] = cyclic
+    with pytest.raises(ScenarioError, match=r"^<mapping>: nested deeper than"):
+        haic_mj.load(cyclic)
+    with pytest.raises(ScenarioError, match=r"^<mapping>: more than"):
+        haic_mj.load({"description": "big", "goals": [[0, 0, 0]] * 40_000})
+
+
 def test_run_writes_what_the_cli_writes_and_reads_back(tmp_path):
     res = haic_mj.run(SMALL, out=tmp_path / "api", workers=1)
     assert isinstance(res, haic_mj.Results) and res.dir == tmp_path / "api" and res.complete
