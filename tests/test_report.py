@@ -1,4 +1,5 @@
-"""The report reads declarations and resolved parameters, never controller or variant names."""
+"""The report reads declarations and resolved parameters, never controller or variant names;
+its tables give every rate and median an interval and mark only significant differences."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import json
 
 import pytest
 
-from haic_mj import SCENARIO_DIR, report
+from haic_mj import SCENARIO_DIR, report, stats
 from haic_mj.controllers.polar import Polar
+from haic_mj.report.cells import markdown_table, median_cell, rate_cell
 from haic_mj.report.data import counter_columns, scenario_variants
 from haic_mj.report.figures import _reference_lines
 from haic_mj.scenario import load_scenario
@@ -62,10 +64,24 @@ def test_compare_table_totals_every_declared_counter(tmp_path):
         "resolved": {"report": {"figures": ["compare"]}},
     }
     (tmp_path / "summary.json").write_text(json.dumps(summary))
-    lines = report.extra_tables(tmp_path).splitlines()
-    assert lines[1].split()[0] == "a" and lines[1].endswith("replans 3")
-    assert lines[2].split()[0] == "b" and "replans" not in lines[2]
-    assert "  a < b: 1/2" in lines
+    rows = _table_rows(report.extra_tables(tmp_path))
+    assert rows[0] == ["a", "10.0", "20.0", "replans 3"]
+    assert rows[1] == ["b", "1.0", "2.0", "-"]
+    # J of a lower on one shared start of two, higher on the other: no evidence either way.
+    assert rows[2] == ["a < b", "1/2", "50 % [9, 91]", "1"]
+
+
+def _table_rows(text: str) -> list[list[str]]:
+    """The body rows of every markdown table in ``text`` (no header, no rule), as cells."""
+    lines = text.splitlines()
+    out = []
+    for i, line in enumerate(lines):
+        cells = [c.strip() for c in line.strip().strip("|").split(" | ")]
+        is_rule = set(line) <= set("|-: ")
+        is_head = i + 1 < len(lines) and lines[i + 1].startswith("| -")
+        if line.startswith("| ") and not is_rule and not is_head:
+            out.append(cells)
+    return out
 
 
 def test_arena_comparison_reads_eps_and_algorithm_from_parameters():
@@ -82,7 +98,11 @@ def test_arena_comparison_reads_eps_and_algorithm_from_parameters():
     assert "steady: 50/50 reached (thesis 50/50): as in the thesis" in text
     assert "reset: Algorithm 3 was not run on the robot in the thesis" in text
     assert "careful: 50/50 reached (thesis 30/50): NOT reproduced" in text
-    assert "haic eps=0.05: traj-1 10/10" in text  # in the table ...
+    # 50/50 against the thesis' 30/50 is a difference Fisher's test sees; 50/50 vs 50/50 not.
+    assert "two-sided: p = 1.8e-07)" in text.split("careful: 50/50")[1].splitlines()[0]
+    assert "steady: 50/50 reached (thesis 50/50): as in the thesis (Fisher" in text
+    row = next(r for r in _table_rows(text) if r[:2] == ["haic eps=0.05", "traj-1"])
+    assert row[2] == "10/10 100 % [72, 100]"  # in the table ...
     assert "haic eps=0.05: 50/50" not in text  # ... but its eps is 0.01: not compared
     assert "steady: 50/50" not in report.arena_table(rows)  # no parameters, no comparison
 
@@ -117,3 +137,117 @@ def test_robustness_lists_every_controllers_medium_shortfall(share):
     assert f"plain below 95 % at medium where some controller succeeds: {short}" in text
     assert "other below 95 % at medium where some controller succeeds: none" in text
     assert text.endswith("suite wall time: 1.0 s")
+
+
+def _suite_rows(cells: dict[tuple[str, str], int], runs: int = 20) -> list[dict]:
+    """``runs`` runs per (controller, disturbance) at level medium, the first ``k`` reached."""
+    return [
+        {"controller": c, "disturbance": d, "level": "medium", "reached": i < k,
+         "t_reached": 10.0 + i if i < k else None, "x_N": 0.0, "y_N": 0.0,
+         "x_end": 0.01 * (i + 1), "y_end": 0.0}
+        for (c, d), k in cells.items() for i in range(runs)
+    ]  # fmt: skip
+
+
+def _success_rows(text: str) -> dict[str, list[str]]:
+    """The success table's rows by their first cell (the first table of the text)."""
+    first = text.split("robustness: median t_reached")[0]
+    return {r[0]: r[1:] for r in _table_rows(first)}
+
+
+def test_robustness_marks_the_best_bold_and_the_significantly_worse():
+    rows = _suite_rows({("a", "push"): 20, ("b", "push"): 0, ("c", "push"): 17,
+                        ("d", "push"): 20, ("a", "kidnap"): 20, ("b", "kidnap"): 20,
+                        ("c", "kidnap"): 20, ("d", "kidnap"): 20})  # fmt: skip
+    success = _success_rows(report.robustness_table(rows))
+    # 0/20 against 20/20: p = 1.5e-11, far below 0.05 after Holm; 17/20: p = 0.23, not marked.
+    assert success["push medium"] == [
+        "**100 % [84, 100]**",
+        "0 % [0, 16] ↓",
+        "85 % [64, 95]",
+        "**100 % [84, 100]**",
+    ]
+    # Every controller alike: nothing is bold, nothing marked.
+    assert success["kidnap medium"] == ["100 % [84, 100]"] * 4
+
+
+def test_robustness_corrects_for_the_comparisons_in_a_row():
+    """15/20 against 20/20 alone is p = 0.047; as one of two such comparisons it is not."""
+    one = _success_rows(report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 15})))
+    assert one["x medium"] == ["**100 % [84, 100]**", "75 % [53, 89] ↓"]
+    two = _suite_rows({("a", "x"): 20, ("b", "x"): 15, ("c", "x"): 15})
+    assert _success_rows(report.robustness_table(two))["x medium"] == [
+        "**100 % [84, 100]**",
+        "75 % [53, 89]",
+        "75 % [53, 89]",
+    ]
+
+
+def test_robustness_legend_says_what_the_marks_mean_and_when_none_can_appear():
+    text = report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 0}))
+    assert "20 runs per cell" in text and "Holm-adjusted" in text and "p < 0.05" in text
+    assert "no difference can be marked" not in text
+    few = report.robustness_table(_suite_rows({("a", "x"): 3, ("b", "x"): 0}, runs=3))
+    assert "3 runs per cell" in few
+    assert "even 100 % against 0 % gives p = 0.1: no difference can be marked" in few
+    assert _success_rows(few)["x medium"] == ["**100 % [44, 100]**", "0 % [0, 56]"]
+
+
+def test_robustness_medians_carry_bootstrap_intervals():
+    text = report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 0}))
+    times = text.split("robustness: median t_reached")[1].split("robustness: median final")[0]
+    t = {r[0]: r[1:] for r in _table_rows(times)}
+    lo, hi = stats.bootstrap_median([10.0 + i for i in range(20)])
+    assert t["x medium"] == [f"19.5 [{lo:.1f}, {hi:.1f}]", "-"]  # b never reached: no time
+    errors = {r[0]: r[1:] for r in _table_rows(text.split("robustness: median final")[1])}
+    assert errors["x medium"][0].startswith("0.105 [")
+
+
+def test_markdown_tables_are_aligned_and_escape_pipes():
+    text = markdown_table(("name", "|y_N|"), [("a", "1"), ("longer name", "12.5 [1, 20]")])
+    lines = text.splitlines()
+    assert len({len(line) for line in lines}) == 1  # every column padded to one width
+    assert lines[0] == "| name        |      \\|y_N\\| |"
+    assert lines[1] == "| ----------- | -----------: |"
+    assert lines[3] == "| longer name | 12.5 [1, 20] |"
+
+
+@pytest.mark.parametrize(
+    ("value", "ci", "text"),
+    [
+        (0.13, (0.121, 0.1425), "0.130 [0.121, 0.142]"),
+        (7.9, (7.7, 8.0), "7.90 [7.70, 8.00]"),
+        (101.2, (48.0, 130.4), "101 [48, 130]"),
+        (2.31e-6, (1.85e-6, 4.1e-6), "2.31e-06 [1.85e-06, 4.10e-06]"),
+        (0.5, None, "0.500"),
+        (None, None, "-"),
+    ],
+)
+def test_a_median_and_its_interval_share_one_format(value, ci, text):
+    assert median_cell(value, ci) == text
+
+
+def test_rate_cells_give_the_wilson_interval_in_percent():
+    assert rate_cell(20, 20) == "100 % [84, 100]"
+    assert rate_cell(3, 3, counts=True) == "3/3 100 % [44, 100]"
+    assert rate_cell(1, 2, ci=(0.25, 0.75)) == "50 % [25, 75]"  # summary.json's interval
+    assert rate_cell(0, 0) == "-"
+
+
+def test_the_summary_table_shows_summary_json_intervals_once_complete():
+    base = {"attempts": 20, "reached": 20, "converged": 19, "settled": 0, "settle_assessed": 0,
+            "t_conv_median": 12.0, "t_conv_max": 20.0, "J_median": 40.0, "c_N_median": 1e-6,
+            "abs_y_N_median": 0.0125, "statuses": {"ok": 20}}  # fmt: skip
+    ci = {"reached_ci95": [0.84, 1.0], "converged_ci95": [0.76, 0.99],
+          "t_conv_median_ci95": [11.0, 13.0], "J_median_ci95": [38.0, 45.5],
+          "c_N_median_ci95": [8e-7, 2e-6], "abs_y_N_median_ci95": [0.01, 0.015]}  # fmt: skip
+    done = report.table({"scenario": "s", "variants": {"v": {**base, **ci}}})
+    assert _table_rows(done)[0] == [
+        "v", "20/20 100 % [84, 100]", "19/20 95 % [76, 99]", "-", "12.0 [11.0, 13.0]", "20",
+        "40.0 [38.0, 45.5]", "1.00e-06 [8.00e-07, 2.00e-06]", "0.0125 [0.0100, 0.0150]", "ok:20",
+    ]  # fmt: skip
+    assert "95 % interval" in done
+    running = report.table({"scenario": "s", "variants": {"v": base}})
+    assert _table_rows(running)[0][1:3] == ["20/20 100 % [84, 100]", "19/20 95 % [76, 99]"]
+    assert _table_rows(running)[0][4] == "12.0"  # no bootstrap before the run is complete
+    assert "no intervals yet" in running

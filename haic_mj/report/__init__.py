@@ -8,31 +8,29 @@ what the components declare, never from the names of controllers or variants:
 * ``data`` — reading what runs.csv and summary.json do not give directly: timing.csv,
   the scenario's variants rebuilt from ``summary["resolved"]`` (controller type and
   parameters), and the counter columns a controller declares;
-* ``tables`` — the summary table and the tables of the sweep/compare, robustness and
-  noise sets;
+* ``cells`` — how a number is written with its uncertainty (a rate with its Wilson
+  interval, a median with its bootstrap interval) and the aligned markdown table;
+* ``tables`` — the summary table and the tables of the sweep/compare and noise sets;
+* ``robustness`` — the robustness suite's tables, where a success rate significantly
+  below the row's best (Fisher's exact test, Holm-corrected) is marked;
 * ``figures`` — every figure set, with matplotlib (imported on first use);
 * ``thesis`` — the thesis' chapter-5 numbers beside ours (arena table, where it is
   "NOT reproduced"), kept apart from the generic tables.
 
 Imports: ``haic_mj.record`` (reading the files), ``haic_mj.scenario`` (rebuilding the
 variants), ``haic_mj.controllers.base`` and ``haic_mj.registry`` (declared signals and
-reference lines). Never the runner, a plant or ``haic_mj.viz``: a report re-simulates
-nothing. Within the package, ``data`` imports no sibling, ``thesis`` only ``data``,
-``tables`` also ``thesis``, ``figures`` also ``tables``.
+reference lines), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
+``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
+sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two, ``tables``
+also ``thesis`` and ``robustness``, ``figures`` also ``robustness``.
 """
 
 from __future__ import annotations
 
 from haic_mj.record import read_summary
 from haic_mj.report.figures import figures
-from haic_mj.report.tables import (
-    LEVELS,
-    compare_table,
-    extra_tables,
-    robustness_matrix,
-    robustness_table,
-    table,
-)
+from haic_mj.report.robustness import LEVELS, robustness_matrix, robustness_table
+from haic_mj.report.tables import compare_table, extra_tables, table
 from haic_mj.report.thesis import THESIS_ARENA_REACHED, arena_table
 
 __all__ = [

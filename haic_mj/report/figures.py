@@ -25,7 +25,7 @@ import numpy as np
 
 from haic_mj.record import read_runs, read_summary
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
-from haic_mj.report.tables import robustness_matrix
+from haic_mj.report.robustness import robustness_matrix
 
 __all__ = ["figures"]
 
@@ -166,7 +166,7 @@ def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
     m = robustness_matrix(rows)
     ctrls = list(dict.fromkeys(r["controller"] for r in rows))
     cells = list(dict.fromkeys((r["disturbance"], r["level"]) for r in rows))
-    grid = np.array([[m[(c, d, lv)][0] if (c, d, lv) in m else np.nan for c in ctrls]
+    grid = np.array([[m[(c, d, lv)].rate if (c, d, lv) in m else np.nan for c in ctrls]
                      for d, lv in cells])  # fmt: skip
     fig, ax = plt.subplots(figsize=(2 + 1.6 * len(ctrls), 0.9 + 0.28 * len(cells)))
     im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")

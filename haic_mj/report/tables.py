@@ -1,50 +1,48 @@
-"""Text tables from a results directory: the summary, and each figure set's own table."""
+"""Text tables from a results directory: the summary, and each figure set's own table.
+
+The robustness tables, with their significance marks, live in ``report.robustness``.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from haic_mj.record import read_runs, read_summary
+from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, rate_cell
 from haic_mj.report.data import by_variant, counter_columns, fmt, read_timing, scenario_variants
+from haic_mj.report.robustness import robustness_table
 from haic_mj.report.thesis import arena_table
+from haic_mj.stats import sign_test
 
-__all__ = [
-    "LEVELS",
-    "compare_table",
-    "extra_tables",
-    "robustness_matrix",
-    "robustness_table",
-    "table",
-]
-
-#: The robustness suite's levels, in the order its table lists them.
-LEVELS = ("none", "mild", "medium", "hard")
-
-#: Below this success rate at level ``medium`` a controller's shortfall is listed,
-#: wherever some controller succeeds.
-MEDIUM_SUCCESS = 0.95
+__all__ = ["compare_table", "extra_tables", "table"]
 
 
 def table(summary: dict) -> str:
-    """One line per variant: converged/total, t_conv median and max, J, c_N, |y_N| medians."""
-    head = ("variant", "reached", "conv/total", "settled", "t_conv med", "t_conv max", "J med",
-            "c_N med", "|y_N| med", "status")  # fmt: skip
-    rows = [head]
+    """One row per variant: every rate and median with its 95 % interval, and the statuses.
+
+    The intervals are summary.json's ``*_ci95`` (written once a run is complete); a
+    summary without them (a run still going, an older haic-mj) shows the bare values.
+    """
+    head = ("variant", "reached", "converged", "settled", "t_conv median [s]", "t_conv max",
+            "J median", "c_N median", "|y_N| median", "status")  # fmt: skip
+    rows = []
     for name, s in summary["variants"].items():
+        ci = s.get
         status = ", ".join(f"{k}:{v}" for k, v in s.get("statuses", {}).items())
-        settled = f"{s['settled']}/{s['settle_assessed']}" if s["settle_assessed"] else "-"
         rows.append((
-            name, f"{s.get('reached', 0)}/{s['attempts']}", f"{s['converged']}/{s['attempts']}",
-            settled,
-            fmt(s["t_conv_median"]), fmt(s["t_conv_max"]), fmt(s["J_median"]),
-            fmt(s["c_N_median"]), fmt(s["abs_y_N_median"]), status,
+            name,
+            rate_cell(s.get("reached", 0), s["attempts"], ci("reached_ci95"), counts=True),
+            rate_cell(s["converged"], s["attempts"], ci("converged_ci95"), counts=True),
+            rate_cell(s["settled"], s["settle_assessed"], ci("settled_ci95"), counts=True)
+            if s["settle_assessed"] else "-",
+            median_cell(s["t_conv_median"], ci("t_conv_median_ci95")), fmt(s["t_conv_max"]),
+            median_cell(s["J_median"], ci("J_median_ci95")),
+            median_cell(s["c_N_median"], ci("c_N_median_ci95")),
+            median_cell(s["abs_y_N_median"], ci("abs_y_N_median_ci95")), status,
         ))  # fmt: skip
-    widths = [max(len(str(r[i])) for r in rows) for i in range(len(head))]
-    lines = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return f"scenario: {summary['scenario']}\n" + "\n".join(lines)
+    complete = any("J_median_ci95" in s for s in summary["variants"].values())
+    legend = INTERVAL_LEGEND if complete else "no intervals yet: the run is not complete"
+    return f"scenario: {summary['scenario']}\n\n{markdown_table(head, rows)}\n\n{legend}\n"
 
 
 def extra_tables(path: Path) -> str:
@@ -73,101 +71,51 @@ def extra_tables(path: Path) -> str:
 def compare_table(
     rows: list[dict], timing: dict[str, dict], counters: dict[str, tuple[str, ...]] | None = None
 ) -> str:
-    """Quality beside compute cost, and each variant's J against every other on shared starts.
+    """Compute cost per variant, and each variant's J against every other on shared starts.
 
-    Each variant's compute line ends with the total of every per-attempt counter its
+    Each variant's compute row ends with the total of every per-attempt counter its
     controller declares (``counters``: variant -> runs.csv columns, e.g. MPC's
-    ``solver_failures``), where runs.csv holds values for it. "J lower on a/b" counts
-    the starts both variants ran (same run index) where the row's variant had the lower
-    J — the thesis' Figure 4-2 comparison of HAIC and MPC.
+    ``solver_failures``), where runs.csv holds values for it. "J lower" counts the starts
+    both variants ran (same run index) where the first variant had the lower J — the
+    thesis' Figure 4-2 comparison of HAIC and MPC — with its Wilson interval and the
+    two-sided sign test of lower against higher (ties left out).
     """
     groups = by_variant(rows)
     counters = counters or {}
-    lines = ["compute time per step and robot (timing.csv; batched variants share a step):"]
+    compute = []
     for name in groups:
         t = timing.get(name)
-        extra = ""
+        extra = []
         for col in counters.get(name, ()):
             values = [r[col] for r in groups[name] if r.get(col) is not None]
             if values:
-                extra += f"   {col} {fmt(sum(values), 'g')}"
+                extra.append(f"{col} {fmt(sum(values), 'g')}")
         if t:
-            lines.append(f"  {name:<24} median {float(t['step_us_median']):10.1f} us   "
-                         f"p95 {float(t['step_us_p95']):10.1f} us{extra}")  # fmt: skip
+            compute.append((name, f"{float(t['step_us_median']):.1f}",
+                            f"{float(t['step_us_p95']):.1f}", ", ".join(extra) or "-"))  # fmt: skip
+    head = ("variant", "median [us]", "p95 [us]", "counters")
+    lines = ["compute time per step and robot (timing.csv; batched variants share a step):", "",
+             markdown_table(head, compute)]  # fmt: skip
+    shared = _shared_starts(groups)
+    if shared:
+        lines += ["", "J on shared starts (first lap, first goal):", "",
+                  markdown_table(("a < b", "J of a lower", "share", "sign test p"), shared), "",
+                  "share: of the shared starts, with its 95 % Wilson interval; sign test: "
+                  "exact, two-sided, J lower against J higher (ties left out)"]  # fmt: skip
+    return "\n".join(lines)
+
+
+def _shared_starts(groups: dict[str, list[dict]]) -> list[tuple[str, ...]]:
+    """One row per pair of variants (in name order) that ran some of the same starts."""
+    out: list[tuple[str, ...]] = []
     names = list(groups)
-    pairs = [(a, b) for a in names for b in names if a < b]
-    if len(names) > 1:
-        lines.append("J on shared starts (the row variant lower / shared):")
-    for a, b in pairs:
+    for a, b in [(a, b) for a in names for b in names if a < b]:
         ja = {r["run"]: r["J"] for r in groups[a] if r["lap"] == 1 and r["goal"] == 1}
         jb = {r["run"]: r["J"] for r in groups[b] if r["lap"] == 1 and r["goal"] == 1}
         shared = sorted(set(ja) & set(jb))
         if shared:
             lower = sum(ja[r] < jb[r] for r in shared)
-            lines.append(f"  {a} < {b}: {lower}/{len(shared)}")
-    return "\n".join(lines)
-
-
-def robustness_matrix(rows: list[dict]) -> dict[tuple[str, str, str], tuple]:
-    """``{(controller, disturbance, level): (success rate, median t_reached, median error)}``.
-
-    Success: the run *reached* its goal (the stop rule's tolerance held at the end); the
-    error is the final distance in the goal frame, √(x_end² + y_end²).
-    """
-    cells: dict[tuple[str, str, str], list[dict]] = {}
-    for r in rows:
-        cells.setdefault((r["controller"], r["disturbance"], r["level"]), []).append(r)
-    out = {}
-    for key, rs in cells.items():
-        t = [r["t_reached"] for r in rs if r["t_reached"] is not None]
-        err = [float(np.hypot(r.get("x_end", r["x_N"]), r.get("y_end", r["y_N"]))) for r in rs]
-        out[key] = (
-            float(np.mean([bool(r["reached"]) for r in rs])),
-            float(np.median(t)) if t else None,
-            float(np.median(err)),
-        )
+            higher = sum(ja[r] > jb[r] for r in shared)
+            out.append((f"{a} < {b}", f"{lower}/{len(shared)}", rate_cell(lower, len(shared)),
+                        f"{sign_test(lower, higher):.2g}"))  # fmt: skip
     return out
-
-
-def robustness_table(rows: list[dict], wall_s: float | None = None) -> str:
-    """Success rate / median t_reached / median final error, controller × disturbance × level.
-
-    Below the table, for every controller: the disturbance classes where it succeeds in
-    fewer than 95 % of the medium-level runs although some controller succeeds there.
-    """
-    m = robustness_matrix(rows)
-    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
-    dists = list(dict.fromkeys(r["disturbance"] for r in rows))
-    lines = [
-        "robustness: success % (median t_reached s, median final |xy| error m)",
-        f"{'disturbance':<14}{'level':<8}" + "".join(f"{c:>26}" for c in ctrls),
-    ]
-    for d in dists:
-        for lv in LEVELS:
-            if not any((c, d, lv) in m for c in ctrls):
-                continue
-            cells = []
-            for c in ctrls:
-                if (c, d, lv) not in m:
-                    cells.append(f"{'-':>26}")
-                    continue
-                ok, t, e = m[(c, d, lv)]
-                cells.append(f"{100 * ok:>6.0f}% ({fmt(t, '.1f'):>5}, {e:7.3f})".rjust(26))
-            lines.append(f"{d:<14}{lv:<8}" + "".join(cells))
-    lines += [_medium_shortfall(m, c, ctrls, dists) for c in ctrls]
-    if wall_s is not None:
-        lines.append(f"suite wall time: {wall_s:.1f} s")
-    return "\n".join(lines)
-
-
-def _medium_shortfall(m: dict, c: str, ctrls: list[str], dists: list[str]) -> str:
-    """One line: where controller ``c`` falls below 95 % at medium while another succeeds."""
-    short = []
-    for d in dists:
-        cell = m.get((c, d, "medium"))
-        best = max((m[(o, d, "medium")][0] for o in ctrls if (o, d, "medium") in m), default=0)
-        if cell is not None and best > 0 and cell[0] < MEDIUM_SUCCESS:
-            short.append(f"{d} ({100 * cell[0]:.0f}%, best {100 * best:.0f}%)")
-    return f"{c} below 95 % at medium where some controller succeeds: " + (
-        ", ".join(short) if short else "none"
-    )

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
+from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, median_of, rate_cell
 from haic_mj.report.data import by_variant
+from haic_mj.stats import fisher_exact
 
 __all__ = ["THESIS_ARENA_REACHED", "arena_table"]
 
@@ -27,21 +27,25 @@ THESIS_ARENA_ATTEMPTS = 50
 def arena_table(rows: list[dict], variants: dict[str, Any] | None = None) -> str:
     """Per variant and trajectory (goal): goals reached, median |x_N|, |y_N|, |θ_N| (5-2).
 
-    The text form of the box plots of Figures 5-5 and 5-7, followed by the thesis'
-    finding beside ours (``variants``: the scenario's variants by name, for their
-    parameters; without them the comparison lists no variant).
+    The text form of the box plots of Figures 5-5 and 5-7, every rate and median with
+    its 95 % interval, followed by the thesis' finding beside ours (``variants``: the
+    scenario's variants by name, for their parameters; without them the comparison
+    lists no variant).
     """
-    lines = ["per trajectory (traj-i ends at goal z_i): reached, median |x_N| |y_N| |theta_N|"]
+    head = ("variant", "trajectory", "reached", "|x_N| median [m]", "|y_N| median [m]",
+            "|theta_N| median [rad]")  # fmt: skip
+    table = []
     for name, rs in by_variant(rows).items():
-        cells = []
         for goal in sorted({r["goal"] for r in rs}):
             g = [r for r in rs if r["goal"] == goal]
-            med = [np.median([abs(r[k]) for r in g]) for k in ("x_N", "y_N", "theta_N")]
             reached = sum(bool(r["reached"]) for r in g)
-            cells.append(f"traj-{goal} {reached}/{len(g)} {med[0]:.3f} {med[1]:.3f} {med[2]:.3f}")
-        lines.append(f"  {name}: " + " | ".join(cells))
-    lines.append(_arena_against_thesis(rows, variants or {}))
-    return "\n".join(lines)
+            medians = [median_cell(*median_of([abs(r[k]) for r in g]), ".3f")
+                       for k in ("x_N", "y_N", "theta_N")]  # fmt: skip
+            table.append((name, f"traj-{goal}", rate_cell(reached, len(g), counts=True), *medians))
+    return "\n".join([
+        "per trajectory (traj-i ends at goal z_i):", "", markdown_table(head, table, left=2), "",
+        INTERVAL_LEGEND, "", _arena_against_thesis(rows, variants or {}),
+    ])  # fmt: skip
 
 
 def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
@@ -66,7 +70,9 @@ def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
             "NOT reproduced: the model's drivetrain deadband is weaker than Cody's; "
             "see scenarios/arena_deadband.yaml and README 'Chapter 5'"
         )  # fmt: skip
-        lines.append(f"  {name}: {ours}/{n} reached (thesis {theirs}/{n}): {verdict}")
+        p = fisher_exact(ours, n - ours, theirs, n - theirs)
+        test = f"Fisher's exact test of ours against the thesis', two-sided: p = {p:.2g}"
+        lines.append(f"  {name}: {ours}/{n} reached (thesis {theirs}/{n}): {verdict} ({test})")
     if len(lines) == 1:
         lines.append(f"  (no variant with the thesis' ε and its {THESIS_ARENA_ATTEMPTS} attempts)")
     return "\n".join(lines)
