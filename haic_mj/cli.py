@@ -11,7 +11,6 @@ line to stderr and exits with code 2, before anything is written.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import os
 import shutil
@@ -20,125 +19,19 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
-from haic_mj import DATA_DIR, __version__
-from haic_mj.api import DEFAULT_SCENARIO, scenario_path, shipped_scenarios
-from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
+from haic_mj import DATA_DIR
+from haic_mj.api import scenario_path, shipped_scenarios
+from haic_mj.cli_parser import EXIT_BAD_INPUT, parser
 
 if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass
 
-EXIT_BAD_INPUT = 2
-#: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
-VIEW_BIND = "127.0.0.1"
 #: The first bytes of a Rerun recording (``RRF`` and a format version digit).
 RRD_MAGIC = b"RRF"
 #: The commented scenario ``haic-mj init`` writes.
 STARTER = DATA_DIR / "starter.yaml"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error in one line (and exit code 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="haic-mj", description=__doc__.splitlines()[0])
-    p.add_argument("--version", action="version", version=f"haic-mj {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    run = sub.add_parser("run", help="run a scenario and write its results directory")
-    run.add_argument("scenario", nargs="?", help=f"YAML file or shipped name ({DEFAULT_SCENARIO})")
-    run.add_argument("--out", type=Path, help="results directory (default results/<name>)")
-    run.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set stop.timeout=50 "
-        "--set controllers.0.grid.eps=[0.05]",
-    )
-    run.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
-    run.add_argument(
-        "--resume",
-        type=Path,
-        metavar="DIR",
-        help="finish an interrupted run in DIR (its scenario and --set are kept there)",
-    )
-    run.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the results already in --out (files the run did not write are kept)",
-    )
-    run.add_argument(
-        "--force",
-        action="store_true",
-        help="run beyond the work limit (runs x control periods); the memory limit stays",
-    )
-    run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
-    run.add_argument("--report", action="store_true", help="also write the report figures")
-    run.add_argument(
-        "--rerun",
-        choices=("save", "spawn", "connect"),
-        help="Rerun recording: save DIR/recording.rrd, spawn a live viewer, or connect to a "
-        "running one (off by default)",
-    )
-    run.add_argument(
-        "--rerun-url",
-        metavar="URL",
-        help=f"viewer for --rerun connect (default {DEFAULT_URL})",
-    )
-    run.add_argument(
-        "--rerun-runs",
-        metavar="SPEC",
-        help=f"runs (per variant) with their own entity subtree: 'all' or e.g. 0,5,10-20 "
-        f"(default: all runs up to {ALL_RUNS_UP_TO}, else the first {FIRST_RUNS})",
-    )
-
-    sub.add_parser("list", help="list the shipped scenarios")
-
-    init = sub.add_parser("init", help="write a commented starter scenario to FILE")
-    init.add_argument("file", type=Path, help="the new scenario file (e.g. my.yaml)")
-
-    comp = sub.add_parser(
-        "components",
-        help="list every controller, plant and disturbance, with its parameters",
-    )
-    comp.add_argument(
-        "kind",
-        nargs="?",
-        choices=("controllers", "plants", "disturbances"),
-        help="only this kind",
-    )
-
-    view = sub.add_parser("view", help="open DIR/recording.rrd in the Rerun viewer")
-    view.add_argument("dir", type=Path, help="results directory of a run with --rerun save")
-    view.add_argument(
-        "--screenshot",
-        type=Path,
-        metavar="PNG",
-        help="render headless into PNG instead of opening a window (needs a Vulkan driver, "
-        "e.g. Mesa's lavapipe)",
-    )
-    view.add_argument(
-        "--time", type=float, metavar="S", help="sim_time of the screenshot (default: the end)"
-    )
-    view.add_argument(
-        "--bind",
-        default=VIEW_BIND,
-        metavar="ADDR",
-        help=f"IP address the viewer's server listens on (default {VIEW_BIND}: this machine "
-        "only; 0.0.0.0 opens it to the network)",
-    )
-
-    rep = sub.add_parser("report", help="print tables and write figures for a results dir")
-    rep.add_argument("dir", type=Path)
-    rep.add_argument("--no-figures", action="store_true", help="tables only")
-    return p
 
 
 def _fail(message: str) -> int:
@@ -475,7 +368,7 @@ def _view_problem(args) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     handlers = {
         "run": cmd_run,
         "list": cmd_list,
