@@ -132,6 +132,8 @@ def run(
     progress: bool = False,
     overwrite: bool = False,
     force: bool = False,
+    executor: str = "local",
+    scheduler: str | None = None,
 ) -> Results:
     """Run a scenario into a results directory and return its results.
 
@@ -148,19 +150,26 @@ def run(
         progress: show a progress bar on stderr.
         overwrite: replace the results already in ``out`` (as ``--overwrite``).
         force: run a scenario over the work limit (as ``--force``); the memory limit stays.
+        executor: where the batches run (as ``--executor``): ``"local"`` (a process pool)
+            or ``"dask"`` (a new local Dask cluster of ``workers`` processes, or the
+            cluster whose scheduler is at ``scheduler``); the results are the same.
+        scheduler: with ``executor="dask"``, a running scheduler, ``"tcp://host:port"``;
+            ``workers`` then only sets how many batches are planned (default: the
+            cluster's threads).
 
     Raises:
         ScenarioError: bad input, an ``out`` that must not be written, a scenario over the
             limits (:func:`haic_mj.runner.executors.check_budget`), another run writing
-            ``out``, or (with ``resume``) a directory that holds another scenario or is
-            damaged.
+            ``out``, (with ``resume``) a directory that holds another scenario or is
+            damaged, or an executor that cannot be opened (Dask not installed, no
+            scheduler at ``scheduler``).
         OSError: a failed write (a full disk, no permission); results that were in ``out``
             stay as they were.
     """
     from haic_mj.ownership import API_NAMES
     from haic_mj.record import ResultsWriter
-    from haic_mj.runner import default_workers, preflight, run_into
-    from haic_mj.runner.executors import check_budget
+    from haic_mj.runner import preflight, run_into
+    from haic_mj.runner.executors import check_budget, open_executor
     from haic_mj.scenario import ScenarioError
 
     scenario = load(scenario) if scenario is not None else None
@@ -169,8 +178,8 @@ def run(
             raise ScenarioError("run: give a scenario, or the results directory to resume")
         out = Path("results") / scenario.name
     out = Path(out)
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
+    workers = None if workers is None else int(workers)
+    if workers is not None and workers < 1:
         raise ScenarioError(f"workers: must be >= 1, got {workers}")
     writer = _resumable(out, scenario) if resume else None
     if writer is None:
@@ -181,22 +190,28 @@ def run(
         if problem:
             raise ScenarioError(problem)
         preflight(scenario)
-        writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=API_NAMES)
     elif writer.complete:
         writer.close(keep=True)
         return Results(out)
-    else:
-        try:
-            check_budget(writer.scenario, force=force, flag="force=True")
-        except ScenarioError:
-            writer.close(keep=True)
-            raise
-    bar = Progress(writer.scenario, len(writer.done())) if progress else None
     try:
-        run_into(writer, workers=workers, progress=bar)
+        if writer is not None:
+            check_budget(writer.scenario, force=force, flag="force=True")
+        ex = open_executor(executor, workers, scheduler, flag="")  # before anything is written
+    except BaseException:
+        if writer is not None:
+            writer.close(keep=True)
+        raise
+    try:
+        if writer is None:
+            writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=API_NAMES)
+        bar = Progress(writer.scenario, len(writer.done())) if progress else None
+        try:
+            run_into(writer, progress=bar, executor=ex)
+        finally:
+            if bar is not None:
+                bar.close()
     finally:
-        if bar is not None:
-            bar.close()
+        ex.close()
     return Results(out)
 
 

@@ -41,11 +41,12 @@ def _fail(message: str) -> int:
 
 def cmd_run(args) -> int:
     from haic_mj import record, report
-    from haic_mj.runner import default_workers, run_into
-    from haic_mj.runner.executors import check_budget
+    from haic_mj.runner import run_into
+    from haic_mj.runner.executors import check_budget, open_executor
     from haic_mj.scenario import ScenarioError, load_scenario
 
     writer = None
+    live = args.rerun in ("spawn", "connect")  # a live stream: the periods in this process
     try:
         if args.resume is not None:
             if args.scenario or args.overrides or args.out or args.overwrite:
@@ -61,9 +62,12 @@ def cmd_run(args) -> int:
             scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
         check_budget(scenario, force=args.force)
-        workers = args.workers if args.workers is not None else default_workers()
-        if workers < 1:
-            raise ScenarioError(f"--workers: must be >= 1, got {workers}")
+        if args.workers is not None and args.workers < 1:
+            raise ScenarioError(f"--workers: must be >= 1, got {args.workers}")
+        if live and args.executor != "local":
+            raise ScenarioError(f"--rerun {args.rerun}: streams the periods from this "
+                                "process, so it needs --executor local (--rerun save works "
+                                f"with --executor {args.executor})")  # fmt: skip
         if writer is None:
             from haic_mj.ownership import check_out
             from haic_mj.runner import preflight
@@ -73,6 +77,7 @@ def cmd_run(args) -> int:
         picked, message = _rerun_runs(args, scenario)
         if message:
             raise ScenarioError(message)
+        executor = open_executor(args.executor, 1 if live else args.workers, args.scheduler)
     except ScenarioError as err:
         if writer is not None:
             writer.close(keep=True)
@@ -95,19 +100,19 @@ def cmd_run(args) -> int:
         except ConnectionError as err:
             if writer is not None:
                 writer.close(keep=True)
+            executor.close()
             code = _fail(str(err))
             if getattr(err, "stuck", False):  # a Rerun call still blocks a thread: do not
                 sys.stderr.flush()  # wait for it (or for Rerun's flush at exit)
                 os._exit(code)
             return code
         _notes(notes, args.quiet)
-        workers = 1  # a live stream needs the periods in order, in this process
     progress = None
     try:
         if writer is None:
             writer = record.ResultsWriter.create(out, scenario, overwrite=args.overwrite)
         progress = _progress(scenario, args.quiet, done=len(writer.done()))
-        results = run_into(writer, workers=workers, progress=progress, observer=observer)
+        results = run_into(writer, progress=progress, observer=observer, executor=executor)
     except ScenarioError as err:  # the lock: another run writes the directory
         return _fail(str(err))
     except OSError as err:  # a full disk, no permission: name the path, keep what was there
@@ -122,6 +127,7 @@ def cmd_run(args) -> int:
             progress.close()
         if observer is not None:
             rerun_log.close_live(observer)
+        executor.close()  # a local Dask cluster stops with its workers
     if args.rerun == "save":
         try:
             _notes(_save_recording(out, results, picked), args.quiet)
@@ -130,7 +136,8 @@ def cmd_run(args) -> int:
                          f"in {out} are complete, without recording.rrd")  # fmt: skip
     if not args.quiet:
         print(report.table(record.read_summary(out)))
-        print(f"results: {out}  ({results.wall_s:.2f} s, {workers} worker(s))")
+        where = "" if args.executor == "local" else f", dask {args.scheduler or 'local cluster'}"
+        print(f"results: {out}  ({results.wall_s:.2f} s, {executor.workers} worker(s){where})")
     if args.report:
         for fig in report.figures(out):
             if not args.quiet:

@@ -17,6 +17,9 @@ from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 EXIT_BAD_INPUT = 2
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
+#: ``--executor``'s choices (:data:`haic_mj.runner.executors.EXECUTORS`, spelled here so
+#: that parsing arguments does not import the runner).
+EXECUTORS = ("local", "dask")
 #: What ``haic-mj --help`` says the program is (the first line of :mod:`haic_mj.cli`'s docstring).
 DESCRIPTION = (
     "``haic-mj`` command line: run scenarios, list them, report on results, view recordings."
@@ -49,6 +52,20 @@ def parser() -> argparse.ArgumentParser:
         "--set controllers.0.grid.eps=[0.05]",
     )
     run.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    run.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="where the batches run: local (a process pool, the default) or dask (a new "
+        "local Dask cluster of --workers processes, or the cluster at --scheduler)",
+    )
+    run.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with --executor dask: the scheduler of a running Dask cluster, e.g. "
+        "tcp://10.0.0.5:8786 (its workers need haic-mj installed); --workers then only "
+        "sets how many batches to plan for (default: the cluster's threads)",
+    )
     run.add_argument(
         "--resume",
         type=Path,

@@ -1,8 +1,10 @@
-"""Where batches run: in this process, or in a local process pool.
+"""Where batches run: in this process, in a local process pool, or on a Dask cluster.
 
 Each finished batch is handed on at once (:func:`run_batches`'s ``on_result``), so a
 results directory holds every finished run even when the scenario is interrupted
-(:func:`run_into`).
+(:func:`run_into`). The choice is an :class:`Executor` object (:func:`open_executor`):
+``local`` (the pool, below) or ``dask`` (:mod:`haic_mj.runner.dask_executor`), opened
+once and passed down, so a caller may run several rounds of batches on the same one.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from multiprocessing import get_context
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -28,6 +30,70 @@ from haic_mj.runner.results import BatchResult, Results, merge
 if TYPE_CHECKING:
     from haic_mj.record import ResultsWriter
     from haic_mj.scenario import Scenario
+
+
+#: The executors ``--executor`` / ``haic_mj.run(executor=...)`` name.
+EXECUTORS = ("local", "dask")
+
+
+class Executor(Protocol):
+    """Where batches run. ``workers`` is the parallelism batches are planned for."""
+
+    workers: int
+
+    def map(
+        self,
+        scenario: Scenario,
+        batches: list[tuple[int, np.ndarray]],
+        progress: Callable[[int], None] | None,
+        done: Callable[[BatchResult], None],
+    ) -> None:
+        """Run ``batches``, handing each result to ``done`` as soon as it is finished."""
+
+    def close(self) -> None:
+        """Release what the executor holds (processes, a cluster, a connection)."""
+
+
+class LocalExecutor:
+    """This process (one worker) or a local process pool: :func:`run_batches`' own path."""
+
+    def __init__(self, workers: int = 1):
+        self.workers = workers
+
+    def map(self, scenario, batches, progress, done) -> None:
+        run_batches(scenario, batches, self.workers, progress, on_result=done)
+
+    def close(self) -> None:
+        """Nothing to release: each round starts and stops its own pool."""
+
+
+def open_executor(
+    kind: str = "local", workers: int | None = 1, scheduler: str | None = None, flag: str = "--"
+) -> Executor:
+    """The executor ``kind`` for ``workers``: ``local``, or ``dask`` on a new local cluster
+    (``scheduler`` None) or on the cluster whose scheduler is at ``scheduler``.
+
+    ``workers`` None: every usable core here (:func:`default_workers`), or with a
+    scheduler the threads of the cluster's workers.
+
+    Raises:
+        ScenarioError: one line (an unknown kind, a scheduler without dask, Dask not
+            installed, a scheduler that cannot be reached); ``flag`` prefixes the names
+            (``--`` for the command line, empty for the Python API).
+    """
+    from haic_mj.scenario import ScenarioError
+
+    if kind == "dask":
+        from haic_mj.runner.dask_executor import DaskExecutor
+
+        if scheduler is None and workers is None:
+            workers = default_workers()
+        return DaskExecutor.open(workers, scheduler, flag)
+    if kind != "local":
+        raise ScenarioError(f"{flag}executor: must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+    if scheduler is not None:
+        raise ScenarioError(f"{flag}scheduler: needs {flag}executor dask")
+    return LocalExecutor(default_workers() if workers is None else workers)
 
 
 def _worker(args):
@@ -102,15 +168,23 @@ def run_batches(
     progress: Callable[[int], None] | None = None,
     observer: Observer | None = None,
     on_result: Callable[[BatchResult], None] | None = None,
+    executor: Executor | None = None,
 ) -> list[BatchResult]:
-    """Run ``batches`` (in a process pool when ``workers > 1``), handing each result to
-    ``on_result`` the moment it is done, so finished work survives an interruption."""
+    """Run ``batches`` (in a process pool when ``workers > 1``, or on ``executor``),
+    handing each result to ``on_result`` the moment it is done, so finished work survives
+    an interruption. An ``observer`` needs the periods in this process: no ``executor``."""
     results: list[BatchResult] = []
 
     def done(res: BatchResult) -> None:
         results.append(res)
         if on_result is not None:
             on_result(res)
+
+    if executor is not None and not isinstance(executor, LocalExecutor):
+        if observer is not None:
+            raise ValueError("an observer needs the local executor (periods in this process)")
+        executor.map(scenario, batches, progress, done)
+        return results
 
     if observer is not None or workers <= 1 or len(batches) <= 1:
         for vi, runs in batches:
@@ -159,20 +233,27 @@ def run_into(
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
     observer: Observer | None = None,
+    executor: str | Executor = "local",
+    scheduler: str | None = None,
 ) -> Results:
     """Run the batches missing from ``writer``'s directory, writing each as it finishes.
 
     ``writer`` comes from ``ResultsWriter.create`` (a fresh directory) or
     ``ResultsWriter.resume`` (only the missing runs are simulated; the finished
-    directory's runs.csv is byte-identical to an uninterrupted run's).
+    directory's runs.csv is byte-identical to an uninterrupted run's). ``executor`` is
+    an open :class:`Executor` (kept open: its ``workers`` replaces ``workers``) or the
+    name of one, opened here with ``workers`` and ``scheduler`` and closed at the end.
 
     Returns:
         The :class:`Results` of the whole scenario.
     """
-    batches = plan_batches(writer.scenario, workers, skip=writer.done())
     t0 = time.perf_counter()
+    owned = isinstance(executor, str)
+    ex: Executor | None = None
     try:
-        run_batches(writer.scenario, batches, workers, progress, observer, on_result=writer.add)
+        ex = open_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
+        batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
+        run_batches(writer.scenario, batches, ex.workers, progress, observer, writer.add, ex)
         writer.wall_s += time.perf_counter() - t0
         writer.finish()
     except KeyboardInterrupt:
@@ -181,6 +262,9 @@ def run_into(
     except BaseException:
         writer.close(keep=False)  # a failed write: results that were there stay as they were
         raise
+    finally:
+        if owned and ex is not None:
+            ex.close()
     return writer.results()
 
 
