@@ -7,7 +7,10 @@ What lives here:
   end attempts); :func:`simulate_batch` runs one; the :class:`Observer` protocol;
 * ``batches.py`` — :func:`plan_batches`: variants × runs into batches for the workers;
 * ``executors.py`` — :func:`run_batches` (this process or a local process pool),
-  :func:`run_scenario`, :func:`run_into` (into a results directory as batches finish);
+  :func:`run_scenario`, :func:`run_into` (into a results directory as batches finish),
+  the :class:`~haic_mj.runner.executors.Executor` choice (``open_executor``);
+* ``dask_executor.py`` — the same batches as tasks on a Dask cluster (optional: imports
+  ``distributed`` only when opened);
 * ``results.py`` — :class:`BatchResult`, :class:`Results` and :func:`merge` (plain data,
   which ``record.py`` writes and reads without importing the loop);
 * ``replay.py`` — :func:`replay`: runs simulated again with their series, for viewers;
