@@ -17,10 +17,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from haic_mj.record import ResultsWriter
-from haic_mj.runner import run_into
+from haic_mj.runner import run_batches, run_into
 from haic_mj.scenario import ScenarioError, load_scenario
 from tests.conftest import REPO, run_cli
 
@@ -80,8 +81,6 @@ def _alive(pid: int) -> bool:
 def test_dask_writes_the_bytes_of_a_local_run(scenario_file, local_csv, tmp_path):
     """haic_mj.run(executor="dask") on a new LocalCluster: runs.csv byte for byte, and
     the series of record.npz, as the local run in this process."""
-    import numpy as np
-
     import haic_mj
 
     res = haic_mj.run(scenario_file, out=tmp_path / "dask", workers=2, executor="dask")
@@ -118,6 +117,12 @@ def test_a_killed_worker_is_retried(scenario_file, local_csv, tmp_path):
         ex.workers = 8  # 16 one-run batches: most are still to run at the kill
         run_into(writer, executor=ex)
         pids_after = set(client.run(os.getpid).values())
+        # The executor stays open for another round (as a search over rounds uses it).
+        again = run_batches(writer.scenario, [(0, np.arange(3))], executor=ex)
+    first = [r for r in writer.results().rows if r["run"] < 3]
+    assert len(again[0].rows) == len(first) == 3
+    for row, whole in zip(again[0].rows, first, strict=True):  # json: NaN equals NaN
+        assert json.dumps(row) == json.dumps({k: whole[k] for k in row})
     assert killed and killed[0][1] >= 1
     assert not _alive(killed[0][0]) and killed[0][0] not in pids_after
     assert (tmp_path / "dask" / "runs.csv").read_bytes() == local_csv
@@ -139,6 +144,7 @@ def _descendants(pid: int) -> list[int]:
         return []
 
 
+@pytest.mark.slow  # about 19 s here on 2 shared cores: three processes, two clusters
 def test_resume_after_the_client_dies(scenario_file, local_csv, tmp_path):
     """SIGKILL of ``haic-mj run --executor dask`` once a batch is on disk: its cluster's
     workers go with it, and ``--resume`` on another (running) cluster, given by
@@ -169,13 +175,16 @@ def test_resume_after_the_client_dies(scenario_file, local_csv, tmp_path):
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
 
-    resume = ["run", "--resume", str(cut), "--executor", "dask", "--quiet", "--scheduler"]
+    # --rerun save: the recording is made from the results, so it works with dask too.
+    resume = ["run", "--resume", str(cut), "--executor", "dask", "--quiet", "--rerun", "save",
+              "--scheduler"]  # fmt: skip
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                   dashboard_address=None) as cluster:  # fmt: skip
         done = run_cli(*resume, cluster.scheduler_address, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert (cut / "runs.csv").read_bytes() == local_csv
     assert json.loads((cut / "summary.json").read_text())["complete"]
+    assert (cut / "recording.rrd").read_bytes()[:3] == b"RRF"
 
 
 def test_ctrl_c_prints_one_line_and_stops_the_cluster(scenario_file, tmp_path):

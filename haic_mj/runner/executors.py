@@ -170,9 +170,10 @@ def run_batches(
     on_result: Callable[[BatchResult], None] | None = None,
     executor: Executor | None = None,
 ) -> list[BatchResult]:
-    """Run ``batches`` (in a process pool when ``workers > 1``, or on ``executor``),
-    handing each result to ``on_result`` the moment it is done, so finished work survives
-    an interruption. An ``observer`` needs the periods in this process: no ``executor``."""
+    """Run ``batches`` (in a process pool when ``workers > 1``, or on ``executor``, whose
+    ``workers`` then count), handing each result to ``on_result`` the moment it is done,
+    so finished work survives an interruption. An ``observer`` needs the periods in this
+    process: the local executor."""
     results: list[BatchResult] = []
 
     def done(res: BatchResult) -> None:
@@ -180,7 +181,9 @@ def run_batches(
         if on_result is not None:
             on_result(res)
 
-    if executor is not None and not isinstance(executor, LocalExecutor):
+    if isinstance(executor, LocalExecutor):
+        workers = executor.workers
+    elif executor is not None:
         if observer is not None:
             raise ValueError("an observer needs the local executor (periods in this process)")
         executor.map(scenario, batches, progress, done)
