@@ -201,7 +201,7 @@ _REQUIRED: dict[str, dict[str, str]] = {
         "capabilities": "a frozenset of the physical disturbances it supports",
         "diagnostic_specs": "a tuple of haic_mj.signals.SignalSpec",
         "reset": "a method reset(pose0)",
-        "apply": "a method apply(u, T, active=None)",
+        "apply": "a method apply(u, T) (optionally apply(u, T, active=None))",
         "set_pose": "a method set_pose(mask, pose)",
     },
     "disturbances": {

@@ -5,7 +5,7 @@
 * a run is bitwise the same alone (B = 1) and in a batch of 32, and whatever the number
   of stepping threads, with per-run disturbances (kidnap spread, push, friction patch,
   sensor noise) that make every run different;
-* one worker and two give byte-identical runs.csv.
+* one worker, two, and a two-worker Dask ``LocalCluster`` give byte-identical runs.csv.
 """
 
 from __future__ import annotations
@@ -125,17 +125,23 @@ def test_threads_do_not_change_a_run(batch32):
         assert np.array_equal(series, batch32.series[name], equal_nan=True), name
 
 
-def test_one_worker_and_two_give_the_same_runs_csv(tmp_path):
+def test_one_worker_two_workers_and_a_dask_cluster_give_the_same_runs_csv(tmp_path):
+    pytest.importorskip("distributed")
     from haic_mj.cli import main
 
     args = ["--set", "repeats=3", "--set", "stop.timeout=3", "--quiet"]
     suite = ["--set", "suite={nominal: {none: []}, push: {hard: [{type: push, at: 1, "
              "impulse: [0, 5.0], duration: 0.2}]}}"]  # fmt: skip
-    for w in ("1", "2"):
-        assert main(["run", "robustness", *args, *suite, "--workers", w,
+    how = {"1": ["--workers", "1"], "2": ["--workers", "2"],
+           "dask": ["--workers", "2", "--executor", "dask"]}  # fmt: skip
+    for name, flags in how.items():
+        assert main(["run", "robustness", *args, *suite, *flags,
                      "--set", "controllers=[{type: haic, params: {eps: 0.05}}, {type: polar}]",
-                     "--out", str(tmp_path / w)]) == 0  # fmt: skip
-    assert (tmp_path / "1" / "runs.csv").read_bytes() == (tmp_path / "2" / "runs.csv").read_bytes()
+                     "--out", str(tmp_path / name)]) == 0  # fmt: skip
+    local = (tmp_path / "1" / "runs.csv").read_bytes()
+    assert local.count(b"\n") == 1 + 2 * 2 * 3
+    assert (tmp_path / "2" / "runs.csv").read_bytes() == local
+    assert (tmp_path / "dask" / "runs.csv").read_bytes() == local
 
 
 def test_a_run_with_a_warning_is_flagged_and_the_others_go_on():

@@ -5,7 +5,8 @@ goals or scenario files (docs/architecture.md: simulator and controller meet onl
 
 * ``reset(pose0)``: place every run at its global pose ``(B, 3)`` = ``[x, y, θ]``, at rest;
 * ``apply(u, T, active=None)``: hold ``u = (v, ω)`` of shape ``(B, 2)`` for ``T`` seconds;
-  runs where the ``(B,)`` bool ``active`` is False (finished) may be left standing;
+  runs where the ``(B,)`` bool ``active`` is False (finished) may be left standing
+  (``active`` is optional: a plant whose ``apply(u, T)`` lacks it has all runs stepped);
 * ``pose``: the true global pose ``(B, 3)``, θ wrapped to (−π, π];
 * ``diagnostics``: named ``(B, …)`` arrays from the last ``apply`` (wheel slip, warnings);
 * ``ok``: ``(B,)`` bool, False once a run's simulation is no longer trustworthy (a MuJoCo

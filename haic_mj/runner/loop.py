@@ -16,6 +16,7 @@ disturbance acts comes from its registered class's ``stage``.
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
@@ -140,6 +141,9 @@ class ClosedLoop:
         B = len(runs)
         self.plant = make_plant(v.plant)
         self.plant.reset(scenario.start_poses()[runs])
+        # apply(u, T, active) may leave finished runs standing; a plugin's apply(u, T)
+        # steps them all, as plants did before lockstep.
+        self.plant_skips = "active" in inspect.signature(self.plant.apply).parameters
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances)
         self.schedule = DisturbanceSchedule(world, runs, run_rngs(m.seed, runs, WORLD), m.dt)
@@ -286,7 +290,10 @@ class ClosedLoop:
 
     def drive(self, u: np.ndarray, active: np.ndarray) -> None:
         """Hold ``u`` over the period; what the plant reports of it joins the attempt."""
-        self.plant.apply(u, self.dt, active)
+        if self.plant_skips:
+            self.plant.apply(u, self.dt, active)
+        else:
+            self.plant.apply(u, self.dt)
         if self.columns.reduces:
             self.columns.accumulate(active, self.plant.diagnostics)
 
