@@ -243,6 +243,7 @@ for _name, _target_path in (
     ("haic", "haic_mj.controllers.haic:HAIC"),
     ("robust_haic", "haic_mj.controllers.haic:RobustHAIC"),
     ("mpc", "haic_mj.controllers.mpc:MPC"),
+    ("mpc_deployable", "haic_mj.controllers.mpc_deployable:MPCDeployable"),
     ("polar", "haic_mj.controllers.polar:Polar"),
 ):
     register("controllers", _name, _target_path)

@@ -1,14 +1,15 @@
 # Robustness suite (thesis 5-2, 5-3: "not robust against large sudden value changes"):
 # every disturbance class at three levels, in the manner of the Real-World RL suite's
-# mild / medium / hard, for thesis HAIC (Algorithm 2 and 3), robust HAIC, MPC and polar,
-# on MuJoCo Cody with the motion-capture sensor of thesis_arena.yaml.
+# mild / medium / hard, for thesis HAIC (Algorithm 2 and 3), robust HAIC, the paper's MPC,
+# the deployable MPC (its goal region: docs/mpc-deployable.md) and polar, on MuJoCo Cody
+# with the motion-capture sensor of thesis_arena.yaml.
 #
 # One goal attempt per run: from the arena centre z5 to z2 = (0.5, 0.5, 0), 90 s. Sudden
 # disturbances (kidnap, push) fire at 30 s, when every controller has settled; a goal
 # change at 15 s, mid-drive; the rest act from the start. A run *reached* its goal when
 # the tolerance below holds over its final 2 s. `repeats` seeds per cell; the seed moves
 # the kidnap spread, the sensor noise and the random sensor faults.
-description: "Robustness suite: 12 disturbance classes x 3 levels x 3 seeds, HAIC alg2/alg3, robust HAIC, MPC, polar on Cody"
+description: "Robustness suite: 12 disturbance classes x 3 levels x 3 seeds, HAIC alg2/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
 plant: {type: mujoco}
 dt: 0.1
 controllers:
@@ -20,7 +21,8 @@ controllers:
     params: {eps: 0.05, reset_on_goal: true}
   - type: robust_haic
     params: {eps: 0.05}
-  - type: mpc
+  - type: mpc                # the paper's formulation: never holds the tolerance on Cody
+  - type: mpc_deployable     # the same MPC, stopped by a 5 mm goal region (docs/mpc-deployable.md)
   - type: polar
     # At the goal, noise makes the polar angle undefined and the pure law spins the robot
     # (controllers/polar.py); a 1 cm goal region, inside which it only turns to θ = 0.
@@ -41,7 +43,7 @@ stop:
   omega_tol: 0.05             # rad/s
   hold: 2.0                   # s, at the end of the run
 record:
-  enabled: false              # 555 runs; use --set record.enabled=true for the time series
+  enabled: false              # 666 runs; use --set record.enabled=true for the time series
 report:
   figures: [robustness]
 suite:

@@ -2,8 +2,9 @@
 # z5, goals z1 -> z2 -> z3 -> z4 -> z5, 10 laps (50 goal attempts), HAIC with
 # eps in {0.05, 0.005} as Algorithm 2 (beliefs carried over a goal change, as on the
 # robot) and as Algorithm 3 (re-initialised), on the MuJoCo model with the drivetrain
-# resistance on and a motion-capture-like pose sensor.
-description: "Thesis 5-2: HAIC (Alg. 2 and 3, eps 0.05/0.005) drives MuJoCo Cody z1..z5, 10 laps (Fig. 5-5..5-8)"
+# resistance on and a motion-capture-like pose sensor. An extra variant, not in the
+# thesis: the deployable MPC (docs/mpc-deployable.md), the baseline an engineer would run.
+description: "Thesis 5-2: HAIC (Alg. 2 and 3, eps 0.05/0.005) and a deployable MPC drive MuJoCo Cody z1..z5, 10 laps (Fig. 5-5..5-8)"
 plant:
   type: mujoco              # models/cody/scene.xml; drivetrain_resistance on by default
 dt: 0.1                     # T of the thesis
@@ -17,6 +18,7 @@ controllers:
     params: {reset_on_goal: true}
     grid:
       eps: [0.05, 0.005]
+  - type: mpc_deployable    # extra, not in the thesis: the paper's MPC with a goal region
 starts:
   type: poses
   poses: [[0, 0, 0]]        # z5, the arena centre

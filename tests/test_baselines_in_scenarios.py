@@ -14,7 +14,7 @@ from tests.conftest import run_cli
 def test_compare_scenario_resolves_every_controller():
     sc = load_scenario(SCENARIO_DIR / "compare.yaml")
     assert [v.name for v in sc.variants] == [
-        "aic", "haic eps=0.001", "haic eps=0.01", "mpc", "polar",
+        "aic", "haic eps=0.001", "haic eps=0.01", "mpc", "polar", "mpc_deployable",
     ]  # fmt: skip
     assert len(sc.start_poses()) == 37
 

@@ -172,3 +172,8 @@ def test_converges_on_a_denser_sweep():
     t_conv, _, _ = close_loop(ctrl, sweep_starts(np.arange(0.0, 180.1, 7.5)))
     assert not np.isnan(t_conv).any(), t_conv
     assert ctrl.signals()["solver_failures"].sum() == 0
+
+
+def test_the_paper_mpc_has_no_terminal_cost():
+    """(M1) as published: the terminal-cost hook (used by mpc_deployable) adds nothing."""
+    assert MPC(MPCParams(N=5))._terminal_cost(np.zeros(3)) is None

@@ -306,6 +306,9 @@ class MPC:
         for k in range(N):
             J += ell_f(Z[:, k], U[:, k])
             g.append(Z[:, k + 1] - F(Z[:, k], U[:, k]))
+        terminal = self._terminal_cost(Z[:, N])
+        if terminal is not None:  # none here: (M1) has no terminal cost
+            J += terminal
         # vec stacks columns (z_0, z_1, …, then u_0, u_1, …): a row-major reshape to
         # (N+1, 3) and (N, 2) reads the blocks back.
         w = ca.vertcat(ca.vec(Z), ca.vec(U))
@@ -333,6 +336,14 @@ class MPC:
         self._lbw = np.concatenate([np.full(self._nz, -np.inf), -ub])
         self._ubw = np.concatenate([np.full(self._nz, np.inf), ub])
         self._g0 = np.zeros(3 * (N + 1))
+
+    def _terminal_cost(self, z_N: ca.SX) -> ca.SX | None:
+        """A terminal cost V_f(z_N) added to (M1); None: the paper's MPC has none.
+
+        A hook for variants of this MPC (controllers/mpc_deployable.py); returning None
+        leaves the NLP, and so every result, exactly as (M1).
+        """
+        return None
 
     # -- contract -------------------------------------------------------------------
     def reset(self, obs: Observation) -> None:
