@@ -65,11 +65,14 @@ class MPCDeployableParams(MPCParams):
     (docs/mpc-deployable.md has the numbers and commands).
 
     Attributes:
-        N: prediction horizon (10 here, 20 in the paper MPC): inside 1 cm of the goal the
+        N: prediction horizon (10 here, 20 in the paper MPC): inside 5 mm of the goal the
             region takes over, so the long look-ahead the quartic cost needs for the last
-            millimetres buys nothing, and a solve costs about half.
-        rho_stop: radius of the goal region in m (> 0). 1 cm, as the polar controller's
-            in the robustness suite: below the arena's |x| tolerance.
+            millimetres buys nothing. Measured: N = 20 gave the same goals reached and
+            arrival times.
+        rho_stop: radius of the goal region in m (> 0). 5 mm: in the arena the robot
+            enters it at 6.6 cm/s (median; at most 13 cm/s) and moves up to 1.5 mm more
+            before it rests, so with 1 cm it once ended 11.4 mm off, outside the arena's
+            1 cm tolerance on |x|.
         rho_release: the robot leaves the region only beyond this distance, m
             (≥ rho_stop): sensor noise near the border does not restart the MPC, while a
             push or kidnap that moves it further does.
