@@ -9,7 +9,7 @@
 # change at 15 s, mid-drive; the rest act from the start. A run *reached* its goal when
 # the tolerance below holds over its final 2 s. `repeats` seeds per cell; the seed moves
 # the kidnap spread, the sensor noise and the random sensor faults.
-description: "Robustness suite: 12 disturbance classes x 3 levels x 3 seeds, HAIC alg2/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
+description: "Robustness suite: 12 disturbance classes x 3 levels x 20 seeds, HAIC alg2/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
 plant: {type: mujoco}
 dt: 0.1
 controllers:
@@ -30,7 +30,7 @@ controllers:
 starts:
   type: poses
   poses: [[0, 0, 0]]
-repeats: 3
+repeats: 20                   # seeds per cell: 3 could not tell 100 % from 44 % (Wilson 95 %)
 seed: 0
 goals: [[0.5, 0.5, 0]]
 sensor: {sigma_xy: 2.5e-7, sigma_theta: 9.0e-6}   # as thesis_arena.yaml
@@ -43,7 +43,7 @@ stop:
   omega_tol: 0.05             # rad/s
   hold: 2.0                   # s, at the end of the run
 record:
-  enabled: false              # 666 runs; use --set record.enabled=true for the time series
+  enabled: false              # 4440 runs; use --set record.enabled=true for the time series
 report:
   figures: [robustness]
 suite:

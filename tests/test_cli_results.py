@@ -134,7 +134,7 @@ def test_killed_run_resumes_to_the_same_runs_csv(tmp_path):
     summary = json.loads((cut / "summary.json").read_text())
     assert not summary["complete"] and 0 < summary["runs_done"] < summary["runs_expected"]
     partial = read_runs(cut)  # what is on disk after the kill is valid and whole
-    assert 0 < len(partial) < 20 and len(partial) % 5 == 0
+    assert 0 < len(partial) < 25 and len(partial) % 5 == 0
 
     # Resumed with 2 workers: the finished directory must not depend on that either.
     proc = run_cli("run", "--resume", str(cut), "--workers", "2", "--quiet")
