@@ -45,6 +45,7 @@ from haic_mj import constants as C
 from haic_mj.frames import quat_yaw, wrap_angle, yaw_quat
 from haic_mj.plants.mujoco_capabilities import MujocoCapabilities
 from haic_mj.plants.mujoco_diagnostics import empty_diagnostics, sample_points, summarise
+from haic_mj.plants.mujoco_drivetrain import apply_physical_params
 from haic_mj.plants.mujoco_geoms import GEOM_TYPE_NAMES, geom_description, quat_mul
 from haic_mj.plants.mujoco_spec import (
     DIAG_SAMPLES,
@@ -124,7 +125,7 @@ class MujocoRobot(MujocoCapabilities):
             params.scene or None,
             floor_friction=params.floor_friction,
             drivetrain_resistance=params.drivetrain_resistance,
-            wheel_frictionloss=params.wheel_frictionloss,
+            physical=params,
         )
 
     @classmethod
@@ -143,10 +144,11 @@ class MujocoRobot(MujocoCapabilities):
         floor_friction: float | None = None,
         drivetrain_resistance: bool = True,
         wheel_frictionloss: float | None = None,
+        physical: MujocoParams | None = None,
     ) -> None:
         path = resolve_scene(scene)
         try:
-            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss)
+            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss, physical)
         except KeyError as err:  # MuJoCo's lookup by name: a scene without Cody's parts
             raise ValueError(
                 f"scene {path}: {err.args[0]} (the plant reads the robot's parts by the names "
@@ -159,6 +161,7 @@ class MujocoRobot(MujocoCapabilities):
         floor_friction: float | None,
         drivetrain_resistance: bool,
         wheel_frictionloss: float | None,
+        physical: MujocoParams | None = None,
     ) -> None:
         self.model = mujoco.MjModel.from_xml_path(str(path))
         m = self.model
@@ -198,6 +201,8 @@ class MujocoRobot(MujocoCapabilities):
             if not wheel_frictionloss >= 0.0:
                 raise ValueError(f"wheel_frictionloss must be >= 0, got {wheel_frictionloss!r}")
             m.dof_frictionloss[self._wheel_dofs] = float(wheel_frictionloss)
+        if physical is not None:  # the calibration keys (plants/mujoco_drivetrain.py)
+            apply_physical_params(m, physical, drivetrain=drivetrain_resistance)
 
         self.wheel_radius = self._tire_radius()
         lo, hi = m.actuator_ctrlrange[self._act, 0], m.actuator_ctrlrange[self._act, 1]

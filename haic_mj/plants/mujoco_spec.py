@@ -12,11 +12,12 @@ from __future__ import annotations
 from os import PathLike
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from haic_mj import DATA_DIR, MODEL_DIR
 from haic_mj import constants as C
 from haic_mj.params import FRICTION_MAX, Num, StrictModel
+from haic_mj.plants.mujoco_drivetrain import per_wheel
 from haic_mj.signals import Panel, Reduction, SignalSpec
 
 #: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
@@ -30,6 +31,8 @@ SETTLE_TIME = 0.5
 DIAG_SAMPLES = 10
 #: Relative tolerance on ``T / timestep`` being a whole number.
 PERIOD_RTOL = 1e-9
+#: Largest wheel breakaway torque (N·m) or viscous loss (N·m·s/rad): 10x the stall torque.
+TORQUE_MAX = 10.0
 
 
 class MujocoParams(StrictModel):
@@ -40,12 +43,43 @@ class MujocoParams(StrictModel):
         None, gt=0, le=FRICTION_MAX, description="floor (= tyre) friction"
     )
     drivetrain_resistance: bool = True
-    wheel_frictionloss: Num | None = Field(
+    wheel_frictionloss: Num | tuple[Num, Num] | None = Field(
         None,
-        ge=0,
-        description="wheel breakaway torque N·m (model default 0.05)",
+        description="wheel breakaway torque N·m, both or [left, right] (model default 0.05)",
         json_schema_extra={"unit": "N·m"},
     )
+    wheel_damping: Num | tuple[Num, Num] | None = Field(
+        None,
+        description="wheel viscous loss N·m·s/rad, both or [left, right] (model 0.005)",
+        json_schema_extra={"unit": "N·m·s/rad"},
+    )
+    wheel_imbalance: Num | None = Field(
+        None,
+        gt=-1,
+        lt=1,
+        description="a: left wheel's breakaway torque and damping x(1-a), right's x(1+a)",
+    )
+    tire_friction: Num | tuple[Num, Num] | None = Field(
+        None, description="tyre sliding friction, both or [left, right]; default the floor's"
+    )
+    caster_friction: Num | tuple[Num, Num] | None = Field(
+        None, description="caster sliding friction, both or [front, rear]; 0 rolls freely"
+    )
+
+    @field_validator("wheel_frictionloss", "wheel_damping")
+    @classmethod
+    def _resistance(cls, value):
+        return per_wheel(value, 0.0, TORQUE_MAX)
+
+    @field_validator("tire_friction")
+    @classmethod
+    def _tyres(cls, value):
+        return per_wheel(value, 0.0, FRICTION_MAX, low_open=True)
+
+    @field_validator("caster_friction")
+    @classmethod
+    def _casters(cls, value):
+        return per_wheel(value, 0.0, FRICTION_MAX)
 
 
 def _diag(name: str, unit: str, group: str, label: str, doc: str, *reduce: Reduction):

@@ -10,7 +10,8 @@
 * ``noise`` — Figures 4-14 to 4-17 for the first run of each variant that records the
   HAIC signals they draw: θ with μ_θ; n with the reference lines its controller declares
   for the ``n`` panel (HAIC's ε); σ_oT⁻¹ and σ_μr⁻¹; c(t) on a log axis, from record.npz;
-* ``timeseries`` — goal-frame pose and input of the first run of each variant.
+* ``timeseries`` — goal-frame pose and input of the first run of each variant;
+* ``calibration`` — the thesis calibration map and its table (:mod:`.calibration`).
 
 matplotlib is imported on the first figure only (with the Agg backend), so the tables
 work without it.
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from haic_mj.record import read_runs, read_summary
+from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
 from haic_mj.report.tables import robustness_matrix
 
@@ -50,6 +52,8 @@ def figures(path: Path) -> list[Path]:
         written += _compare_figures(rows, read_timing(path), out_dir)
     if "robustness" in sets:
         written += _robustness_figure(rows, out_dir)
+    if "calibration" in sets:  # the thesis calibration map (report/calibration.py)
+        written += calibration_figures(path, rows, summary, out_dir)
     if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
         rec = np.load(path / "record.npz")
         names = [str(n) for n in rec["variants"]]

@@ -1,0 +1,169 @@
+"""The calibration study (docs/calibration.md): the plant's physical keys, their effect on the
+simulated robot, the map's scoring and drawing, and the shipped scenarios."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from haic_mj import SCENARIO_DIR
+from haic_mj.plants.mujoco_robot import MujocoParams, MujocoRobot
+from haic_mj.report.calibration import (
+    GridPoint,
+    calibration_table,
+    consistent,
+    draw_map,
+    signature,
+    Attempt,
+)
+from haic_mj.scenario import ScenarioError, load_scenario
+
+CALIB = SCENARIO_DIR / "thesis_calibration.yaml"
+CALIBRATED = SCENARIO_DIR / "thesis_arena_calibrated.yaml"
+
+#: Model arrays the physical keys may write.
+TOUCHED = ("dof_frictionloss", "dof_damping", "geom_friction", "geom_priority", "geom_condim")
+
+
+def _model(**kw):
+    return MujocoRobot.from_params(MujocoParams(**kw))
+
+
+def _ids(m, *names):
+    return [m.geom(n).id for n in names]
+
+
+def test_default_keys_leave_the_model_bitwise_unchanged():
+    default, plain = _model().model, MujocoRobot().model
+    for name in (*TOUCHED, "body_mass", "actuator_gainprm", "opt.timestep"):
+        a = np.asarray(eval(f"default.{name}"))  # noqa: S307 - our own attribute names
+        b = np.asarray(eval(f"plain.{name}"))  # noqa: S307
+        assert a.tobytes() == b.tobytes(), name
+    # The old scalar key writes the same numbers as the constructor's keyword did.
+    old = MujocoRobot(wheel_frictionloss=0.2)
+    new = _model(wheel_frictionloss=0.2)
+    assert old.model.dof_frictionloss.tobytes() == new.model.dof_frictionloss.tobytes()
+    assert old._rest_z == new._rest_z
+
+
+def test_physical_keys_reach_the_compiled_model():
+    r = _model(
+        wheel_frictionloss=[0.1, 0.2],
+        wheel_damping=0.01,
+        wheel_imbalance=0.5,
+        tire_friction=[0.4, 0.8],
+        caster_friction=[0.3, 0.0],
+    )
+    m, dofs = r.model, r._wheel_dofs
+    assert np.allclose(m.dof_frictionloss[dofs], [0.05, 0.3])  # [0.1, 0.2] x (0.5, 1.5)
+    assert np.allclose(m.dof_damping[dofs], [0.005, 0.015])
+    floor = m.geom("floor").id
+    left, right, front, rear = _ids(m, "left_tire", "right_tire", "front_caster", "rear_caster")
+    assert np.allclose(m.geom_friction[[left, right], 0], [0.4, 0.8])
+    assert (m.geom_priority[[left, right]] > m.geom_priority[floor]).all()
+    assert m.geom_condim[front] == 3 and np.isclose(m.geom_friction[front, 0], 0.3)
+    assert m.geom_condim[rear] == 1  # 0: the roller stays frictionless
+    # An ideal drive leaves out the wheel keys but keeps the tyre and caster ones.
+    ideal = _model(drivetrain_resistance=False, wheel_frictionloss=0.3, caster_friction=0.2)
+    assert (ideal.model.dof_frictionloss[ideal._wheel_dofs] == 0).all()
+    assert ideal.model.geom_condim[ideal.model.geom("front_caster").id] == 3
+
+
+def _drive(robot, u, seconds):
+    robot.reset(np.zeros((1, 3)))
+    for _ in range(round(seconds / 0.1)):
+        robot.apply(np.array([u]), 0.1)
+    return robot.pose[0]
+
+
+def test_unequal_breakaway_torque_turns_a_straight_command():
+    """A stiffer right wheel lags its command, so a straight slow command turns right."""
+    u = (0.01, 0.0)  # 0.2 rad/s at the wheels: above the left's breakaway, near the right's
+    straight = _drive(_model(wheel_frictionloss=0.15), u, 3.0)
+    skewed = _drive(_model(wheel_frictionloss=0.15, wheel_imbalance=0.6), u, 3.0)
+    assert abs(straight[2]) < 2e-3
+    assert skewed[2] < -0.01  # the left wheel is ahead: the robot turns right (θ < 0)
+
+
+def test_dragging_casters_slow_a_weak_wheel_command():
+    """Caster drag is a resistance the wheel servo has to overcome: less distance."""
+    u = (0.02, 0.0)
+    free = _drive(_model(), u, 3.0)
+    dragged = _drive(_model(caster_friction=1.0), u, 3.0)
+    assert dragged[0] < free[0] - 1e-3
+
+
+@pytest.mark.parametrize(
+    ("value", "needle"),
+    [
+        ("plant.wheel_frictionloss=-0.1", "must be in [0, 10]"),
+        ("plant.wheel_damping=[0.1,0.2,0.3]", "plant.wheel_damping"),
+        ("plant.tire_friction=0", "must be in (0, 10]"),
+        ("plant.wheel_imbalance=1", "plant.wheel_imbalance"),
+        ("plant.caster_friction=.nan", "plant.caster_friction"),
+    ],
+)
+def test_bad_physical_values_are_one_line_errors(value, needle):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(CALIB, [value])
+    text = str(err.value)
+    assert needle in text and "\n" not in text
+
+
+def _point(big, small_fail):
+    """A grid point: ε = 0.05 fails ``big`` goals; ε = 0.005 ``small_fail`` {traj: n} of 3."""
+    p = GridPoint((("wheel_frictionloss", 0.1),))
+    p.counts[0.05] = {t: [3 - (t in big), 3] for t in range(1, 6)}
+    p.counts[0.005] = {t: [3 - small_fail.get(t, 0), 3] for t in range(1, 6)}
+    return p
+
+
+def test_consistency_follows_the_thesis_outcome():
+    assert consistent(_point(set(), {3: 3, 4: 3}))  # 9/15 reached, all in traj-3/4
+    assert consistent(_point(set(), {3: 2, 4: 2}))
+    assert not consistent(_point({2}, {3: 3, 4: 3}))  # ε = 0.05 must reach every goal
+    assert not consistent(_point(set(), {}))  # ε = 0.005 must fail some
+    assert not consistent(_point(set(), {1: 3, 2: 3}))  # ... in traj-3 and traj-4
+    assert not consistent(_point(set(), {3: 3, 4: 3, 5: 3}))  # 6/15: too few reached
+
+
+def test_map_and_table_mark_the_consistent_points(tmp_path):
+    points = []
+    for i, loss in enumerate((0.1, 0.15, 0.2)):
+        for a in (0.0, 0.4):
+            p = _point(set(), {3: 3, 4: 3} if (i, a) == (1, 0.4) else {})
+            p.values = (("wheel_frictionloss", loss), ("wheel_imbalance", a))
+            points.append(p)
+    text = calibration_table(points)
+    assert text.count("**yes**") == 1 and "1 of 6 grid points consistent" in text
+    out = draw_map(points, tmp_path / "map.png")
+    assert out.stat().st_size > 10_000
+
+
+def test_signatures_read_the_thesis_mechanisms():
+    t = np.arange(0, 60, 0.1)
+    flat = np.zeros_like(t)
+    att = Attempt(0, 3, False, t, {
+        "pose_goal_frame": np.stack([flat, flat, 0.2 + flat], axis=1),
+        "u": np.zeros((len(t), 2)),
+        "ctrl.n": 0.004 + flat,
+        "ctrl.mu_r": 0.3 + flat,
+        "ctrl.o_T": flat,
+        "ctrl.mu_r_p": 0.01 + flat,
+    })  # fmt: skip
+    s = signature(att, 0.005)
+    assert s["theta_unsettled"] and s["n_near_eps"] and s["mu_r_off_o_T"] and s["mu_r_p_nonzero"]
+    att.signals["ctrl.n"] = 0.1 + flat
+    att.signals["ctrl.mu_r"] = flat
+    assert not signature(att, 0.005)["n_near_eps"]
+    assert not signature(att, 0.005)["mu_r_off_o_T"]
+
+
+def test_shipped_calibration_scenarios_validate():
+    sc = load_scenario(CALIB)
+    assert len(sc.variants) == 2 * 3 * 5 * 2  # eps x breakaway x imbalance x caster drag
+    assert sc.model.laps == 1 and sc.model.repeats >= 3
+    assert not sc.model.record.enabled
+    cal = load_scenario(CALIBRATED)
+    assert cal.model.laps == 10
+    assert {float(v.params.eps) for v in cal.variants} == {0.05, 0.005}
