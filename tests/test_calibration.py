@@ -9,12 +9,13 @@ import pytest
 from haic_mj import SCENARIO_DIR
 from haic_mj.plants.mujoco_robot import MujocoParams, MujocoRobot
 from haic_mj.report.calibration import (
+    Attempt,
     GridPoint,
     calibration_table,
     consistent,
     draw_map,
     signature,
-    Attempt,
+    verdict,
 )
 from haic_mj.scenario import ScenarioError, load_scenario
 
@@ -34,11 +35,12 @@ def _ids(m, *names):
 
 
 def test_default_keys_leave_the_model_bitwise_unchanged():
-    default, plain = _model().model, MujocoRobot().model
-    for name in (*TOUCHED, "body_mass", "actuator_gainprm", "opt.timestep"):
-        a = np.asarray(eval(f"default.{name}"))  # noqa: S307 - our own attribute names
-        b = np.asarray(eval(f"plain.{name}"))  # noqa: S307
+    default, plain = _model(), MujocoRobot()
+    for name in (*TOUCHED, "body_mass", "actuator_gainprm", "actuator_biasprm"):
+        a, b = getattr(default.model, name), getattr(plain.model, name)
         assert a.tobytes() == b.tobytes(), name
+    assert default._rest_z == plain._rest_z
+    assert default._rest_tilt.tobytes() == plain._rest_tilt.tobytes()
     # The old scalar key writes the same numbers as the constructor's keyword did.
     old = MujocoRobot(wheel_frictionloss=0.2)
     new = _model(wheel_frictionloss=0.2)
@@ -121,6 +123,9 @@ def _point(big, small_fail):
 def test_consistency_follows_the_thesis_outcome():
     assert consistent(_point(set(), {3: 3, 4: 3}))  # 9/15 reached, all in traj-3/4
     assert consistent(_point(set(), {3: 2, 4: 2}))
+    assert verdict(_point(set(), {4: 3})) == "partial"  # traj-4 alone: not both
+    assert verdict(_point(set(), {4: 3, 2: 1})) == "partial"  # 3 of 4 failures in traj-4
+    assert verdict(_point(set(), {4: 3, 2: 2})) == "no"  # 3 of 5: not concentrated
     assert not consistent(_point({2}, {3: 3, 4: 3}))  # ε = 0.05 must reach every goal
     assert not consistent(_point(set(), {}))  # ε = 0.005 must fail some
     assert not consistent(_point(set(), {1: 3, 2: 3}))  # ... in traj-3 and traj-4
@@ -131,11 +136,12 @@ def test_map_and_table_mark_the_consistent_points(tmp_path):
     points = []
     for i, loss in enumerate((0.1, 0.15, 0.2)):
         for a in (0.0, 0.4):
-            p = _point(set(), {3: 3, 4: 3} if (i, a) == (1, 0.4) else {})
+            p = _point(set(), {3: 3, 4: 3} if (i, a) == (1, 0.4) else {4: 3} if i == 2 else {})
             p.values = (("wheel_frictionloss", loss), ("wheel_imbalance", a))
             points.append(p)
     text = calibration_table(points)
-    assert text.count("**yes**") == 1 and "1 of 6 grid points consistent" in text
+    assert text.count("**yes**") == 1 and text.count("| partial |") == 2
+    assert "1 of 6 grid points consistent with the thesis; 2 partial" in text
     out = draw_map(points, tmp_path / "map.png")
     assert out.stat().st_size > 10_000
 
@@ -153,6 +159,9 @@ def test_signatures_read_the_thesis_mechanisms():
     })  # fmt: skip
     s = signature(att, 0.005)
     assert s["theta_unsettled"] and s["n_near_eps"] and s["mu_r_off_o_T"] and s["mu_r_p_nonzero"]
+    assert not s["n_below_eps"]
+    att.signals["ctrl.n"] = 0.001 + flat  # the top layer switched off: μ_r held
+    assert signature(att, 0.005)["n_below_eps"] and not signature(att, 0.005)["n_near_eps"]
     att.signals["ctrl.n"] = 0.1 + flat
     att.signals["ctrl.mu_r"] = flat
     assert not signature(att, 0.005)["n_near_eps"]

@@ -33,6 +33,7 @@ __all__ = [
     "calibration_table",
     "consistent",
     "grid_points",
+    "verdict",
 ]
 
 #: The thesis' two ε (5-2): the large one reached every goal, the small one about 60 %.
@@ -108,22 +109,29 @@ def _value(x: Any) -> Any:
     return "model" if x is None else x
 
 
-def consistent(point: GridPoint) -> bool:
-    """Whether ``point`` gives the thesis' outcome (5-2), by the thresholds of this module.
+def verdict(point: GridPoint) -> str:
+    """``"yes"``, ``"partial"`` or ``"no"``: how far ``point`` gives the thesis' outcome (5-2).
 
-    ε = 0.05 reaches every goal; ε = 0.005 reaches :data:`SMALL_EPS_REACHED` of them; at
-    least :data:`FAIL_SHARE_MIN` of its failures are in traj-3 or traj-4.
+    ``partial``: ε = 0.05 reaches every goal; ε = 0.005 reaches
+    :data:`SMALL_EPS_REACHED` of them; at least :data:`FAIL_SHARE_MIN` of its failures
+    are in traj-3 or traj-4. ``yes``: that, and both traj-3 and traj-4 fail.
     """
     big, n_big = point.reached(LARGE_EPS)
     small, n_small = point.reached(SMALL_EPS)
     if not n_big or not n_small or big != n_big:
-        return False
+        return "no"
     lo, hi = SMALL_EPS_REACHED
     if not lo <= small / n_small <= hi:
-        return False
+        return "no"
     fails = point.failures(SMALL_EPS)
-    total = sum(fails.values())
-    return sum(fails.get(t, 0) for t in TARGET_TRAJS) >= FAIL_SHARE_MIN * total
+    if sum(fails.get(t, 0) for t in TARGET_TRAJS) < FAIL_SHARE_MIN * sum(fails.values()):
+        return "no"
+    return "yes" if all(fails.get(t, 0) for t in TARGET_TRAJS) else "partial"
+
+
+def consistent(point: GridPoint) -> bool:
+    """Whether ``point`` gives the whole thesis outcome (:func:`verdict` ``"yes"``)."""
+    return verdict(point) == "yes"
 
 
 def calibration_table(points: Iterable[GridPoint]) -> str:
@@ -133,14 +141,20 @@ def calibration_table(points: Iterable[GridPoint]) -> str:
     lines = [
         f"calibration map (thesis 5-2: eps={LARGE_EPS} 50/50; eps={SMALL_EPS} 30/50, failures "
         f"in traj-3, traj-4); consistent = eps={LARGE_EPS} all reached, eps={SMALL_EPS} "
-        f"{lo:.0%}..{hi:.0%} reached, >= {FAIL_SHARE_MIN:.0%} of its failures in traj-3/4",
+        f"{lo:.0%}..{hi:.0%} reached, >= {FAIL_SHARE_MIN:.0%} of its failures in traj-3/4 "
+        "and both of them failing (partial: not both)",
         "",
-        "| "
-        + " | ".join([k for k, _ in points[0].values] if points else [])
-        + f" | eps={LARGE_EPS} | eps={SMALL_EPS} | failures eps={SMALL_EPS} (traj: n) | "
-        "failures eps=0.05 | consistent |",
     ]
-    lines.append("|" + "---|" * (len(points[0].values) + 5 if points else 5))
+    keys = [k for k, _ in points[0].values] if points else []
+    head = [
+        *keys,
+        f"eps={LARGE_EPS}",
+        f"eps={SMALL_EPS}",
+        f"failures eps={SMALL_EPS} (traj: n)",
+        f"failures eps={LARGE_EPS}",
+        "consistent",
+    ]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
     for p in points:
         cells = [fmt(v) if isinstance(v, float) else str(v) for _, v in p.values]
         for eps in (LARGE_EPS, SMALL_EPS):
@@ -149,11 +163,15 @@ def calibration_table(points: Iterable[GridPoint]) -> str:
         for eps in (SMALL_EPS, LARGE_EPS):
             fails = {t: f for t, f in p.failures(eps).items() if f}
             cells.append(" ".join(f"{t}:{f}" for t, f in fails.items()) or "-")
-        cells.append("**yes**" if consistent(p) else "no")
+        cells.append({"yes": "**yes**", "partial": "partial"}.get(verdict(p), "no"))
         lines.append("| " + " | ".join(cells) + " |")
     found = sum(consistent(p) for p in points)
+    part = sum(verdict(p) == "partial" for p in points)
     lines.append("")
-    lines.append(f"{found} of {len(points)} grid points consistent with the thesis")
+    lines.append(
+        f"{found} of {len(points)} grid points consistent with the thesis; {part} partial "
+        "(the failures in traj-3/4, but not in both)"
+    )
     return "\n".join(lines)
 
 
@@ -221,9 +239,12 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
                 failed = [str(t) for t, f in p.failures(eps).items() if f]
                 label = f"{r}/{n}" + ("\nfail " + ",".join(failed) if failed else "")
                 ax.text(j, i, label, ha="center", va="center", fontsize=7)
-                if consistent(p):
-                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=3,
-                                               ec="tab:red"))  # fmt: skip
+                mark = verdict(p)
+                if mark != "no":
+                    ax.add_patch(plt.Rectangle(
+                        (j - 0.45, i - 0.45), 0.9, 0.9, fill=False, lw=3,
+                        ec="tab:red" if mark == "yes" else "tab:blue",
+                        ls="-" if mark == "yes" else "--"))  # fmt: skip
             image = ax.imshow(share, vmin=0, vmax=1, cmap="RdYlGn", origin="lower",
                               aspect="auto")  # fmt: skip
             ax.set_xticks(range(len(xs)), [fmt(x) if isinstance(x, float) else x for x in xs])
@@ -237,7 +258,7 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
     fig.suptitle(
         "Calibration map: goals reached per grid point, 'fail i' = traj-i failed at least once\n"
         f"red outline: the thesis' outcome (eps={LARGE_EPS} all; eps={SMALL_EPS} ~60 %, "
-        "failures in traj-3/4)",
+        "failures in traj-3 and traj-4); blue dashed: partial (only one of them fails)",
         fontsize=9,
     )
     fig.savefig(out, dpi=110)
@@ -291,7 +312,9 @@ def signature(a: Attempt, eps: float) -> dict[str, Any]:
     * traj-3 (5-2, Figure 5-9): θ does not settle (|θ| stays above 0.05 rad, the stop
       rule's tolerance) while n = |μ'_xy| hovers around ε (its median within ε/3..3ε);
     * traj-4 (Figure 5-11): μ_r does not track o_T (|o_T − μ_r| median above 0.05 rad)
-      while μ'_r ≠ 0 (its median magnitude above 1e-3 rad/s).
+      while μ'_r ≠ 0 (its median magnitude above 1e-3 rad/s);
+    * ``n_below_eps``: n under ε/3, the top layer switched off (μ_r held), the case of
+      a robot creeping through a deadband rather than hovering at ε.
     """
     tail = a.t >= a.t[-1] - TAIL_S
     theta = np.abs(a.signals["pose_goal_frame"][tail, 2])
@@ -302,6 +325,7 @@ def signature(a: Attempt, eps: float) -> dict[str, Any]:
     return {
         "theta_unsettled": bool(np.median(theta) > 0.05),
         "n_near_eps": bool(eps / 3 <= n <= 3 * eps),
+        "n_below_eps": bool(n < eps / 3),
         "mu_r_off_o_T": bool(np.median(gap) > 0.05),
         "mu_r_p_nonzero": bool(rate > 1e-3),
         "n_median": float(n),
@@ -311,19 +335,21 @@ def signature(a: Attempt, eps: float) -> dict[str, Any]:
 
 
 def signature_table(rec: Any, rows: list[dict], variants: dict[str, Any]) -> str:
-    """Per ε variant, the failed attempts of traj-3 and traj-4 and how many show the signature."""
-    lines = ["failure signatures (last 20 s of each failed attempt; thesis 5-2, Figs. 5-9..5-11)"]
+    """Per ε variant, the failed attempts of traj-3 and traj-4 and how many show each of
+    :func:`signature`'s flags (the thesis' pairs: traj-3 ``theta_unsettled`` with
+    ``n_near_eps``, traj-4 ``mu_r_off_o_T`` with ``mu_r_p_nonzero``)."""
+    flags = ("theta_unsettled", "n_near_eps", "n_below_eps", "mu_r_off_o_T", "mu_r_p_nonzero")
+    lines = [f"failure signatures (last {TAIL_S:g} s of each failed attempt; thesis 5-2, "
+             "Figs. 5-9..5-11): failed attempts, then how many show each flag"]  # fmt: skip
     for name, v in variants.items():
         eps = getattr(v.params, "eps", None)
         if eps is None:
             continue
-        for traj, keys in ((3, ("theta_unsettled", "n_near_eps")),
-                           (4, ("mu_r_off_o_T", "mu_r_p_nonzero"))):  # fmt: skip
+        for traj in TARGET_TRAJS:
             failed = [a for a in attempts_of(rec, name, rows, traj) if not a.reached]
             sigs = [signature(a, float(eps)) for a in failed]
-            both = sum(all(s[k] for k in keys) for s in sigs)
-            lines.append(f"  {name}: traj-{traj}: {len(failed)} failed, {both} with "
-                         f"{' and '.join(keys)}")  # fmt: skip
+            counts = ", ".join(f"{k} {sum(s[k] for s in sigs)}" for k in flags)
+            lines.append(f"  {name}: traj-{traj}: {len(failed)} failed; {counts}")
     return "\n".join(lines)
 
 

@@ -174,9 +174,7 @@ class Record(_Strict):
     every: int = Field(1, ge=1, le=MAX_EVERY, description="keep every n-th control period")
 
 
-FigureSet = Literal[
-    "sweep", "noise", "timeseries", "arena", "compare", "robustness", "calibration"
-]
+FigureSet = Literal["sweep", "noise", "timeseries", "arena", "compare", "robustness", "calibration"]
 
 
 class Report(_Strict):
