@@ -176,3 +176,18 @@ def test_shipped_calibration_scenarios_validate():
     cal = load_scenario(CALIBRATED)
     assert cal.model.laps == 10
     assert {float(v.params.eps) for v in cal.variants} == {0.05, 0.005}
+
+
+@pytest.mark.slow
+def test_calibrated_model_fails_only_traj_4_with_the_small_eps():
+    """One lap of thesis_arena_calibrated: ε = 0.05 reaches all five goals with a larger
+    |y_N| than ε = 0.005, whose only failure is traj-4 (docs/calibration.md)."""
+    from haic_mj.runner import run_scenario
+
+    res = run_scenario(load_scenario(CALIBRATED, ["laps=1", "record.enabled=false"]), workers=2)
+    big = [r for r in res.rows if r["variant"] == "haic alg2 eps=0.05"]
+    small = [r for r in res.rows if r["variant"] == "haic alg2 eps=0.005"]
+    assert all(r["reached"] for r in big)
+    assert [r["goal"] for r in small if not r["reached"]] == [4]
+    reached = [abs(r["y_N"]) for r in small if r["reached"]]
+    assert np.median([abs(r["y_N"]) for r in big]) > 3 * np.median(reached)

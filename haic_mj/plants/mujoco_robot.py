@@ -101,6 +101,8 @@ class MujocoRobot(MujocoCapabilities):
         drivetrain_resistance: ``False`` zeroes the wheel joints' ``frictionloss`` and
             ``damping`` (the gearbox resistance the thesis reports), leaving an almost
             ideal drive for comparisons with the unicycle.
+        physical: the scenario's plant parameters; their drivetrain, tyre and caster keys
+            (``plants/mujoco_drivetrain.py``) are written into the model when it is built.
 
     Attributes:
         model: the shared, compiled ``mujoco.MjModel`` (overrides applied).

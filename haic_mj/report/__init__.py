@@ -12,13 +12,16 @@ what the components declare, never from the names of controllers or variants:
   noise sets;
 * ``figures`` — every figure set, with matplotlib (imported on first use);
 * ``thesis`` — the thesis' chapter-5 numbers beside ours (arena table, where it is
-  "NOT reproduced"), kept apart from the generic tables.
+  "NOT reproduced"), kept apart from the generic tables;
+* ``calibration`` — the calibration map over a plant grid and the failure signatures
+  (figure set ``calibration``, docs/calibration.md).
 
 Imports: ``haic_mj.record`` (reading the files), ``haic_mj.scenario`` (rebuilding the
 variants), ``haic_mj.controllers.base`` and ``haic_mj.registry`` (declared signals and
 reference lines). Never the runner, a plant or ``haic_mj.viz``: a report re-simulates
 nothing. Within the package, ``data`` imports no sibling, ``thesis`` only ``data``,
-``tables`` also ``thesis``, ``figures`` also ``tables``.
+``tables`` also ``thesis``, ``calibration`` only ``data``, ``figures`` also ``tables``
+and ``calibration``.
 """
 
 from __future__ import annotations
