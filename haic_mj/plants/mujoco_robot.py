@@ -49,6 +49,7 @@ from haic_mj import constants as C
 from haic_mj.frames import quat_yaw, wrap_angle, yaw_quat
 from haic_mj.plants.mujoco_capabilities import MujocoCapabilities
 from haic_mj.plants.mujoco_diagnostics import empty_diagnostics, sample_points, summarise
+from haic_mj.plants.mujoco_drivetrain import apply_physical_params
 from haic_mj.plants.mujoco_geoms import GEOM_TYPE_NAMES, geom_description, quat_mul
 from haic_mj.plants.mujoco_spec import (
     DIAG_SAMPLES,
@@ -107,6 +108,8 @@ class MujocoRobot(MujocoCapabilities):
         drivetrain_resistance: ``False`` zeroes the wheel joints' ``frictionloss`` and
             ``damping`` (the gearbox resistance the thesis reports), leaving an almost
             ideal drive for comparisons with the unicycle.
+        physical: the scenario's plant parameters; their drivetrain, tyre and caster keys
+            (``plants/mujoco_drivetrain.py``) are written into the model when it is built.
 
     Attributes:
         model: the shared, compiled ``mujoco.MjModel`` (overrides applied).
@@ -133,8 +136,8 @@ class MujocoRobot(MujocoCapabilities):
             params.scene or None,
             floor_friction=params.floor_friction,
             drivetrain_resistance=params.drivetrain_resistance,
-            wheel_frictionloss=params.wheel_frictionloss,
             threads=params.threads,
+            physical=params,
         )
 
     @classmethod
@@ -154,10 +157,12 @@ class MujocoRobot(MujocoCapabilities):
         drivetrain_resistance: bool = True,
         wheel_frictionloss: float | None = None,
         threads: int = 1,
+        physical: MujocoParams | None = None,
     ) -> None:
         path = resolve_scene(scene)
         try:
-            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss, threads)
+            self._build(path, floor_friction, drivetrain_resistance, wheel_frictionloss, physical)
+            self._lockstep = Lockstep(self.model, threads)
         except KeyError as err:  # MuJoCo's lookup by name: a scene without Cody's parts
             raise ValueError(
                 f"scene {path}: {err.args[0]} (the plant reads the robot's parts by the names "
@@ -170,7 +175,7 @@ class MujocoRobot(MujocoCapabilities):
         floor_friction: float | None,
         drivetrain_resistance: bool,
         wheel_frictionloss: float | None,
-        threads: int,
+        physical: MujocoParams | None = None,
     ) -> None:
         self.model = mujoco.MjModel.from_xml_path(str(path))
         m = self.model
@@ -210,6 +215,8 @@ class MujocoRobot(MujocoCapabilities):
             if not wheel_frictionloss >= 0.0:
                 raise ValueError(f"wheel_frictionloss must be >= 0, got {wheel_frictionloss!r}")
             m.dof_frictionloss[self._wheel_dofs] = float(wheel_frictionloss)
+        if physical is not None:  # the calibration keys (plants/mujoco_drivetrain.py)
+            apply_physical_params(m, physical, drivetrain=drivetrain_resistance)
 
         self.wheel_radius = self._tire_radius()
         lo, hi = m.actuator_ctrlrange[self._act, 0], m.actuator_ctrlrange[self._act, 1]
@@ -228,7 +235,6 @@ class MujocoRobot(MujocoCapabilities):
         self._rest_tilt = quat_mul(yaw_quat(-float(quat_yaw(q_rest))), q_rest)
 
         self.data: list[mujoco.MjData] = []
-        self._lockstep = Lockstep(m, threads)
         self._diag: dict[str, np.ndarray] = {}
         self._warn_seen: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
         self._warn_total: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)

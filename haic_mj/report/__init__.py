@@ -15,14 +15,17 @@ what the components declare, never from the names of controllers or variants:
   below the row's best (Fisher's exact test, Holm-corrected) is marked;
 * ``figures`` — every figure set, with matplotlib (imported on first use);
 * ``thesis`` — the thesis' chapter-5 numbers beside ours (arena table, where it is
-  "NOT reproduced"), kept apart from the generic tables.
+  "NOT reproduced"), kept apart from the generic tables;
+* ``calibration`` — the calibration map over a plant grid and the failure signatures
+  (figure set ``calibration``, docs/calibration.md).
 
 Imports: ``haic_mj.record`` (reading the files), ``haic_mj.scenario`` (rebuilding the
 variants), ``haic_mj.controllers.base`` and ``haic_mj.registry`` (declared signals and
 reference lines), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
 ``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
-sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two, ``tables``
-also ``thesis`` and ``robustness``, ``figures`` also ``robustness``.
+sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two, ``calibration``
+only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures`` also
+``robustness``, ``tables`` and ``calibration``.
 """
 
 from __future__ import annotations
