@@ -251,3 +251,18 @@ def test_the_summary_table_shows_summary_json_intervals_once_complete():
     assert _table_rows(running)[0][1:3] == ["20/20 100 % [84, 100]", "19/20 95 % [76, 99]"]
     assert _table_rows(running)[0][4] == "12.0"  # no bootstrap before the run is complete
     assert "no intervals yet" in running
+
+
+def test_variants_of_a_scenario_wide_grid_are_rebuilt_from_the_summary():
+    """arena_deadband's grid varies plant.wheel_frictionloss, which `resolved` also lists
+    in its plant section: the report must still get every variant back."""
+    import json
+
+    from haic_mj.report.data import scenario_variants
+    from haic_mj.scenario import load_scenario
+    from tests.conftest import REPO
+
+    sc = load_scenario(REPO / "scenarios" / "arena_deadband.yaml")
+    summary = json.loads(json.dumps({"resolved": sc.resolved()}))  # as summary.json has it
+    variants = scenario_variants(summary)
+    assert list(variants) == [v.name for v in sc.variants] and len(variants) > 1

@@ -14,7 +14,6 @@ Imports only :mod:`haic_mj.report.data` (and matplotlib when drawing).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,18 +63,6 @@ class GridPoint:
         return {t: c[1] - c[0] for t, c in sorted(self.counts.get(eps, {}).items())}
 
 
-def _variants(summary: dict, path: Path | None) -> dict[str, Any]:
-    """The scenario's variants, rebuilt from summary.json with the grid's keys taken out of
-    their sections first: ``resolved`` lists every field of a section, and a section that
-    sets a key the scenario-wide grid varies is refused (``set it in plant or in grid``)."""
-    resolved = copy.deepcopy(summary.get("resolved") or {})
-    for key in resolved.get("grid") or {}:
-        section, _, name = key.partition(".")
-        if isinstance(resolved.get(section), dict):
-            resolved[section].pop(name, None)
-    return scenario_variants({**summary, "resolved": resolved}, path)
-
-
 def _plant_keys(summary: dict) -> list[str]:
     grid = summary["resolved"].get("grid") or {}
     return [k.split(".", 1)[1] for k in grid if k.startswith("plant.")]
@@ -87,7 +74,7 @@ def grid_points(rows: list[dict], summary: dict, path: Path | None = None) -> li
     Variants whose controller has no ε, and ε other than the thesis' two, are left out.
     """
     keys = _plant_keys(summary)
-    variants = _variants(summary, path)
+    variants = scenario_variants(summary, path)
     points: dict[tuple, GridPoint] = {}
     for row in rows:
         v = variants.get(row["variant"])
@@ -187,7 +174,7 @@ def calibration_figures(path: Path, rows: list[dict], summary: dict, out_dir: Pa
     written = [draw_map(points, out_dir / "calibration_map.png")] if len(points) > 1 else []
     text = calibration_table(points)
     if (Path(path) / "record.npz").exists():
-        variants = _variants(summary, path)
+        variants = scenario_variants(summary, path)
         with np.load(Path(path) / "record.npz") as rec:
             text += "\n\n" + signature_table(rec, rows, variants)
             written += signature_figures(rec, rows, variants, out_dir)

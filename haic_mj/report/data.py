@@ -8,6 +8,7 @@ the controller's class what it declares (:func:`counter_columns`).
 
 from __future__ import annotations
 
+import copy
 import csv
 import math
 from pathlib import Path
@@ -50,9 +51,15 @@ def scenario_variants(summary: dict, path: Path | None = None) -> dict[str, Any]
     """
     from haic_mj.scenario import ScenarioError, from_mapping
 
-    resolved = summary.get("resolved")
+    resolved = copy.deepcopy(summary.get("resolved"))
     if not resolved:
         return {}
+    # `resolved` lists every field of a section, so a key the scenario-wide grid varies
+    # is there too, which a scenario may not do ("set it in plant or in grid, not both").
+    for key in resolved.get("grid") or {}:
+        section, _, name = key.partition(".")
+        if isinstance(resolved.get(section), dict):
+            resolved[section].pop(name, None)
     where = Path(path) / "summary.json" if path is not None else None
     try:
         scenario = from_mapping(resolved, path=where)
