@@ -17,6 +17,23 @@ from haic_mj.stats import fisher_exact
 
 __all__ = ["THESIS_ARENA_REACHED", "arena_table"]
 
+
+def _verdict(ours: int, theirs: int, n: int, p: float) -> str:
+    """Whether our count of reached goals tells the thesis' story: all reached, or some
+    missed, and for the latter whether the counts themselves differ (Fisher, p < 0.05)."""
+    if ours == n and theirs == n:
+        return "as in the thesis"
+    if ours == n:
+        return (
+            "NOT reproduced: the model's drivetrain deadband is weaker than Cody's; see "
+            "scenarios/arena_deadband.yaml, thesis_calibration.yaml and README 'Chapter 5'"
+        )
+    if theirs == n:
+        return "NOT reproduced: goals missed where the thesis reached all"
+    if p < 0.05:
+        return "goals missed as in the thesis, but significantly more or fewer"
+    return "goals missed as in the thesis, in a count the test cannot tell apart"
+
 #: Thesis 5-2 (Figures 5-5, 5-7): goals reached of 50, per ε, on the real Cody.
 THESIS_ARENA_REACHED = {0.05: 50, 0.005: 30}
 
@@ -66,11 +83,8 @@ def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
             lines.append(f"  {name}: Algorithm 3 was not run on the robot in the thesis")
             continue
         ours, n = sum(bool(r["reached"]) for r in rs), THESIS_ARENA_ATTEMPTS
-        verdict = "as in the thesis" if (ours == n) == (theirs == n) else (
-            "NOT reproduced: the model's drivetrain deadband is weaker than Cody's; "
-            "see scenarios/arena_deadband.yaml and README 'Chapter 5'"
-        )  # fmt: skip
         p = fisher_exact(ours, n - ours, theirs, n - theirs)
+        verdict = _verdict(ours, theirs, n, p)
         test = f"Fisher's exact test of ours against the thesis', two-sided: p = {p:.2g}"
         lines.append(f"  {name}: {ours}/{n} reached (thesis {theirs}/{n}): {verdict} ({test})")
     if len(lines) == 1:
