@@ -50,6 +50,10 @@ def figures(path: Path) -> list[Path]:
         written += _compare_figures(rows, read_timing(path), out_dir)
     if "robustness" in sets:
         written += _robustness_figure(rows, out_dir)
+    if "frontier" in sets and (path / "frontier.csv").exists():
+        from haic_mj.frontier.figures import frontier_figures
+
+        written += frontier_figures(path, out_dir)
     if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
         rec = np.load(path / "record.npz")
         names = [str(n) for n in rec["variants"]]

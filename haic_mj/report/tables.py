@@ -61,6 +61,10 @@ def extra_tables(path: Path) -> str:
         variants = summary["variants"].items()
         counters = {name: counter_columns(s.get("controller", "")) for name, s in variants}
         out.append(compare_table(rows, read_timing(path), counters))
+    if "frontier" in figs and (path / "frontier.csv").exists():
+        from haic_mj.frontier.tables import frontier_markdown, read_frontier_csv
+
+        out.append(frontier_markdown(read_frontier_csv(path / "frontier.csv")))
     if "noise" in figs:
         m = summary["resolved"]["metrics"]
         out.append(

@@ -169,6 +169,10 @@ def run_into(
     Returns:
         The :class:`Results` of the whole scenario.
     """
+    if writer.scenario.model.frontier is not None:  # a search: rounds of runs (frontier/)
+        from haic_mj.frontier.run import run_frontier_into
+
+        return run_frontier_into(writer, workers=workers, progress=progress)
     batches = plan_batches(writer.scenario, workers, skip=writer.done())
     t0 = time.perf_counter()
     try:

@@ -46,3 +46,13 @@ MAX_EVERY = 1_000_000
 MAX_SEED = 2**63 - 1
 #: Most values in one grid key.
 MAX_GRID_VALUES = 1000
+
+#: Most disturbance classes in a ``frontier:`` section.
+MAX_FRONTIER_CLASSES = 32
+#: Most probes (magnitudes) per controller and class, and seeds per probe.
+MAX_FRONTIER_PROBES = 64
+MAX_FRONTIER_SEEDS = 1000
+#: Most success levels a frontier is searched for.
+MAX_FRONTIER_LEVELS = 8
+#: Most names in ``only:`` (the variants a frontier round runs).
+MAX_ONLY = 100_000

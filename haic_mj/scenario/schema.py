@@ -36,6 +36,7 @@ from haic_mj import registry
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
 from haic_mj.scenario.errors import ScenarioError, fmt_key
+from haic_mj.scenario.frontier import Frontier
 from haic_mj.scenario.limits import (
     DT_MAX,
     DT_MIN,
@@ -44,6 +45,7 @@ from haic_mj.scenario.limits import (
     MAX_EVERY,
     MAX_GRID_VALUES,
     MAX_LAPS,
+    MAX_ONLY,
     MAX_POSES,
     MAX_REPEATS,
     MAX_SEED,
@@ -174,7 +176,7 @@ class Record(_Strict):
     every: int = Field(1, ge=1, le=MAX_EVERY, description="keep every n-th control period")
 
 
-FigureSet = Literal["sweep", "noise", "timeseries", "arena", "compare", "robustness"]
+FigureSet = Literal["sweep", "noise", "timeseries", "arena", "compare", "robustness", "frontier"]
 
 
 class Report(_Strict):
@@ -254,6 +256,21 @@ class ScenarioModel(_Strict):
     suite: dict[str, dict[str, list[Any]]] = Field(
         default_factory=dict, description="disturbance class -> level -> disturbances"
     )
+    frontier: Frontier | None = Field(
+        None, description="search, per class and controller, where success falls below levels"
+    )
+    only: list[str] | None = Field(
+        None,
+        min_length=1,
+        max_length=MAX_ONLY,
+        description="run only the variants of these names (a frontier round writes it)",
+    )
+
+    @model_validator(mode="after")
+    def _frontier_alone(self) -> ScenarioModel:
+        if self.frontier is not None and (self.suite or self.only):
+            raise ValueError("frontier: builds its own suite and only; leave those out")
+        return self
 
     @field_validator("grid")
     @classmethod

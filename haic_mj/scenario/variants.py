@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from haic_mj import registry
 from haic_mj.controllers.base import controller_params
 from haic_mj.scenario.errors import LocatedError
+from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
 
 #: A grid point: ``((key, value), ...)`` in the grid's key order.
@@ -144,7 +145,19 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
                         )
                     )
     _check_unique(variants)
-    return variants
+    return _only(model, variants)
+
+
+def _only(model: ScenarioModel, variants: list[Variant]) -> list[Variant]:
+    """The variants ``only:`` names, in their order here; a name that is none is an error."""
+    if model.only is None:
+        return variants
+    names = {v.name for v in variants}
+    bad = next((n for n in model.only if n not in names), None)
+    if bad is not None:
+        raise LocatedError(("only",), f"{bad!r} is not a variant of this scenario")
+    keep = set(model.only)
+    return [v for v in variants if v.name in keep]
 
 
 def _check_grid_overrides(model: ScenarioModel) -> None:
@@ -237,6 +250,7 @@ def check_capabilities(model: ScenarioModel) -> None:
             naming both.
     """
     plant_type = model.plant.type
+    check_templates(model.frontier, plant_type)
     has = registry.get("plants", plant_type).capabilities
     places: list[tuple[tuple[str | int, ...], Any]]
     places = [(("disturbances", i), d) for i, d in enumerate(model.disturbances)]

@@ -1,0 +1,21 @@
+"""Robustness frontiers: where each controller's success rate falls below given levels.
+
+A scenario's ``frontier:`` section names disturbance classes with one scalar magnitude
+(floor friction scale, push impulse, sensor noise σ, latency ...). For every controller
+variant and class the search bisects the magnitude, running ``seeds_per_probe`` seeds per
+probe, until the bracket around each success level is narrow enough (docs/frontiers.md).
+
+* ``search.py`` — the bisection on ``{magnitude: (successes, trials)}``: pure logic, no
+  simulation, unit-tested on synthetic curves;
+* ``run.py`` — :func:`run_frontier_into`: the rounds, each one batch round through the
+  runner's executors into ``DIR/rounds/NNN/``, resumable; then frontier.csv, runs.csv,
+  summary.json;
+* ``tables.py`` — frontier.csv and the markdown table of ``haic-mj report``;
+* ``figures.py`` — ``figures/frontier_<class>.png``: success ± Wilson interval against the
+  magnitude, every controller.
+
+Imports: the search imports nothing of the package; ``run`` imports the recorder, the
+runner and the scenario inside its functions (the runner dispatches to it); ``tables`` and
+``figures`` read results only. Nothing here imports the report (the report imports
+``tables`` and ``figures``).
+"""

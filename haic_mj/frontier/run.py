@@ -1,0 +1,206 @@
+"""Running a frontier search into a results directory, round by round.
+
+Each round asks :mod:`haic_mj.frontier.search` for the next magnitudes of every
+(variant, class) still open, builds one *round scenario* — the scenario with the
+``frontier:`` section replaced by a ``suite:`` of those probes and ``only:`` naming the
+probe variants, ``repeats = seeds_per_probe`` — and runs it through
+:func:`haic_mj.runner.executors.run_into` into ``DIR/rounds/NNN/``: an ordinary results
+directory, one batch round through the same executors, every finished batch on disk at
+once. A probe's runs are runs 0..n-1 of its variant, so their seeds come from the
+scenario seed and the run index only: a probe gives the same rows whichever round it
+ran in.
+
+Resuming re-derives the rounds from the rows on disk: a finished round is read back, an
+interrupted one is resumed (only its missing runs are simulated), and each round's
+scenario is checked to be the one the search asks for now. The next round always reads
+the previous rounds from disk, so a resumed search takes exactly the steps of an
+uninterrupted one and writes the same bytes.
+
+Imports the recorder and the runner (inside functions: the runner imports this module's
+entry point from its own ``run_into``), never the report.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from haic_mj.frontier.search import Axis, Counts, next_probes
+from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
+
+if TYPE_CHECKING:
+    from haic_mj.record import ResultsWriter
+    from haic_mj.runner.results import Results
+    from haic_mj.scenario import Scenario
+
+ROUNDS = "rounds"
+#: The runs.csv columns a frontier adds after ``level``: the round and the number probed.
+EXTRA_COLUMNS = ("round", "magnitude")
+#: A probe: (base variant name, class, magnitude).
+Probe = tuple[str, str, float]
+
+
+def axes(scenario: Scenario) -> dict[str, Axis]:
+    """The search settings of every class of the scenario's ``frontier:`` section."""
+    fr = scenario.model.frontier
+    assert fr is not None
+    return {
+        name: Axis(
+            lo=float(c.range[0]),
+            hi=float(c.range[1]),
+            worse=c.worse,
+            integer=c.integer,
+            log=c.log,
+            tolerance=float(fr.tolerance),
+            max_probes=fr.max_probes,
+        )
+        for name, c in fr.classes.items()
+    }
+
+
+def level_name(m: float, integer: bool) -> str:
+    """How a magnitude names its suite level (and runs.csv's ``level``)."""
+    return str(int(m)) if integer else repr(m)
+
+
+def plan_round(scenario: Scenario, counts: dict[tuple[str, str], Counts]) -> list[Probe]:
+    """Every probe of the next round, in a fixed order (classes, variants, magnitudes)."""
+    fr = scenario.model.frontier
+    assert fr is not None
+    probes: list[Probe] = []
+    for cls, axis in axes(scenario).items():
+        for v in scenario.variants:
+            key = (v.name, cls)
+            probes += [(v.name, cls, m) for m in next_probes(axis, counts.get(key, {}), fr.levels)]
+    return probes
+
+
+def round_raw(scenario: Scenario, probes: list[Probe], index: int) -> dict:
+    """The mapping of one round's scenario: the probes as a suite, ``only`` their variants."""
+    from haic_mj.scenario.frontier import substitute
+
+    fr = scenario.model.frontier
+    assert fr is not None
+    raw = copy.deepcopy(scenario.raw)
+    raw.pop("frontier", None)
+    raw["name"] = f"{scenario.name}-round{index:03d}"
+    raw["repeats"] = fr.seeds_per_probe
+    raw["report"] = {"figures": []}
+    suite: dict[str, dict[str, list]] = {}
+    for _, cls, m in probes:
+        c = fr.classes[cls]
+        value = int(m) if c.integer else m
+        suite.setdefault(cls, {})[level_name(m, c.integer)] = [substitute(c.disturbance, value)]
+    raw["suite"] = suite
+    raw["only"] = [f"{name} {cls}:{level_name(m, fr.classes[cls].integer)}"
+                   for name, cls, m in probes]  # fmt: skip
+    return raw
+
+
+def run_frontier_into(
+    writer: ResultsWriter,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+    **run_options: Any,
+) -> Results:
+    """Run (or finish) the frontier search of ``writer.scenario`` into its directory.
+
+    ``run_options`` go on to :func:`haic_mj.runner.executors.run_into` for every round
+    (an executor choice, say). On an interruption the directory is left resumable.
+    """
+    scenario = writer.scenario
+    try:
+        counts: dict[tuple[str, str], Counts] = {}
+        rows: list[dict] = []
+        index = 0
+        while probes := plan_round(scenario, counts):
+            got = _round(writer.dir / ROUNDS / f"{index:03d}", scenario, probes, index, workers,
+                         progress, run_options)  # fmt: skip
+            _count(scenario, got, counts)
+            rows += got
+            index += 1
+        _finish(writer, counts, rows, index)
+    except KeyboardInterrupt:
+        writer.close(keep=True)
+        raise
+    except BaseException:
+        writer.close(keep=False)
+        raise
+    return writer.results()
+
+
+def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) -> list[dict]:
+    """Run round ``index`` into ``rdir`` (or resume it, or read it back); its rows."""
+    from haic_mj.record import ResultsWriter, read_runs, scenario_digest
+    from haic_mj.runner.executors import run_into
+    from haic_mj.scenario import ScenarioError, from_mapping
+
+    sc = from_mapping(round_raw(scenario, probes, index), scenario.path)
+    if rdir.exists():
+        w = ResultsWriter.resume(rdir)
+        if scenario_digest(w.scenario.resolved()) != scenario_digest(sc.resolved()):
+            w.close(keep=True)
+            raise ScenarioError(f"{rdir}: holds other probes than the search asks for now; "
+                                "delete it (and the rounds after it) and resume again")  # fmt: skip
+        if w.complete:
+            w.close(keep=True)
+            return _tagged(read_runs(rdir), sc, index)
+    else:
+        rdir.parent.mkdir(parents=True, exist_ok=True)
+        w = ResultsWriter.create(rdir, sc)
+    run_into(w, workers=workers, progress=progress, **run_options)
+    return _tagged(read_runs(rdir), sc, index)
+
+
+def _tagged(rows: list[dict], sc, index: int) -> list[dict]:
+    """The round's rows with its index and each row's magnitude as a number."""
+    fr_levels = {v.name: v for v in sc.variants}
+    out = []
+    for r in rows:
+        v = fr_levels[r["variant"]]
+        out.append({**r, "round": index, "magnitude": float(v.level)})
+    return out
+
+
+def _count(scenario, rows: list[dict], counts: dict[tuple[str, str], Counts]) -> None:
+    """Add a round's (successes, trials) per probe: success is the run's ``reached``."""
+    for r in rows:
+        base = r["variant"].rsplit(" ", 1)[0]
+        per = counts.setdefault((base, r["disturbance"]), {})
+        s, n = per.get(r["magnitude"], (0, 0))
+        per[r["magnitude"]] = (s + bool(r["reached"]), n + 1)
+
+
+def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> None:
+    """frontier.csv, runs.csv (every round's rows) and summary.json; complete the directory."""
+    import shutil
+
+    from haic_mj.metrics import run_columns
+    from haic_mj.record import PARTS, _atomic_write, _csv_text, read_summary
+
+    scenario = writer.scenario
+    table = frontier_rows(scenario.model.frontier, axes(scenario), counts, scenario.variants)
+    write_frontier_csv(writer.dir / "frontier.csv", table)
+    cols = list(run_columns(scenario))
+    at = cols.index("level") + 1
+    _atomic_write(writer.dir / "runs.csv", _csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
+                                                     rows))  # fmt: skip
+    variants: dict[str, Any] = {}
+    wall = 0.0
+    for i in range(rounds):
+        s = read_summary(writer.dir / ROUNDS / f"{i:03d}")
+        variants.update(s["variants"])
+        wall += float(s.get("wall_s") or 0.0)
+    summary = read_summary(writer.dir)
+    summary.update(complete=True, variants=variants, wall_s=round(wall, 3),
+                   frontier={"rounds": rounds, "runs": len(rows), "results": table})  # fmt: skip
+    summary.pop("runs_done", None)
+    summary.pop("runs_expected", None)
+    _atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    shutil.rmtree(writer.dir / PARTS, ignore_errors=True)
+    writer.complete = True
+    writer.wall_s = wall
+    writer.close(keep=True)

@@ -1,0 +1,154 @@
+"""The ``frontier:`` section: disturbance classes with one scalar magnitude, searched.
+
+A class is a disturbance *template* in which the string ``$m`` stands for the magnitude
+(``{type: friction, scale: $m}``; inside an expression too: ``noise: "$m**2"`` makes the
+magnitude a standard deviation, ``impulse: [0, $m]`` a vector along a direction), the
+``range`` the search may probe, and which way is ``worse``. :func:`substitute` makes the
+disturbance of one magnitude; :func:`check_templates` validates each template at both
+ends of its range against the disturbance's own model and the plant's capabilities, so a
+bad template is refused when the file is loaded, not in the middle of a search.
+
+Imports from the package: the registry, :mod:`haic_mj.params`, the limits and errors.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from haic_mj import registry
+from haic_mj.params import Num
+from haic_mj.params import StrictModel as _Strict
+from haic_mj.scenario.errors import LocatedError
+from haic_mj.scenario.limits import (
+    MAX_FRONTIER_CLASSES,
+    MAX_FRONTIER_LEVELS,
+    MAX_FRONTIER_PROBES,
+    MAX_FRONTIER_SEEDS,
+)
+
+#: The placeholder a template writes for the magnitude.
+PLACEHOLDER = "$m"
+
+
+class FrontierClass(_Strict):
+    """One disturbance class: a template with ``$m``, the range probed, the bad direction."""
+
+    disturbance: dict[str, Any] = Field(description="a disturbance with $m for the magnitude")
+    range: tuple[Num, Num] = Field(description="[lo, hi]: the magnitudes the search may probe")
+    worse: Literal["increasing", "decreasing"] = "increasing"
+    integer: bool = Field(False, description="whole magnitudes only (latency in periods)")
+    log: bool = Field(False, description="bisect in log(magnitude) (a range over decades)")
+
+    @field_validator("disturbance")
+    @classmethod
+    def _has_placeholder(cls, v: dict[str, Any]) -> dict[str, Any]:
+        if not isinstance(v.get("type"), str):
+            raise ValueError("needs a 'type' (a disturbance name)")
+        if not _mentions(v):
+            raise ValueError(f"must contain the magnitude placeholder {PLACEHOLDER!r} somewhere")
+        return v
+
+    @model_validator(mode="after")
+    def _range(self) -> FrontierClass:
+        lo, hi = self.range
+        if not lo < hi:
+            raise ValueError(f"range: lo must be < hi, got [{lo:g}, {hi:g}]")
+        if self.log and lo <= 0:
+            raise ValueError(f"range: log: true needs lo > 0, got {lo:g}")
+        if self.integer and (lo != int(lo) or hi != int(hi) or hi - lo < 1):
+            raise ValueError(f"range: integer: true needs whole ends, got [{lo:g}, {hi:g}]")
+        return self
+
+
+class Frontier(_Strict):
+    """The search: per class and controller, where success falls below each level."""
+
+    classes: dict[str, FrontierClass] = Field(min_length=1, max_length=MAX_FRONTIER_CLASSES)
+    seeds_per_probe: int = Field(8, ge=1, le=MAX_FRONTIER_SEEDS)
+    levels: list[float] = Field(
+        default_factory=lambda: [0.95, 0.5], min_length=1, max_length=MAX_FRONTIER_LEVELS
+    )
+    max_probes: int = Field(8, ge=2, le=MAX_FRONTIER_PROBES)
+    tolerance: Num = Field(
+        0.05, gt=0, lt=1, description="stop when a bracket is narrower than this part of the range"
+    )
+
+    @field_validator("levels")
+    @classmethod
+    def _levels(cls, v: list[float]) -> list[float]:
+        if any(not 0 < x < 1 for x in v) or len(set(v)) != len(v):
+            raise ValueError(f"levels must be distinct success rates in (0, 1), got {v}")
+        return sorted(v, reverse=True)
+
+    @field_validator("classes")
+    @classmethod
+    def _names(cls, v: dict[str, FrontierClass]) -> dict[str, FrontierClass]:
+        bad = next((n for n in v if not n.replace("_", "").isalnum()), None)
+        if bad is not None:
+            raise ValueError(f"class name {bad!r}: letters, digits and _ only (it names files)")
+        return v
+
+
+def _mentions(node: Any) -> bool:
+    if isinstance(node, str):
+        return PLACEHOLDER in node
+    if isinstance(node, dict):
+        return any(_mentions(v) for v in node.values())
+    if isinstance(node, list | tuple):
+        return any(_mentions(v) for v in node)
+    return False
+
+
+def substitute(node: Any, m: float | int) -> Any:
+    """``node`` with the magnitude ``m`` in place of ``$m``.
+
+    A string that is just ``$m`` becomes the number itself; a longer string becomes the
+    expression with ``m`` written in (``"$m**2"`` → ``"0.003**2"``), which the
+    disturbance's number fields evaluate.
+    """
+    if isinstance(node, str):
+        if node.strip() == PLACEHOLDER:
+            return m
+        return node.replace(PLACEHOLDER, f"({m!r})") if PLACEHOLDER in node else node
+    if isinstance(node, dict):
+        return {k: substitute(v, m) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [substitute(v, m) for v in node]
+    return node
+
+
+def check_templates(frontier: Frontier | None, plant_type: str) -> None:
+    """Each template, at both ends of its range, is a valid disturbance the plant supports.
+
+    Raises:
+        LocatedError: at the class's ``disturbance`` (or its ``type``), naming the problem.
+    """
+    from haic_mj.scenario.schema import typed_params  # schema imports this module
+
+    if frontier is None:
+        return
+    has = registry.get("plants", plant_type).capabilities
+    for name, fc in frontier.classes.items():
+        loc = ("frontier", "classes", name, "disturbance")
+        kind = fc.disturbance["type"]
+        try:
+            model = typed_params("disturbances", kind)
+        except registry.ComponentError as err:
+            raise LocatedError((*loc, "type"), str(err)) from None
+        for m in fc.range:
+            value = int(m) if fc.integer else float(m)
+            try:
+                model.model_validate(substitute(fc.disturbance, value))
+            except ValidationError as err:
+                e = err.errors()[0]
+                key = ".".join(str(p) for p in e["loc"])
+                raise LocatedError(loc, f"at $m = {value!r}: {key}: {e['msg']}") from None
+        missing = sorted(registry.get("disturbances", kind).requires - has)
+        if missing:
+            raise LocatedError(
+                (*loc, "type"),
+                f"{kind!r} needs the plant capability {', '.join(map(repr, missing))}, which "
+                f"plant {plant_type!r} lacks",
+            )

@@ -1,0 +1,311 @@
+"""Robustness frontiers: the bisection on synthetic success curves, a real search on the
+unicycle (frontier.csv, figures, resume after an interruption gives the same bytes), and
+bad ``frontier:`` sections refused in one line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from haic_mj.frontier.search import Axis, bracket, brackets, next_probes
+from haic_mj.scenario import ScenarioError, load_scenario
+from tests.conftest import run_cli
+
+LEVELS = [0.95, 0.5]
+
+
+def search(axis: Axis, rate_at, trials: int = 8, levels=LEVELS) -> dict[float, tuple[int, int]]:
+    """Run the search to its end on a synthetic curve: each probe gets round(p * trials)."""
+    counts: dict[float, tuple[int, int]] = {}
+    for _ in range(100):
+        probes = next_probes(axis, counts, levels)
+        if not probes:
+            return counts
+        for m in probes:
+            assert m not in counts, "a magnitude is probed twice"
+            counts[m] = (round(rate_at(m) * trials), trials)
+    raise AssertionError("the search did not end")
+
+
+def step_at(threshold: float, worse: str = "increasing"):
+    if worse == "increasing":
+        return lambda m: 1.0 if m < threshold else 0.0
+    return lambda m: 1.0 if m > threshold else 0.0
+
+
+@pytest.mark.parametrize(
+    ("axis", "threshold"),
+    [
+        (Axis(0.0, 20.0), 7.3),
+        (Axis(0.0, 20.0), 0.4),
+        (Axis(0.0, 20.0), 19.6),
+        (Axis(0.02, 1.0, worse="decreasing"), 0.37),
+        (Axis(0.01, 1.0, worse="decreasing", log=True), 0.031),
+        (Axis(1e-4, 0.3, log=True, tolerance=0.02, max_probes=12), 0.0042),
+    ],
+)
+def test_step_curve_bracket_holds_the_step_and_is_within_tolerance(axis, threshold):
+    worse = axis.worse
+    counts = search(axis, step_at(threshold, worse))
+    for b in brackets(axis, counts, LEVELS):
+        assert b.status == "found", b
+        assert b.m_pass is not None and b.m_fail is not None
+        lo, hi = sorted((b.m_pass, b.m_fail))
+        assert lo <= threshold <= hi
+        assert abs(axis.severity(b.m_fail) - axis.severity(b.m_pass)) <= axis.tolerance
+        assert lo <= b.estimate <= hi
+    assert len(counts) <= axis.max_probes
+
+
+def test_logistic_curve_each_level_is_bracketed_where_the_curve_crosses_it():
+    mid, width = 6.0, 1.5
+
+    def p(m: float) -> float:
+        return 1.0 / (1.0 + math.exp((m - mid) / width))
+
+    axis = Axis(0.0, 20.0, tolerance=0.02, max_probes=16)
+    counts = search(axis, p, trials=1000)
+    for b in brackets(axis, counts, LEVELS):
+        crossing = mid + width * math.log(1 / b.level - 1)  # p(crossing) = level
+        assert b.status == "found"
+        assert b.m_pass <= crossing <= b.m_fail
+        assert abs(b.estimate - crossing) < 20 * 0.02
+
+
+def test_integer_class_probes_whole_numbers_and_ends_on_neighbours():
+    axis = Axis(0.0, 30.0, integer=True, tolerance=0.01, max_probes=16)
+    counts = search(axis, step_at(11.5))
+    assert all(m == int(m) for m in counts)
+    for b in brackets(axis, counts, LEVELS):
+        assert b.status == "found" and (b.m_pass, b.m_fail) == (11.0, 12.0)
+
+
+def test_probe_budget_bounds_the_search_and_is_reported():
+    axis = Axis(0.0, 1.0, tolerance=1e-4, max_probes=5)
+    counts = search(axis, step_at(0.3141))
+    assert len(counts) == 5
+    b = bracket(axis, counts, 0.5)
+    assert b.status == "max_probes" and b.m_pass <= 0.3141 <= b.m_fail
+
+
+def test_above_and_below_the_range_close_after_the_two_ends():
+    axis = Axis(0.0, 10.0)
+    always = search(axis, lambda m: 1.0)
+    never = search(axis, lambda m: 0.0)
+    assert sorted(always) == sorted(never) == [0.0, 10.0]
+    assert {b.status for b in brackets(axis, always, LEVELS)} == {"above"}
+    assert {b.status for b in brackets(axis, never, LEVELS)} == {"below"}
+
+
+def test_levels_between_the_rates_are_found_separately():
+    """A curve at 100 % up to 4, 75 % up to 9, then 0 %: the 95 % and 50 % frontiers differ."""
+    axis = Axis(0.0, 16.0, tolerance=0.01, max_probes=20)
+    counts = search(axis, lambda m: 1.0 if m < 4 else 0.75 if m < 9 else 0.0)
+    b95, b50 = brackets(axis, counts, LEVELS)
+    assert b95.m_pass <= 4 <= b95.m_fail and b95.m_fail - b95.m_pass <= 0.16
+    assert b50.m_pass <= 9 <= b50.m_fail and b50.m_fail - b50.m_pass <= 0.16
+
+
+def test_a_lucky_pass_beyond_the_first_failure_does_not_move_the_frontier():
+    axis = Axis(0.0, 10.0)
+    counts = {0.0: (8, 8), 2.5: (8, 8), 5.0: (2, 8), 7.5: (8, 8), 10.0: (0, 8)}
+    b = bracket(axis, counts, 0.5)
+    assert (b.m_pass, b.m_fail) == (2.5, 5.0)
+
+
+def test_next_probes_depend_on_results_only_not_on_their_order():
+    axis = Axis(0.0, 10.0)
+    counts = {0.0: (8, 8), 10.0: (0, 8), 5.0: (8, 8)}
+    again = dict(reversed(list(counts.items())))
+    assert next_probes(axis, counts, LEVELS) == next_probes(axis, again, LEVELS) == [7.5]
+
+
+# --------------------------------------------------------------------- a real search
+
+UNICYCLE = """
+description: tiny unicycle frontier
+plant: {type: unicycle}
+controllers:
+  - type: haic
+    params: {eps: 0.001}
+  - type: robust_haic
+starts: {type: poses, poses: [[0.5, 0.5, 0.5]]}
+goals: [[0, 0, 0]]
+sensor: {sigma_xy: 1.0e-6, sigma_theta: 1.0e-6}
+stop: {rule: duration, timeout: 60, x_tol: 0.05, theta_tol: 0.2, v_tol: 0.05,
+       omega_tol: 0.2, hold: 1.0}
+record: {enabled: false}
+report: {figures: [frontier]}
+frontier:
+  seeds_per_probe: 2
+  max_probes: 3
+  classes:
+    kidnap:
+      disturbance: {type: kidnap, at: 40, offset: ["-$m", 0, 0], spread: [0.01, 0.01, 0.02]}
+      range: [0, 3]
+    latency:
+      disturbance: {type: sensor, latency: $m}
+      range: [0, 20]
+      integer: true
+"""
+
+
+def _files(d) -> dict[str, bytes]:
+    """Every file of a frontier results directory that must not depend on interruptions."""
+    out = {p.relative_to(d).as_posix(): p.read_bytes()
+           for p in sorted(d.rglob("*.csv")) if p.name != "timing.csv"}  # fmt: skip
+    summary = json.loads((d / "summary.json").read_text())
+    summary.pop("wall_s")
+    out["summary.json"] = json.dumps(summary, sort_keys=True).encode()
+    return out
+
+
+def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
+    tmp_path, write_scenario, monkeypatch
+):
+    from haic_mj import record
+    from haic_mj.frontier.tables import read_frontier_csv
+    from haic_mj.record import ResultsWriter, read_runs
+    from haic_mj.report import extra_tables, figures
+    from haic_mj.runner import run_into
+
+    sc = load_scenario(write_scenario(UNICYCLE, "uni_frontier.yaml"))
+    whole = tmp_path / "whole"
+    run_into(ResultsWriter.create(whole, sc), workers=1)
+
+    table = read_frontier_csv(whole / "frontier.csv")
+    assert len(table) == 2 * 2 * 2  # classes x controllers x levels
+    assert {r["status"] for r in table} <= {"found", "above", "below", "max_probes"}
+    assert all(r["probes"] <= 3 for r in table)
+    rows = read_runs(whole)
+    assert {r["disturbance"] for r in rows} == {"kidnap", "latency"}
+    assert all(r["run"] in (0, 1) for r in rows)  # a probe's seeds: runs 0..n-1
+    assert any(r["round"] == 1 for r in rows), "the search went on past the range ends"
+    latency = [r["magnitude"] for r in rows if r["disturbance"] == "latency"]
+    assert all(m == int(m) for m in latency)
+    # each row's success counts in the table: recount the bracket ends
+    for t in table:
+        if t["m_fail"] is not None:
+            mine = [r for r in rows if r["disturbance"] == t["class"]
+                    and r["variant"].startswith(t["controller"] + " ")
+                    and r["magnitude"] == t["m_fail"]]  # fmt: skip
+            assert len(mine) == t["fail_trials"] == 2
+            assert sum(r["reached"] for r in mine) == t["fail_successes"]
+    summary = json.loads((whole / "summary.json").read_text())
+    assert summary["complete"] and summary["frontier"]["runs"] == len(rows)
+    assert "| kidnap | haic |" in extra_tables(whole)
+    assert {p.name for p in figures(whole)} == {"frontier_kidnap.png", "frontier_latency.png"}
+
+    # Interrupted after 5 of round 0's 8 batches (one per probe), then after its last 3
+    # and the first of round 1's; resumed: the same files, byte for byte.
+    assert len({r["variant"] for r in rows if r["round"] == 0}) == 8
+    assert len({r["variant"] for r in rows if r["round"] == 1}) >= 2
+    original_add = record.ResultsWriter.add
+    cut = tmp_path / "cut"
+    for stop_after in (5, 4):
+        added = {"n": 0}
+
+        def add(self, part, stop_after=stop_after, added=added):
+            original_add(self, part)
+            added["n"] += 1
+            if added["n"] == stop_after:
+                raise KeyboardInterrupt
+
+        monkeypatch.setattr(record.ResultsWriter, "add", add)
+        writer = ResultsWriter.resume(cut) if cut.exists() else ResultsWriter.create(cut, sc)
+        with pytest.raises(KeyboardInterrupt):
+            run_into(writer, workers=1)
+        assert not json.loads((cut / "summary.json").read_text())["complete"]
+    monkeypatch.setattr(record.ResultsWriter, "add", original_add)
+    run_into(ResultsWriter.resume(cut), workers=1)
+    assert _files(cut) == _files(whole)
+    assert not (cut / "parts").exists()
+
+
+def test_cli_runs_a_frontier_and_reports_it(tmp_path, write_scenario):
+    path = write_scenario(UNICYCLE.replace("max_probes: 3", "max_probes: 2"), "f.yaml")
+    out = tmp_path / "out"
+    proc = run_cli("run", str(path), "--out", str(out), "--workers", "2", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", "--resume", str(out), "--quiet")
+    assert proc.returncode == 0 and "nothing to resume" in proc.stderr
+    proc = run_cli("report", str(out), "--no-figures")
+    assert proc.returncode == 0 and "success < 95%" in proc.stdout
+
+
+def test_shipped_frontier_scenario_loads_with_its_seven_classes():
+    sc = load_scenario("scenarios/robustness_frontier.yaml")
+    fr = sc.model.frontier
+    assert fr is not None and len(fr.classes) == 7
+    assert fr.classes["latency"].integer and fr.classes["floor"].worse == "decreasing"
+
+
+# ------------------------------------------------------------------------ bad input
+
+BAD = [
+    ("disturbance: {type: kidnap, at: 40, offset: [1, 0, 0]}", "placeholder"),
+    ("range: [3, 0]", "lo must be < hi"),
+    ("range: [0, 3]\n      log: true", "lo > 0"),
+    ("range: [0, 2.5]\n      integer: true", "whole ends"),
+    ("range: [0, 3]\n      worse: up", "worse"),
+    ("range: [0, 3]\n      colour: red", "colour"),
+    ("disturbance: {type: sensor, noise: $m}", "noise"),  # a variance of 3 m² at the end
+    ('disturbance: {type: friction, scale: "$m + 1"}', "capability"),  # unicycle: none
+    ("disturbance: {type: nosuch, x: $m}", "nosuch"),
+]
+
+
+@pytest.mark.parametrize(("change", "needle"), BAD)
+def test_bad_frontier_class_is_one_located_error(write_scenario, change, needle):
+    text = UNICYCLE
+    if change.startswith("disturbance"):
+        text = text.replace(
+            'disturbance: {type: kidnap, at: 40, offset: ["-$m", 0, 0], spread: '
+            "[0.01, 0.01, 0.02]}",
+            change,
+        )
+    else:
+        text = text.replace("range: [0, 3]", change, 1)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(write_scenario(text))
+    msg = str(err.value)
+    assert "\n" not in msg and "frontier" in msg and needle in msg, msg
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ("seeds_per_probe: 2", "seeds_per_probe: 100000"),
+        ("max_probes: 3", "max_probes: 1"),
+        ("max_probes: 3", "levels: [0.5, 1.5]"),
+        ("max_probes: 3", "tolerance: 1.5"),
+        ("report: {figures: [frontier]}", "suite: {a: {b: []}}"),
+    ],
+)
+def test_bad_frontier_settings_are_refused(write_scenario, change, needle):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(write_scenario(UNICYCLE.replace(change, needle)))
+    assert "\n" not in str(err.value)
+
+
+def test_too_many_classes_is_refused(write_scenario):
+    from haic_mj.scenario.limits import MAX_FRONTIER_CLASSES
+
+    classes = "".join(
+        f"    c{i}:\n      disturbance: {{type: sensor, latency: $m}}\n"
+        "      range: [0, 3]\n      integer: true\n"
+        for i in range(MAX_FRONTIER_CLASSES + 1)
+    )
+    text = UNICYCLE.split("  classes:\n")[0] + "  classes:\n" + classes
+    with pytest.raises(ScenarioError, match="at most"):
+        load_scenario(write_scenario(text))
+
+
+def test_cli_bad_frontier_exits_2_in_one_line(write_scenario, tmp_path):
+    path = write_scenario(UNICYCLE.replace("range: [0, 3]", "range: [3, 0]"))
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "frontier" in proc.stderr
+    assert "Traceback" not in proc.stderr
