@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from haic_mj.scenario import schema
+from haic_mj.scenario import frontier, schema
 
 README = Path(__file__).resolve().parent.parent / "scenarios" / "README.md"
 SECTIONS = {
@@ -19,6 +19,8 @@ SECTIONS = {
     "metrics": schema.Metrics,
     "record": schema.Record,
     "report": schema.Report,
+    "frontier": frontier.Frontier,
+    "frontier.classes.<name>": frontier.FrontierClass,
 }
 
 

@@ -28,8 +28,8 @@ from haic_mj.scenario import load_scenario
 from tests.conftest import REPO, run_cli
 
 SHIPPED = (
-    "aic_limit", "arena_deadband", "compare", "robustness", "thesis_arena", "thesis_noise",
-    "thesis_sweep",
+    "aic_limit", "arena_deadband", "compare", "robustness", "robustness_frontier",
+    "thesis_arena", "thesis_noise", "thesis_sweep",
 )  # fmt: skip
 
 
