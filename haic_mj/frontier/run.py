@@ -157,10 +157,10 @@ def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) 
 
 def _tagged(rows: list[dict], sc, index: int) -> list[dict]:
     """The round's rows with its index and each row's magnitude as a number."""
-    fr_levels = {v.name: v for v in sc.variants}
+    by_name = {v.name: v for v in sc.variants}
     out = []
     for r in rows:
-        v = fr_levels[r["variant"]]
+        v = by_name[r["variant"]]
         out.append({**r, "round": index, "magnitude": float(v.level)})
     return out
 

@@ -9,6 +9,8 @@ every key). It is split by concern, each module importing only those before it:
   (file, line, key, what is allowed) made from pydantic's errors;
 * :mod:`~haic_mj.scenario.yaml_io` — reading a regular text file within the size bound,
   and YAML within the depth, alias and duplicate-key rules, with the line of every key;
+* :mod:`~haic_mj.scenario.frontier` — the ``frontier:`` section: classes as disturbance
+  templates with a ``$m`` magnitude, checked at both ends of their range;
 * :mod:`~haic_mj.scenario.schema` — the sections as pydantic models, and the model built
   per file for the plants and disturbances it names (:func:`typed_params`);
 * :mod:`~haic_mj.scenario.variants` — :class:`Scenario`, :class:`Variant` and
