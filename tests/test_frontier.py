@@ -171,9 +171,13 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     from haic_mj.report import extra_tables, figures
     from haic_mj.runner import run_into
 
-    sc = load_scenario(write_scenario(UNICYCLE, "uni_frontier.yaml"))
-    whole = tmp_path / "whole"
-    run_into(ResultsWriter.create(whole, sc), workers=1)
+    path = write_scenario(UNICYCLE, "uni_frontier.yaml")
+    sc = load_scenario(path)
+    whole = tmp_path / "whole"  # through the command line, 2 workers
+    proc = run_cli("run", str(path), "--out", str(whole), "--workers", "2", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", "--resume", str(whole), "--quiet")
+    assert proc.returncode == 0 and "nothing to resume" in proc.stderr
 
     table = read_frontier_csv(whole / "frontier.csv")
     assert len(table) == 2 * 2 * 2  # classes x controllers x levels
@@ -198,8 +202,9 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     assert "| kidnap | haic |" in extra_tables(whole)
     assert {p.name for p in figures(whole)} == {"frontier_kidnap.png", "frontier_latency.png"}
 
-    # Interrupted after 5 of round 0's 8 batches (one per probe), then after its last 3
-    # and the first of round 1's; resumed: the same files, byte for byte.
+    # In this process with 1 worker (one batch per probe), interrupted after 5 of round
+    # 0's 8 batches, then after its last 3 and the first of round 1's; resumed: the same
+    # files, byte for byte, as the uninterrupted 2-worker run.
     assert len({r["variant"] for r in rows if r["round"] == 0}) == 8
     assert len({r["variant"] for r in rows if r["round"] == 1}) >= 2
     original_add = record.ResultsWriter.add
@@ -221,18 +226,10 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     monkeypatch.setattr(record.ResultsWriter, "add", original_add)
     run_into(ResultsWriter.resume(cut), workers=1)
     assert _files(cut) == _files(whole)
+    events = (whole / "events.csv").read_text()
+    assert events.startswith("variant,") and "kidnap:3.0" in events  # every round's events
+    assert (whole / "timing.csv").read_text().count("\n") == 1 + len({r["variant"] for r in rows})
     assert not (cut / "parts").exists()
-
-
-def test_cli_runs_a_frontier_and_reports_it(tmp_path, write_scenario):
-    path = write_scenario(UNICYCLE.replace("max_probes: 3", "max_probes: 2"), "f.yaml")
-    out = tmp_path / "out"
-    proc = run_cli("run", str(path), "--out", str(out), "--workers", "2", "--quiet")
-    assert proc.returncode == 0, proc.stderr
-    proc = run_cli("run", "--resume", str(out), "--quiet")
-    assert proc.returncode == 0 and "nothing to resume" in proc.stderr
-    proc = run_cli("report", str(out), "--no-figures")
-    assert proc.returncode == 0 and "success < 95%" in proc.stdout
 
 
 def test_shipped_frontier_scenario_loads_with_its_seven_classes():

@@ -175,7 +175,8 @@ def _count(scenario, rows: list[dict], counts: dict[tuple[str, str], Counts]) ->
 
 
 def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> None:
-    """frontier.csv, runs.csv (every round's rows) and summary.json; complete the directory."""
+    """frontier.csv, runs.csv, timing.csv, events.csv (every round's rows) and summary.json;
+    the directory is complete."""
     import shutil
 
     from haic_mj.metrics import run_columns
@@ -188,6 +189,10 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
     at = cols.index("level") + 1
     _atomic_write(writer.dir / "runs.csv", _csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
                                                      rows))  # fmt: skip
+    for name in ("timing.csv", "events.csv"):  # each round's, one after another
+        texts = [(writer.dir / ROUNDS / f"{i:03d}" / name).read_text() for i in range(rounds)]
+        head = texts[0].split("\n", 1)[0] + "\n" if texts else ""
+        _atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
     variants: dict[str, Any] = {}
     wall = 0.0
     for i in range(rounds):
