@@ -306,3 +306,20 @@ def test_cli_bad_frontier_exits_2_in_one_line(write_scenario, tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "frontier" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
+    from haic_mj.runner.executors import MAX_RUN_PERIODS, check_budget, estimate
+
+    sc = load_scenario(write_scenario(UNICYCLE))
+    work, _ = estimate(sc)
+    assert work == 2 * 2 * 3 * 2 * 600  # variants x classes x max_probes x seeds x periods
+    big = (
+        UNICYCLE.replace("seeds_per_probe: 2", "seeds_per_probe: 1000")
+        .replace("max_probes: 3", "max_probes: 64")
+        .replace("timeout: 60", "timeout: 10000")
+    )
+    sc = load_scenario(write_scenario(big))
+    assert estimate(sc)[0] > MAX_RUN_PERIODS
+    with pytest.raises(ScenarioError, match="control periods"):
+        check_budget(sc)

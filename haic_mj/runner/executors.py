@@ -230,8 +230,10 @@ def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
         starts = len(s.poses)
     goals = len(m.goals) * m.laps
     work = record = timing = rows = 0
+    fr = m.frontier  # a search runs each variant up to max_probes x seeds per class
+    repeats = m.repeats if fr is None else fr.seeds_per_probe * fr.max_probes * len(fr.classes)
     for v in scenario.variants:
-        runs = -(-starts * m.repeats // v.runs_every)
+        runs = -(-starts * repeats // v.runs_every)
         per = v.stop.timeout / m.dt
         k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
         work += runs * k_max
