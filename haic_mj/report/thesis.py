@@ -34,6 +34,7 @@ def _verdict(ours: int, theirs: int, n: int, p: float) -> str:
         return "goals missed as in the thesis, but significantly more or fewer"
     return "goals missed as in the thesis, in a count the test cannot tell apart"
 
+
 #: Thesis 5-2 (Figures 5-5, 5-7): goals reached of 50, per ε, on the real Cody.
 THESIS_ARENA_REACHED = {0.05: 50, 0.005: 30}
 

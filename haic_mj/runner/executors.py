@@ -255,6 +255,11 @@ def run_into(
     ex: Executor | None = None
     try:
         ex = open_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
+        if writer.scenario.model.frontier is not None:  # a search: rounds of runs (frontier/)
+            from haic_mj.frontier.run import run_frontier_into
+
+            # Every round runs on this one executor (a Dask cluster is started once).
+            return run_frontier_into(writer, workers=ex.workers, progress=progress, executor=ex)
         batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
         run_batches(writer.scenario, batches, ex.workers, progress, observer, writer.add, ex)
         writer.wall_s += time.perf_counter() - t0
@@ -313,8 +318,10 @@ def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
         starts = len(s.poses)
     goals = len(m.goals) * m.laps
     work = record = timing = rows = 0
+    fr = m.frontier  # a search runs each variant up to max_probes x seeds per class
+    repeats = m.repeats if fr is None else fr.seeds_per_probe * fr.max_probes * len(fr.classes)
     for v in scenario.variants:
-        runs = -(-starts * m.repeats // v.runs_every)
+        runs = -(-starts * repeats // v.runs_every)
         per = v.stop.timeout / m.dt
         k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
         work += runs * k_max
