@@ -4,6 +4,7 @@ bad ``frontier:`` sections refused in one line."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 
@@ -226,6 +227,12 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     monkeypatch.setattr(record.ResultsWriter, "add", original_add)
     run_into(ResultsWriter.resume(cut), workers=1)
     assert _files(cut) == _files(whole)
+    if importlib.util.find_spec("distributed") is not None:  # every round on one cluster
+        on_dask = tmp_path / "dask"
+        proc = run_cli("run", str(path), "--out", str(on_dask), "--workers", "2", "--quiet",
+                       "--executor", "dask")  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert _files(on_dask) == _files(whole)
     events = (whole / "events.csv").read_text()
     assert events.startswith("variant,") and "kidnap:3.0" in events  # every round's events
     assert (whole / "timing.csv").read_text().count("\n") == 1 + len({r["variant"] for r in rows})
