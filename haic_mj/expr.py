@@ -55,8 +55,11 @@ def parse_number(value: Any) -> Any:
     """Turn ``"-sqrt(3)/2"`` into a float; leave everything else to the caller's validation.
 
     Raises:
-        ValueError: for a string that is not such an expression.
+        ValueError: for a string that is not such an expression, or a bool (YAML's
+            ``true`` would otherwise pass as the number 1).
     """
+    if isinstance(value, bool):
+        raise ValueError(f"a number, not {str(value).lower()}")
     if isinstance(value, str):
         if len(value) > MAX_EXPR_CHARS:
             raise ValueError(

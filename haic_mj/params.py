@@ -22,7 +22,14 @@ import typing
 from dataclasses import dataclass
 from typing import Annotated, Any
 
-from pydantic import AfterValidator, AllowInfNan, BaseModel, BeforeValidator, ConfigDict
+from pydantic import (
+    AfterValidator,
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    model_validator,
+)
 
 from haic_mj.expr import parse_number
 
@@ -79,9 +86,48 @@ Pose = tuple[Num, Num, Num]
 
 
 class StrictModel(BaseModel):
-    """Frozen, and unknown keys are an error (a typo is never silently ignored)."""
+    """Frozen, and unknown keys are an error (a typo is never silently ignored).
+
+    Numbers and booleans are kept apart: pydantic's lax mode would read YAML's ``true``
+    as the number 1 (``timeout: true`` ran 1 s attempts) and ``1`` as ``true``.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numbers_are_not_booleans(cls, data: Any) -> Any:
+        """A bool given for a number (or a number for a bool) is handed on as text, so the
+        field's own validation refuses it at its key, saying what it allows."""
+        if not isinstance(data, dict):
+            return data
+        fixed = dict(data)
+        for key, value in data.items():
+            field = cls.model_fields.get(key) if isinstance(key, str) else None
+            if field is None:
+                continue
+            annotation = field.annotation
+            takes_bool = _mentions(annotation, bool) or _mentions(annotation, Any)
+            if isinstance(value, bool) and not takes_bool:
+                fixed[key] = str(value).lower()
+            elif _only_bool(annotation) and isinstance(value, int | float) and not isinstance(
+                value, bool
+            ):
+                fixed[key] = f"the number {value!r}"
+        return fixed
+
+
+def _mentions(annotation: Any, kind: Any) -> bool:
+    """Whether ``kind`` appears anywhere in ``annotation`` (unions, Annotated, tuples)."""
+    if annotation is kind:
+        return True
+    return any(_mentions(a, kind) for a in typing.get_args(annotation))
+
+
+def _only_bool(annotation: Any) -> bool:
+    """``bool`` or ``bool | None``: a field that takes nothing but true and false."""
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    return annotation is bool or (bool(args) and all(a is bool for a in args))
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,19 @@ CASES = {
     "dict_for_number": (OK + "dt: {a: 1}\n", ":6: dt:", "valid number"),
     "dict_for_param": (OK.replace("0.001", "{a: 1}"), ":4: controllers[0].params.eps:", "number"),
     "unknown_controller": (OK.replace("type: haic", "type: lqr"), ":3:", "allowed: aic, haic"),
+    # YAML's true is not the number 1, nor 1 a bool (pydantic's lax mode would take both)
+    "bool_for_timeout": (OK + "stop: {timeout: true}\n", ":6: stop.timeout:", "got 'true'"),
+    "bool_for_laps": (OK + "laps: true\n", ":6: laps:", "valid integer"),
+    "bool_for_param": (OK.replace("0.001", "true"), ":4: controllers[0].params.eps:", "not true"),
+    "bool_in_pose": (
+        OK.replace("[[0, 1, 0]]", "[[0, true, 0]]"), ":5: starts.poses[0][1]", "not true"
+    ),
+    "number_for_bool": (OK + "record: {enabled: 1}\n", ":6: record.enabled:", "valid boolean"),
+    "number_for_bool_param": (
+        OK.replace("{eps: 0.001}", "{eps: 0.001, reset_on_goal: 1}"),
+        ":4: controllers[0].params.reset_on_goal:",
+        "must be true or false, got 1",
+    ),
     "unknown_param": (OK.replace("eps:", "epsilon:"), ":4:", ", eps, "),
     "short_pose": (OK.replace("[[0, 1, 0]]", "[[0, 1]]"), ":5: starts.poses[0]", "3 numbers"),
     "bad_expression": (OK.replace("[[0, 1, 0]]", '[["sqrt(", 1, 0]]'), ":5:", "expression"),

@@ -172,6 +172,8 @@ def controller_params(name: str, values: dict[str, Any], dt: float) -> Any:
     hints = typing.get_type_hints(params_cls)
     typed = {}
     for key, value in values.items():
+        if hints[key] is bool and not isinstance(value, bool):  # lax pydantic takes 1 as true
+            raise ValueError(f"{key}: must be true or false, got {value!r}")
         if _numeric(hints[key]):
             try:
                 is_list = isinstance(value, list)
