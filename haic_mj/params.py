@@ -110,8 +110,10 @@ class StrictModel(BaseModel):
             takes_bool = _mentions(annotation, bool) or _mentions(annotation, Any)
             if isinstance(value, bool) and not takes_bool:
                 fixed[key] = str(value).lower()
-            elif _only_bool(annotation) and isinstance(value, int | float) and not isinstance(
-                value, bool
+            elif (
+                _only_bool(annotation)
+                and isinstance(value, int | float)
+                and not isinstance(value, bool)
             ):
                 fixed[key] = f"the number {value!r}"
         return fixed

@@ -34,7 +34,9 @@ CASES = {
     "bool_for_laps": (OK + "laps: true\n", ":6: laps:", "valid integer"),
     "bool_for_param": (OK.replace("0.001", "true"), ":4: controllers[0].params.eps:", "not true"),
     "bool_in_pose": (
-        OK.replace("[[0, 1, 0]]", "[[0, true, 0]]"), ":5: starts.poses[0][1]", "not true"
+        OK.replace("[[0, 1, 0]]", "[[0, true, 0]]"),
+        ":5: starts.poses[0][1]",
+        "not true",
     ),
     "number_for_bool": (OK + "record: {enabled: 1}\n", ":6: record.enabled:", "valid boolean"),
     "number_for_bool_param": (
