@@ -16,6 +16,7 @@ metrics:
 stop:
   rule: duration
   timeout: 200
+  y_tol: 0.01               # and so would "reached": AIC rests 1 m beside the goal
 record:
   enabled: true
 report:
