@@ -55,7 +55,7 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
         ax.set_xlabel(f"{cls}: magnitude m, worse {spec.get('worse', 'increasing')}")
         ax.set_ylabel("success rate")
         ax.set_ylim(-0.05, 1.05)
-        ax.set_title(str(spec["disturbance"]).replace("$", r"\$"), fontsize=8)
+        ax.set_title(_flow(spec["disturbance"]).replace("$", r"\$"), fontsize=8)
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         out = out_dir / f"frontier_{cls}.png"
@@ -63,3 +63,12 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
         plt.close(fig)
         written.append(out)
     return written
+
+
+def _flow(node) -> str:
+    """A disturbance template as it is written in YAML: ``{type: push, impulse: [0, $m]}``."""
+    if isinstance(node, dict):
+        return "{" + ", ".join(f"{k}: {_flow(v)}" for k, v in node.items()) + "}"
+    if isinstance(node, list | tuple):
+        return "[" + ", ".join(_flow(v) for v in node) + "]"
+    return str(node)

@@ -84,9 +84,11 @@ def cell(r: dict, ranges: dict[str, tuple[float, float]] | None = None) -> str:
 
 def frontier_markdown(rows: list[dict]) -> str:
     """The markdown table: per class and controller, each level's frontier and bracket."""
+    from haic_mj.report.cells import markdown_table
+
     levels = sorted({r["level"] for r in rows}, reverse=True)
-    head = ["class", "controller", *[f"success < {lv:.0%}" for lv in levels], "probes"]
-    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    head = ["class", "controller", *[f"success < {100 * lv:g} %" for lv in levels], "probes"]
+    body = []
     keys: list[tuple[str, str]] = []
     for r in rows:
         if (r["class"], r["controller"]) not in keys:
@@ -95,7 +97,8 @@ def frontier_markdown(rows: list[dict]) -> str:
         mine = {r["level"]: r for r in rows if r["class"] == cls and r["controller"] == ctrl}
         cells = [cell(mine[lv]) for lv in levels]
         probes = int(next(iter(mine.values()))["probes"] or 0)
-        out.append("| " + " | ".join([cls, ctrl, *cells, str(probes)]) + " |")
+        body.append([cls, ctrl, *cells, str(probes)])
     note = ("magnitude at which the success rate falls below each level: the interpolated "
-            "estimate [last probe that passed, first that failed]")  # fmt: skip
-    return "\n".join([note, *out])
+            "estimate [last probe that passed, first that failed]; the rates and their "
+            "Wilson intervals at both ends are in frontier.csv")  # fmt: skip
+    return note + "\n\n" + markdown_table(head, body, left=2)
