@@ -149,7 +149,8 @@ def _legend(m: dict[tuple[str, str, str], RobustnessCell]) -> str:
     runs = sorted({c.runs for c in m.values()})
     n = f"{runs[0]}" if len(runs) == 1 else f"{runs[0]}–{runs[-1]}"
     text = (
-        f"{n} run{'' if n == 1 else 's'} per cell. [a, b]: 95 % Wilson interval, in %. **bold**: the row's highest "
+        f"{n} run{'' if runs == [1] else 's'} per cell. [a, b]: 95 % Wilson interval, in %. "
+        "**bold**: the row's highest "
         "success rate (where the row's rates differ). ↓: significantly below the row's "
         "best: Fisher's exact test, two-sided, against the best controller's runs, "
         f"p-values Holm-adjusted over the row's comparisons, adjusted p < {ALPHA}."
