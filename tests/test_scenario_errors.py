@@ -38,6 +38,11 @@ CASES = {
         ":5: starts.poses[0][1]",
         "not true",
     ),
+    "short_param_vector": (
+        OK.replace("type: haic\n    params: {eps: 0.001}", "type: aic\n    params: {pi_o: [1, 2]}"),
+        ":4: controllers[0].params.pi_o:",
+        "must be a list of 3 numbers, got [1, 2]",
+    ),
     "number_for_bool": (OK + "record: {enabled: 1}\n", ":6: record.enabled:", "valid boolean"),
     "number_for_bool_param": (
         OK.replace("{eps: 0.001}", "{eps: 0.001, reset_on_goal: 1}"),

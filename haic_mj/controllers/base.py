@@ -180,11 +180,22 @@ def controller_params(name: str, values: dict[str, Any], dt: float) -> Any:
                 value = [parse_number(v) for v in value] if is_list else parse_number(value)
             except ValueError as err:
                 raise ValueError(f"{key}: {err}") from None
+        size = _fixed_length(hints[key])
+        if size is not None and (not isinstance(value, list | tuple) or len(value) != size):
+            raise ValueError(f"{key}: must be a list of {size} numbers, got {value!r}")
         try:
             typed[key] = TypeAdapter(hints[key]).validate_python(value)
         except ValidationError as err:
             raise ValueError(f"{key}: {err.errors()[0]['msg']} (got {value!r})") from None
     return make_params(params_cls, {**typed, "T": float(dt)})
+
+
+def _fixed_length(hint: Any) -> int | None:
+    """The length of a fixed-size tuple hint (``tuple[float, float, float]``), else None."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) is tuple and args and Ellipsis not in args:
+        return len(args)
+    return None
 
 
 def _numeric(hint: Any) -> bool:
