@@ -244,11 +244,12 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
         fig.colorbar(image, ax=axes, shrink=0.8, label="share of goals reached")
     fig.suptitle(
         "Calibration map: goals reached per grid point, 'fail i' = traj-i failed at least once\n"
-        f"red outline: the thesis' outcome (eps={LARGE_EPS} all; eps={SMALL_EPS} ~60 %, "
+        f"red outline: the thesis' outcome (eps={LARGE_EPS} all; eps={SMALL_EPS} ~60 %,\n"
         "failures in traj-3 and traj-4); blue dashed: partial (only one of them fails)",
         fontsize=9,
     )
-    fig.savefig(out, dpi=110)
+    # The three-line title must fit a narrow map (a grid of one or two columns) too.
+    fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return out
 

@@ -176,7 +176,8 @@ def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
     cells = list(dict.fromkeys((r["disturbance"], r["level"]) for r in rows))
     grid = np.array([[m[(c, d, lv)].rate if (c, d, lv) in m else np.nan for c in ctrls]
                      for d, lv in cells])  # fmt: skip
-    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(ctrls), 0.9 + 0.28 * len(cells)))
+    # At least 3 inches tall: a cut suite of two rows squashed the colour bar into the title.
+    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(ctrls), max(3.0, 0.9 + 0.28 * len(cells))))
     im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
     ax.set_xticks(range(len(ctrls)), ctrls, rotation=30, ha="right")
     ax.set_yticks(range(len(cells)), [f"{d} / {lv}" for d, lv in cells])
