@@ -13,7 +13,8 @@
   (goal >= 3x);
 * the wall time of ``haic-mj run thesis_arena --workers 2`` (the whole 10-lap scenario).
 
-Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--no-arena] [--no-suite]``
+Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--suite-seeds 8] [--no-arena]
+[--no-suite]``
 """
 
 from __future__ import annotations
@@ -106,6 +107,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=16, help="runs in the lockstep batch")
     ap.add_argument("--no-arena", action="store_true", help="skip the 10-lap scenario")
     ap.add_argument("--no-suite", action="store_true", help="skip the robustness-suite cut")
+    ap.add_argument("--suite-seeds", type=int, default=8, help="seeds per cell of the cut")
     args = ap.parse_args()
     bare = bare_steps_per_s()
     r = loop_rates(args.batch)
@@ -120,9 +122,9 @@ def main() -> None:
     print(f"2 threads vs one core (lockstep): {r['threads2'] / r['lockstep']:.2f}x (goal >= 1.7x)")
     print(f"2 workers vs one core (lockstep): {r['workers2'] / r['lockstep']:.2f}x (goal >= 1.7x)")
     if not args.no_suite:
-        lock_s, n = suite_cut(lockstep=True)
-        per_s, _ = suite_cut(lockstep=False)
-        print(f"robustness cut ({n} runs, 30 s, one core): lockstep {1e3 * lock_s / n:.0f} "
+        lock_s, n = suite_cut(lockstep=True, seeds=args.suite_seeds)
+        per_s, _ = suite_cut(lockstep=False, seeds=args.suite_seeds)
+        print(f"robustness cut ({n} runs, 30 s each, one core): lockstep {1e3 * lock_s / n:.0f} "
               f"ms/run, per-run path {1e3 * per_s / n:.0f} ms/run = {per_s / lock_s:.2f}x "
               "(goal >= 3x)")  # fmt: skip
     if not args.no_arena:
