@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 
 import pytest
 
@@ -200,7 +201,7 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
             assert sum(r["reached"] for r in mine) == t["fail_successes"]
     summary = json.loads((whole / "summary.json").read_text())
     assert summary["complete"] and summary["frontier"]["runs"] == len(rows)
-    assert "| kidnap | haic |" in extra_tables(whole)
+    assert re.search(r"\| kidnap +\| haic +\|", extra_tables(whole))  # an aligned table
     assert {p.name for p in figures(whole)} == {"frontier_kidnap.png", "frontier_latency.png"}
 
     # In this process with 1 worker (one batch per probe), interrupted after 5 of round
