@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -47,3 +50,27 @@ def unicycle_step(z: np.ndarray, u: np.ndarray, dt: float = 0.1) -> np.ndarray:
 def converged(z: np.ndarray, u: np.ndarray, tol: float = 1e-3) -> np.ndarray:
     """The thesis' rule (metrics.is_converged): |x|, |v cosθ|, |θ|, |ω| all below tol."""
     return is_converged(z, u, tol)
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie does not): for the process-hygiene tests."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+def survivors(pids: list[int], seconds: float) -> list[int]:
+    """The processes of ``pids`` still alive after waiting up to ``seconds`` for them to end."""
+    deadline = time.monotonic() + seconds
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return [p for p in pids if alive(p)]
+
+
+def reap(pids: list[int]) -> None:
+    """SIGKILL whatever of ``pids`` a failed test left running."""
+    for pid in pids:
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)

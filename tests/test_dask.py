@@ -23,7 +23,7 @@ import pytest
 from haic_mj.record import ResultsWriter
 from haic_mj.runner import run_batches, run_into
 from haic_mj.scenario import ScenarioError, load_scenario
-from tests.conftest import REPO, run_cli
+from tests.conftest import REPO, alive, reap, run_cli, survivors
 
 distributed = pytest.importorskip("distributed")
 
@@ -68,14 +68,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state not in ("Z", "X")
 
 
 def test_dask_writes_the_bytes_of_a_local_run(scenario_file, local_csv, tmp_path):
@@ -124,7 +116,7 @@ def test_a_killed_worker_is_retried(scenario_file, local_csv, tmp_path):
     for row, whole in zip(again[0].rows, first, strict=True):  # json: NaN equals NaN
         assert json.dumps(row) == json.dumps({k: whole[k] for k in row})
     assert killed and killed[0][1] >= 1
-    assert not _alive(killed[0][0]) and killed[0][0] not in pids_after
+    assert not alive(killed[0][0]) and killed[0][0] not in pids_after
     assert (tmp_path / "dask" / "runs.csv").read_bytes() == local_csv
 
 
@@ -164,16 +156,11 @@ def test_resume_after_the_client_dies(scenario_file, local_csv, tmp_path):
         proc.communicate(timeout=30)
         summary = json.loads((cut / "summary.json").read_text())
         assert not summary["complete"] and 0 < summary["runs_done"] < summary["runs_expected"]
-        deadline = time.monotonic() + 20
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert workers and not [w for w in workers if _alive(w)], "orphaned Dask workers"
+        assert workers and not survivors(workers, 20), "orphaned Dask workers"
     finally:
         if proc.poll() is None:
             proc.kill()
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
+        reap(workers)
 
     # --rerun save: the recording is made from the results, so it works with dask too.
     resume = ["run", "--resume", str(cut), "--executor", "dask", "--quiet", "--rerun", "save",
@@ -214,16 +201,11 @@ def test_ctrl_c_prints_one_line_and_stops_the_cluster(scenario_file, tmp_path):
         lines = err.strip().splitlines()
         assert proc.returncode == 130 and len(lines) == 1, err
         assert "interrupted" in lines[0] and "haic-mj run --resume" in lines[0]
-        deadline = time.monotonic() + 10
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [w for w in workers if _alive(w)], "Dask workers outlived the run"
+        assert not survivors(workers, 10), "Dask workers outlived the run"
     finally:
         if proc.poll() is None:
             proc.kill()
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
+        reap(workers)
 
 
 def _one_line(proc: subprocess.CompletedProcess, *words: str) -> str:

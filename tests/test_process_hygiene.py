@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import REPO
+from tests.conftest import REPO, reap, survivors
 
 pytestmark = pytest.mark.skipif(
     not Path("/proc/self/task").is_dir(), reason="finds the workers through Linux's /proc"
@@ -35,14 +35,6 @@ def _children(pid: int) -> list[int]:
         except OSError:
             pass
     return kids
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state not in ("Z", "X")
 
 
 def _workers(pid: int) -> list[int]:
@@ -83,12 +75,6 @@ def _wait_workers(proc: subprocess.Popen, n: int) -> list[int]:
     raise AssertionError("the pool workers never appeared")
 
 
-def _reap(pids: list[int]) -> None:
-    for pid in pids:
-        if _alive(pid):
-            os.kill(pid, signal.SIGKILL)
-
-
 def test_killing_the_main_process_leaves_no_worker(tmp_path):
     proc = _start(tmp_path)
     workers: list[int] = []
@@ -96,14 +82,11 @@ def test_killing_the_main_process_leaves_no_worker(tmp_path):
         workers = _wait_workers(proc, 2)
         os.kill(proc.pid, signal.SIGKILL)
         proc.communicate(timeout=30)
-        deadline = time.monotonic() + 5.0
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [w for w in workers if _alive(w)], "orphaned pool workers"
+        assert not survivors(workers, 5.0), "orphaned pool workers"
     finally:
         if proc.poll() is None:
             proc.kill()
-        _reap(workers)
+        reap(workers)
 
 
 @pytest.mark.parametrize("workers", [2, 1])
@@ -124,14 +107,11 @@ def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, workers):
         assert len(lines) == 1 and "interrupted" in lines[0], err
         assert "Traceback" not in err and "KeyboardInterrupt" not in err
         assert "haic-mj run --resume" in lines[0]
-        deadline = time.monotonic() + 5.0
-        while any(_alive(w) for w in pool) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [w for w in pool if _alive(w)]
+        assert not survivors(pool, 5.0)
     finally:
         if proc.poll() is None:
             proc.kill()
-        _reap(pool)
+        reap(pool)
 
 
 def test_worker_exits_when_its_parent_is_gone():
