@@ -69,20 +69,16 @@ class Lockstep:
             derived quantities of ``mj_forward`` (sensors, positions) brought up to date.
         """
         states = np.empty((len(datas), nstep, self.nstate))
-        jobs = range(len(datas))
-        if self._pool is None:
-            for j in jobs:
-                self._one(self._rollouts[0], models[j], datas[j], states[j : j + 1])
-        else:
-            chunks = [list(jobs)[t :: self.threads] for t in range(self.threads)]
-            list(self._pool.map(self._chunk, self._rollouts, chunks,
-                                [models] * self.threads, [datas] * self.threads,
-                                [states] * self.threads))  # fmt: skip
-        return states
 
-    def _chunk(self, roll, jobs, models, datas, states) -> None:
-        for j in jobs:
-            self._one(roll, models[j], datas[j], states[j : j + 1])
+        def share(t: int) -> None:  # thread t steps runs t, t + threads, ...
+            for j in range(t, len(datas), self.threads):
+                self._one(self._rollouts[t], models[j], datas[j], states[j : j + 1])
+
+        if self._pool is None:
+            share(0)
+        else:
+            list(self._pool.map(share, range(self.threads)))
+        return states
 
     def _one(self, roll, m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
         """One run's period: a rollout on its own data, then the rest after a warning."""
