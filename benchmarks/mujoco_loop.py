@@ -1,20 +1,28 @@
 """Speed of the MuJoCo closed loop with lockstep batches, measured in this one process.
 
+Every ratio is measured in *pairs*: the two sides run back to back, in alternating order,
+several rounds, and the script prints the median of the per-round ratios with their
+range. On a shared virtual machine the speed of a core drifts by tens of percent within
+minutes (bare ``mj_step`` of this model measured anywhere from 70 k to 145 k steps/s on
+the 2-core development machine), so two figures taken minutes apart do not make a ratio.
+
 * bare ``mj_step`` on the Cody scene with constant wheel commands: physics steps/s on one
-  core, the baseline of every ratio below;
+  core, the baseline of the closed-loop shares;
 * the full closed loop of the runner (sensor + HAIC + frames + metrics + MuJoCo plant,
-  recording off) on one lap of the arena, for a lockstep batch of B runs: physics steps/s
-  and their share of bare (goal >= 90 %); and the same runs one at a time (B = 1, the
-  per-run path before lockstep) for comparison;
-* the same batch stepped by two threads, and as two batches on two worker processes:
-  the speed-up over one core (goal >= 1.7x; needs two idle cores);
-* a cut of the robustness suite (four batched controllers, every class and level, 8 seeds,
-  30 s) run as lockstep batches and run by the per-run path: wall time per run
-  (goal >= 3x);
+  recording off) on one lap of the arena, for a lockstep batch of B runs: its physics
+  steps/s as a share of bare (goal >= 90 %); and the same runs one at a time (B = 1, the
+  per-run path);
+* the same batch stepped by two threads, and as two batches on two warm worker
+  processes: the speed-up over one core (goal >= 1.7x), beside what this machine gives
+  two processes of bare ``mj_step`` at once (the most any two-core path can reach here);
+* a cut of the robustness suite (four batched controllers, ``--suite-stride``: every k-th
+  of its cells, at the suite's own 20 seeds per cell, 30 s), each cell run as a lockstep
+  batch and by the per-run path back to back: wall time per run (goal >= 3x), beside the
+  share of the per-run path that is physics (1 / share bounds the ratio at fixed physics);
 * the wall time of ``haic-mj run thesis_arena --workers 2`` (the whole 10-lap scenario).
 
-Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--suite-seeds 8] [--no-arena]
-[--no-suite]``
+Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--rounds 3] [--suite-seeds 20]
+[--suite-stride 16] [--no-arena] [--no-suite]``
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import argparse
 import subprocess
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import mujoco
 import numpy as np
@@ -31,102 +40,205 @@ from _bench import fresh_out
 from haic_mj import SCENARIO_DIR, constants
 from haic_mj.runner import simulate_batch
 from haic_mj.runner.batches import plan_batches
-from haic_mj.runner.executors import run_batches
+from haic_mj.runner.loop import make_plant
 from haic_mj.scenario import load_scenario
 
 SUBSTEPS = 50  # physics steps per control period (0.1 s / 0.002 s)
+SUITE_CONTROLLERS = (
+    "controllers=[{type: haic, params: {eps: 0.05}}, {type: haic, label: alg3, params: "
+    "{eps: 0.05, reset_on_goal: true}}, {type: robust_haic, params: {eps: 0.05}}, "
+    "{type: polar, params: {rho_stop: 0.01}}]"
+)
 
 
-def bare_steps_per_s(seconds: float = 20.0) -> float:
+def bare_steps_per_s(seconds: float = 3.0) -> float:
+    """Physics steps/s of plain ``mj_step``, driving at constant wheel commands."""
     m = mujoco.MjModel.from_xml_path(str(constants.CODY_SCENE_XML))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key(constants.HOME_KEY).id)
     d.ctrl[:] = [5.0, 6.0]
-    n = round(seconds / m.opt.timestep)
+    n = round(seconds / m.opt.timestep / SUBSTEPS)
     t0 = time.perf_counter()
     for _ in range(n):
-        mujoco.mj_step(m, d)
-    return n / (time.perf_counter() - t0)
+        mujoco.mj_step(m, d, SUBSTEPS)  # the C loop: no Python between substeps
+    return n * SUBSTEPS / (time.perf_counter() - t0)
+
+
+class Replay:
+    """Bare ``mj_step`` of the closed loop's own motion: the recorded inputs of its runs,
+    played back open loop on fresh runs of the same plant, one period of wheel commands
+    at a time. The physics is the closed loop's, step for step (checked: the replayed
+    poses are the recorded ones, bitwise), so the ratio counts only what the loop adds."""
+
+    def __init__(self, scenario, runs: np.ndarray) -> None:
+        self.scenario, self.runs = scenario, runs
+        rec = load_scenario(SCENARIO_DIR / "thesis_arena.yaml", [*ARENA, "record.enabled=true",
+                            f"repeats={len(runs)}"])  # fmt: skip
+        res = simulate_batch(rec, 0, runs)
+        self.periods = res.lengths - 1  # the pose after the last one is not recorded
+        self.poses = res.series["pose"][np.arange(len(runs)), self.periods]
+        plant = self._plant()
+        lo, hi = plant.wheel_speed_limit
+        self.cmds = np.clip(plant.wheel_speeds(res.series["u"]), lo, hi)
+
+    def _plant(self):
+        plant = make_plant(self.scenario.variants[0].plant)
+        plant.reset(self.scenario.start_poses()[self.runs])
+        return plant
+
+    def steps_per_s(self) -> float:
+        plant = self._plant()
+        m = plant.model
+        act = [m.actuator(a).id for a in (constants.LEFT_WHEEL_ACTUATOR,
+                                           constants.RIGHT_WHEEL_ACTUATOR)]  # fmt: skip
+        t0 = time.perf_counter()
+        for d, cmds, n in zip(plant.data, self.cmds, self.periods, strict=True):
+            for k in range(n):
+                d.ctrl[act] = cmds[k]
+                mujoco.mj_step(m, d, SUBSTEPS)
+        wall = time.perf_counter() - t0
+        for d in plant.data:
+            mujoco.mj_forward(m, d)
+        if not np.array_equal(plant.pose, self.poses):
+            raise RuntimeError("the replay left the recorded path: it is not the same physics")
+        return int(self.periods.sum()) * SUBSTEPS / wall
+
+
+ARENA = ("laps=1", "controllers=[{type: haic, params: {eps: 0.05}}]")
 
 
 def arena(batch: int, threads: int = 1):
     """One lap of the arena for ``batch`` seeds of HAIC (ε = 0.05), recording off."""
     return load_scenario(
         SCENARIO_DIR / "thesis_arena.yaml",
-        ["laps=1", "record.enabled=false", f"repeats={batch}", f"plant.threads={threads}",
-         "controllers=[{type: haic, params: {eps: 0.05}}]"],
-    )  # fmt: skip
+        [*ARENA, "record.enabled=false", f"repeats={batch}", f"plant.threads={threads}"],
+    )
 
 
 def _physics_steps(results) -> int:
     return sum(r["steps"] for res in results for r in res.rows) * SUBSTEPS
 
 
-def timed(fn) -> tuple[float, list]:
+def rate(fn) -> float:
+    """Physics steps/s of ``fn()``, which returns batch results."""
     t0 = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - t0, out
+    res = fn()
+    return _physics_steps(res) / (time.perf_counter() - t0)
 
 
-def loop_rates(batch: int) -> dict[str, float]:
-    """Physics steps/s of the closed loop: lockstep, per run, two threads, two workers."""
-    sc = arena(batch)
-    runs = np.arange(batch)
-    rates = {}
-    wall, res = timed(lambda: [simulate_batch(sc, 0, runs)])
-    rates["lockstep"] = _physics_steps(res) / wall
-    wall, res = timed(lambda: [simulate_batch(sc, 0, np.array([r])) for r in runs])
-    rates["per_run"] = _physics_steps(res) / wall
-    sc2 = arena(batch, threads=2)
-    wall, res = timed(lambda: [simulate_batch(sc2, 0, runs)])
-    rates["threads2"] = _physics_steps(res) / wall
-    halves = [(0, h) for h in np.array_split(runs, 2)]
-    wall, res = timed(lambda: run_batches(sc, halves, workers=2))
-    rates["workers2"] = _physics_steps(res) / wall
-    return rates
+def _batch(args) -> object:  # a worker's job: one batch (module level, so it pickles)
+    scenario, runs = args
+    return simulate_batch(scenario, 0, runs)
 
 
-def suite_cut(lockstep: bool, seeds: int = 8) -> tuple[float, int]:
-    """Wall time and run count of a cut of robustness.yaml on one core."""
+def loop_round(batch: int, pool: ProcessPoolExecutor, replay: Replay, flip: bool) -> dict:
+    """One round: every closed-loop figure and its bare baselines, back to back."""
+    sc, sc2, runs = arena(batch), arena(batch, threads=2), np.arange(batch)
+    halves = [(sc, h) for h in np.array_split(runs, 2)]
+    jobs = {
+        "lockstep": lambda: [simulate_batch(sc, 0, runs)],
+        "per_run": lambda: [simulate_batch(sc, 0, np.array([r])) for r in runs],
+        "threads2": lambda: [simulate_batch(sc2, 0, runs)],
+        "workers2": lambda: list(pool.map(_batch, halves)),
+    }
+    order = list(jobs)[::-1] if flip else list(jobs)
+    r = {"bare": bare_steps_per_s(), "replay": replay.steps_per_s()}
+    r.update({key: rate(jobs[key]) for key in order})
+    r["replay"] = 0.5 * (r["replay"] + replay.steps_per_s())
+    t0 = time.perf_counter()
+    two = sum(pool.map(bare_steps_per_s, [3.0, 3.0]))  # two bare loops at once
+    r["bare2"] = two if time.perf_counter() - t0 < 4.5 else float("nan")  # not at once
+    r["bare"] = 0.5 * (r["bare"] + bare_steps_per_s())  # before and after the round
+    return r
+
+
+def loop_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
+    """Per-round ratios of the closed loop (see the module docstring)."""
+    out: dict[str, list[float]] = {}
+    replay = Replay(arena(batch), np.arange(batch))
+    with ProcessPoolExecutor(2) as pool:
+        pool.map(bare_steps_per_s, [0.05, 0.05])  # start both workers before timing
+        for k in range(rounds):
+            r = loop_round(batch, pool, replay, flip=k % 2 == 1)
+            for key, val in (
+                ("lockstep / replay", r["lockstep"] / r["replay"]),
+                ("per_run / replay", r["per_run"] / r["replay"]),
+                ("lockstep / bare", r["lockstep"] / r["bare"]),
+                ("lockstep / per_run", r["lockstep"] / r["per_run"]),
+                ("threads2 / lockstep", r["threads2"] / r["lockstep"]),
+                ("workers2 / lockstep", r["workers2"] / r["lockstep"]),
+                ("bare x2 / bare", r["bare2"] / r["bare"]),
+                ("bare", r["bare"]),
+                ("replay", r["replay"]),
+            ):
+                out.setdefault(key, []).append(val)
+    return out
+
+
+def suite_pairs(seeds: int, stride: int) -> dict[str, float]:
+    """Every ``stride``-th cell of the robustness cut, lockstep and per run back to back."""
     sc = load_scenario(
-        SCENARIO_DIR / "robustness.yaml",
-        [f"repeats={seeds}", "stop.timeout=30",
-         "controllers=[{type: haic, params: {eps: 0.05}}, {type: haic, label: alg3, params: "
-         "{eps: 0.05, reset_on_goal: true}}, {type: robust_haic, params: {eps: 0.05}}, "
-         "{type: polar, params: {rho_stop: 0.01}}]"],
-    )  # fmt: skip
-    batches = plan_batches(sc, workers=1)
-    if not lockstep:
-        batches = [(vi, np.array([r])) for vi, runs in batches for r in runs]
-    wall, res = timed(lambda: run_batches(sc, batches, workers=1))
-    return wall, sum(len(r.runs) for r in res)
+        SCENARIO_DIR / "robustness.yaml", [f"repeats={seeds}", "stop.timeout=30", SUITE_CONTROLLERS]
+    )
+    cells = plan_batches(sc, workers=1)[::stride]
+    lock = per = physics = 0.0
+    runs = 0
+    ratios = []
+    for k, (vi, ids) in enumerate(cells):
+        bare = bare_steps_per_s(1.0)
+        sides = {
+            "lock": lambda vi=vi, ids=ids: [simulate_batch(sc, vi, ids)],
+            "per": lambda vi=vi, ids=ids: [simulate_batch(sc, vi, np.array([r])) for r in ids],
+        }
+        wall = {}
+        for side in ("lock", "per") if k % 2 == 0 else ("per", "lock"):
+            t0 = time.perf_counter()
+            res = sides[side]()
+            wall[side] = time.perf_counter() - t0
+        lock, per, runs = lock + wall["lock"], per + wall["per"], runs + len(ids)
+        physics += _physics_steps(res) / bare
+        ratios.append(wall["per"] / wall["lock"])
+    return {"cells": len(cells), "runs": runs, "lock": lock, "per": per,
+            "physics": physics, "lo": min(ratios), "hi": max(ratios)}  # fmt: skip
+
+
+def _median(xs: list[float]) -> str:
+    a = np.array(xs)
+    return f"{np.nanmedian(a):.2f} [{np.nanmin(a):.2f}, {np.nanmax(a):.2f}]"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=16, help="runs in the lockstep batch")
+    ap.add_argument("--rounds", type=int, default=3, help="paired rounds of the loop figures")
     ap.add_argument("--no-arena", action="store_true", help="skip the 10-lap scenario")
     ap.add_argument("--no-suite", action="store_true", help="skip the robustness-suite cut")
-    ap.add_argument("--suite-seeds", type=int, default=8, help="seeds per cell of the cut")
+    ap.add_argument("--suite-seeds", type=int, default=20, help="seeds per cell of the cut")
+    ap.add_argument("--suite-stride", type=int, default=16, help="every k-th cell of the cut")
     args = ap.parse_args()
-    bare = bare_steps_per_s()
-    r = loop_rates(args.batch)
-    print(f"bare mj_step, one core:           {bare:10.0f} physics steps/s")
-    for key, what in (("lockstep", f"closed loop, lockstep B = {args.batch}"),
-                      ("per_run", "closed loop, one run at a time"),
-                      ("threads2", "closed loop, lockstep, 2 threads"),
-                      ("workers2", "closed loop, lockstep, 2 workers")):  # fmt: skip
-        share = 100 * r[key] / bare
-        print(f"{what + ':':34}{r[key]:10.0f} physics steps/s = {share:5.1f} % of bare")
-    print(f"lockstep vs one run at a time:    {r['lockstep'] / r['per_run']:.2f}x")
-    print(f"2 threads vs one core (lockstep): {r['threads2'] / r['lockstep']:.2f}x (goal >= 1.7x)")
-    print(f"2 workers vs one core (lockstep): {r['workers2'] / r['lockstep']:.2f}x (goal >= 1.7x)")
+    r = loop_ratios(args.batch, args.rounds)
+    print(f"median over {args.rounds} paired rounds [min, max], one core: bare mj_step "
+          f"{_median([x / 1e3 for x in r['bare']])} k steps/s driving straight, "
+          f"{_median([x / 1e3 for x in r['replay']])} k replaying the loop's motion")  # fmt: skip
+    for key, what in (
+        ("lockstep / replay", f"lockstep B = {args.batch}: share of replay (goal >= 0.9)"),
+        ("per_run / replay", "one run at a time: share of replay"),
+        ("lockstep / bare", "lockstep: share of bare driving straight"),
+        ("lockstep / per_run", "lockstep vs one run at a time"),
+        ("threads2 / lockstep", "2 threads vs one core, lockstep (goal >= 1.7)"),
+        ("workers2 / lockstep", "2 warm workers vs one core, lockstep (goal >= 1.7)"),
+        ("bare x2 / bare", "2 bare mj_step processes at once vs one: this machine's ceiling"),
+    ):  # fmt: skip
+        print(f"  {what:66} {_median(r[key])}")
     if not args.no_suite:
-        lock_s, n = suite_cut(lockstep=True, seeds=args.suite_seeds)
-        per_s, _ = suite_cut(lockstep=False, seeds=args.suite_seeds)
-        print(f"robustness cut ({n} runs, 30 s each, one core): lockstep {1e3 * lock_s / n:.0f} "
-              f"ms/run, per-run path {1e3 * per_s / n:.0f} ms/run = {per_s / lock_s:.2f}x "
-              "(goal >= 3x)")  # fmt: skip
+        s = suite_pairs(args.suite_seeds, args.suite_stride)
+        n = s["runs"]
+        print(f"robustness cut ({s['cells']} cells x {args.suite_seeds} seeds = {n} runs of "
+              f"30 s, one core, each cell paired): lockstep {1e3 * s['lock'] / n:.0f} ms/run, "
+              f"per-run path {1e3 * s['per'] / n:.0f} ms/run = {s['per'] / s['lock']:.2f}x "
+              f"(cells {s['lo']:.2f}-{s['hi']:.2f}x; goal >= 3x); physics (bare mj_step) is "
+              f"{100 * s['physics'] / s['per']:.0f} % of the per-run path, so at fixed "
+              f"physics no path can exceed {s['per'] / s['physics']:.2f}x")  # fmt: skip
     if not args.no_arena:
         t0 = time.perf_counter()
         subprocess.run(
