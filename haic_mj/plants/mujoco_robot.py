@@ -393,12 +393,10 @@ class MujocoRobot(MujocoCapabilities):
     def pose(self) -> np.ndarray:
         """True global pose ``(B, 3) = [x, y, θ]`` from the motion-capture sensors."""
         self._require_reset()
+        s = np.array([d.sensordata for d in self.data])
         out = np.empty((self.batch_size, 3))
-        for i, d in enumerate(self.data):
-            s = d.sensordata
-            out[i, :2] = s[self._pos_adr : self._pos_adr + 2]
-            out[i, 2] = quat_yaw(s[self._quat_adr : self._quat_adr + 4])
-        out[:, 2] = wrap_angle(out[:, 2])
+        out[:, :2] = s[:, self._pos_adr : self._pos_adr + 2]
+        out[:, 2] = wrap_angle(quat_yaw(s[:, self._quat_adr : self._quat_adr + 4]))
         return out
 
     @property
@@ -491,5 +489,7 @@ class MujocoRobot(MujocoCapabilities):
         now = np.array(self.data[i].warning.number, dtype=np.int64)  # vectorised: ~0.5 µs
         now = now[: len(_WARNING_NAMES)]
         seen = self._warn_seen[i]
+        if not (now.any() or seen.any()):  # nearly every period: nothing to count
+            return
         self._warn_total[i] += np.where(now >= seen, now - seen, now)
         self._warn_seen[i] = now

@@ -48,7 +48,7 @@ class Lockstep:
         self.nq, self.nv = model.nq, model.nv
         self.threads = max(1, int(threads))
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
-        self._rollouts = [rollout.Rollout(nthread=0) for _ in range(self.threads)]
+        self._scratch = [_Scratch(self) for _ in range(self.threads)]
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -65,14 +65,14 @@ class Lockstep:
 
         Returns:
             ``(len(datas), nstep, nstate)``: the full physics state after every substep
-            (time, qpos, qvel, ...). Each data is left after its last substep, with the
-            derived quantities of ``mj_forward`` (sensors, positions) brought up to date.
+            (time, qpos, qvel, ...). Each data is left after its last substep, with its
+            positions and position and velocity sensors brought up to date (:func:`derive`).
         """
         states = np.empty((len(datas), nstep, self.nstate))
 
         def share(t: int) -> None:  # thread t steps runs t, t + threads, ...
             for j in range(t, len(datas), self.threads):
-                self._one(self._rollouts[t], models[j], datas[j], states[j : j + 1])
+                self._scratch[t].period(models[j], datas[j], states[j : j + 1])
 
         if self._pool is None:
             share(0)
@@ -80,30 +80,56 @@ class Lockstep:
             list(self._pool.map(share, range(self.threads)))
         return states
 
-    def _one(self, roll, m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
+    def close(self) -> None:
+        """Stop the threads (the plant does this when it is reset or dropped)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+
+class _Scratch:
+    """One thread's rollout and input arrays, reused every period (no allocation per run)."""
+
+    def __init__(self, lock: Lockstep) -> None:
+        self.roll = rollout.Rollout(nthread=0)
+        self.start = np.empty((1, lock.nstate))
+        self.warm = np.empty((1, lock.nv))
+        self.inputs = np.empty((1, 0, lock.ninput))
+
+    def period(self, m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
         """One run's period: a rollout on its own data, then the rest after a warning."""
         nstep = out.shape[1]
-        start = np.empty((1, self.nstate))
-        mujoco.mj_getState(m, d, start[0], _STATE)
-        inputs = np.empty((1, 1, self.ninput))
-        mujoco.mj_getState(m, d, inputs[0, 0], _INPUTS)
-        roll.rollout(
-            [m], [d], start, np.repeat(inputs, nstep, axis=1),
-            control_spec=_INPUTS, skip_checks=True, nstep=nstep,
-            initial_warmstart=d.qacc_warmstart[None].copy(), state=out, sensordata=None,
+        if self.inputs.shape[1] != nstep:
+            self.inputs = np.empty((1, nstep, self.inputs.shape[2]))
+        mujoco.mj_getState(m, d, self.start[0], _STATE)
+        mujoco.mj_getState(m, d, self.inputs[0, 0], _INPUTS)
+        self.inputs[0, 1:] = self.inputs[0, 0]  # held over the period
+        self.warm[0] = d.qacc_warmstart
+        self.roll.rollout(
+            [m], [d], self.start, self.inputs, control_spec=_INPUTS, skip_checks=True,
+            nstep=nstep, initial_warmstart=self.warm, state=out, sensordata=None,
         )  # fmt: skip
         times = out[0, :, 0]
         done = nstep if nstep < 2 or times[-1] != times[-2] else _steps_done(times)
         for t in range(done, nstep):  # stopped at a warning: go on as a plain loop would
             mujoco.mj_step(m, d)
             mujoco.mj_getState(m, d, out[0, t], _STATE)
-        mujoco.mj_forward(m, d)
+        derive(m, d)
 
-    def close(self) -> None:
-        """Stop the threads (the plant does this when it is reset or dropped)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+
+def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """What the plant reads after a period, brought up to date for the state reached:
+    positions (body, geom and site poses) and the position and velocity sensors (the
+    mocap pose, the wheel encoders). The same numbers ``mj_forward`` gives them, at a
+    fifth of its cost: the constraint solve it would add is redone by the next step
+    anyway, and nothing here changes the state, inputs or warm start the step starts
+    from. Acceleration-stage quantities (``qacc``, contact forces, acceleration
+    sensors) are left as the last substep computed them."""
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    mujoco.mj_sensorPos(m, d)
+    mujoco.mj_comVel(m, d)
+    mujoco.mj_sensorVel(m, d)
 
 
 def _steps_done(times: np.ndarray) -> int:
