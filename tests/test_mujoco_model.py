@@ -207,6 +207,30 @@ def test_plant_tracks_v_and_omega():
     assert diag["warnings"][0] == 0 and plant.ok.all() and plant.warnings(0) == []
 
 
+def test_diagnostics_cover_every_substep():
+    """Wheel speeds averaged over all 50 substeps of a period, read against a plain
+    ``mj_step`` loop on a copy of the run (a subsample would differ from rest)."""
+    plant = MujocoRobot()
+    plant.reset(np.zeros((1, 3)))
+    u = np.array([[plant.wheel_radius * plant.wheel_speed_limit[1], 0.0]])  # from rest
+    m, d = plant.model, plant.data[0]
+    twin = mujoco.MjData(m)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION  # state, inputs and warm start
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    plant.apply(u, 0.1)
+    mujoco.mj_setState(m, twin, state, spec)
+    twin.ctrl[:] = d.ctrl  # the wheel commands apply set
+    left = m.joint(C.LEFT_WHEEL_JOINT).dofadr[0]
+    speeds = []
+    for _ in range(plant.substeps(0.1)):
+        mujoco.mj_step(m, twin)
+        speeds.append(twin.qvel[left])
+    assert np.array_equal(twin.qpos, d.qpos)  # the copy took the same steps
+    assert plant.diagnostics["wheel_speed_left"][0] == np.mean(speeds)
+    assert speeds[0] != speeds[-1]  # the wheel spins up within the period
+
+
 def test_drivetrain_resistance_is_a_deadband():
     """A 2 cm/s command lags by more than 10 % with the gearbox resistance, 1 % without."""
     speeds = {}

@@ -1,9 +1,9 @@
-"""How far the MuJoCo robot is from the ideal unicycle: slip from sampled velocities.
+"""How far the MuJoCo robot is from the ideal unicycle: slip from the substep velocities.
 
 :meth:`MujocoRobot.apply <haic_mj.plants.mujoco_robot.MujocoRobot.apply>` takes the
-chassis orientation and velocities and the wheel speeds at :func:`sample_points` of each
-control period from the substep states of :mod:`~haic_mj.plants.mujoco_stepping`;
-:func:`summarise` turns those samples into the batch's entries of the diagnostics
+chassis orientation and velocities and the wheel speeds after every substep of a control
+period from the states :mod:`~haic_mj.plants.mujoco_stepping` returns; :func:`summarise`
+turns them into the batch's entries of the diagnostics
 (mean and peak slip per wheel, lateral slip, wheel speeds; their meaning is in
 :attr:`MujocoRobot.diagnostics`). Plain numpy on the samples: no ``mujoco`` here.
 """
@@ -12,13 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from haic_mj.plants.mujoco_spec import DIAG_SAMPLES, DIAGNOSTIC_KEYS, RIM_SPEED_EPS
-
-
-def sample_points(n: int) -> list[int]:
-    """Substep counts (1..n) after which to sample: DIAG_SAMPLES evenly spaced, ending at n."""
-    k = min(n, DIAG_SAMPLES)
-    return [round(n * (j + 1) / k) for j in range(k)]
+from haic_mj.plants.mujoco_spec import DIAGNOSTIC_KEYS, RIM_SPEED_EPS
 
 
 def empty_diagnostics(B: int) -> dict[str, np.ndarray]:
@@ -41,7 +35,7 @@ def summarise(
     Args:
         diag: the diagnostics being filled (:func:`empty_diagnostics`).
         rows: ``(R,)`` the runs the samples belong to.
-        quat: ``(R, n, 4)`` chassis orientations (w, x, y, z) at the ``n`` samples.
+        quat: ``(R, n, 4)`` chassis orientations (w, x, y, z) after each of the ``n`` substeps.
         v_world: ``(R, n, 3)`` chassis linear velocities, world frame (m/s).
         w_local: ``(R, n, 3)`` chassis angular velocities, chassis frame (rad/s).
         wheel_qvel: ``(R, n, 2)`` wheel joint speeds ``[left, right]`` (rad/s).

@@ -48,11 +48,10 @@ import numpy as np
 from haic_mj import constants as C
 from haic_mj.frames import quat_yaw, wrap_angle, yaw_quat
 from haic_mj.plants.mujoco_capabilities import MujocoCapabilities
-from haic_mj.plants.mujoco_diagnostics import empty_diagnostics, sample_points, summarise
+from haic_mj.plants.mujoco_diagnostics import empty_diagnostics, summarise
 from haic_mj.plants.mujoco_drivetrain import apply_physical_params
 from haic_mj.plants.mujoco_geoms import GEOM_TYPE_NAMES, geom_description, quat_mul
 from haic_mj.plants.mujoco_spec import (
-    DIAG_SAMPLES,
     DIAGNOSTIC_KEYS,
     MUJOCO_CAPABILITIES,
     MUJOCO_DIAGNOSTICS,
@@ -68,7 +67,6 @@ from haic_mj.signals import Panel, SignalSpec
 
 __all__ = [
     "DIAGNOSTIC_KEYS",
-    "DIAG_SAMPLES",
     "GEOM_TYPE_NAMES",
     "MUJOCO_CAPABILITIES",
     "MUJOCO_DIAGNOSTICS",
@@ -352,7 +350,7 @@ class MujocoRobot(MujocoCapabilities):
         The wheel-speed commands are clipped to the servos' range; every run in
         ``active`` (default: all) then takes ``T / timestep`` physics steps, all of them in
         lockstep (:mod:`~haic_mj.plants.mujoco_stepping`); the others stand still.
-        Diagnostics are read at ``DIAG_SAMPLES`` evenly spaced substeps.
+        Diagnostics are over every substep of the period (the rollout returns them all).
 
         Raises:
             ValueError: if ``T`` is not a whole multiple of the timestep, or ``u`` has the
@@ -376,9 +374,7 @@ class MujocoRobot(MujocoCapabilities):
         )
         diag = empty_diagnostics(self.batch_size)
         diag["saturated"] = saturated
-        # The state after substep `at` (1..n) is row at - 1.
-        samples = states[:, np.array(sample_points(n)) - 1]
-        qpos, qvel = self._lockstep.qpos(samples), self._lockstep.qvel(samples)
+        qpos, qvel = self._lockstep.qpos(states), self._lockstep.qvel(states)
         qa, da = self._root_qpos, self._root_dof
         summarise(diag, rows, qpos[..., qa + 3 : qa + 7], qvel[..., da : da + 3],
                   qvel[..., da + 3 : da + 6], qvel[..., self._wheel_dofs], self.wheel_radius,

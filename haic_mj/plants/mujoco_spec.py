@@ -26,9 +26,6 @@ from haic_mj.signals import Panel, Reduction, SignalSpec
 RIM_SPEED_EPS = 1e-2
 #: Simulated time (s) the robot rests at the home keyframe to find its height on the floor.
 SETTLE_TIME = 0.5
-#: Substeps per control period at which slip and wheel speeds are sampled (evenly spaced;
-#: all substeps when a period has fewer). Means and peaks in ``diagnostics`` are over these.
-DIAG_SAMPLES = 10
 #: The most threads one plant may step its runs with.
 THREADS_MAX = 64
 #: Relative tolerance on ``T / timestep`` being a whole number.
