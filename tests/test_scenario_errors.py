@@ -49,6 +49,56 @@ CASES = {
         ":4: controllers[0].params.reset_on_goal:",
         "must be true or false, got 1",
     ),
+    # A value of the wrong type: the line says what the key allows and what it got, on
+    # every path that words a pydantic error (schema, scenario-wide grid, frontier class).
+    "list_for_timeout": (
+        OK + "stop: {timeout: [1]}\n",
+        ":6: stop.timeout:",
+        "valid number (got [1])",
+    ),
+    "list_for_laps": (OK + "laps: [1]\n", ":6: laps:", "valid integer (got [1])"),
+    "text_for_laps": (OK + "laps: many\n", ":6: laps:", "(got 'many')"),
+    "number_for_section": (
+        OK + "stop: 5\n",
+        ":6: stop:",
+        "valid dictionary or instance of Stop (got 5)",
+    ),
+    "number_for_list": (OK.replace("[[0, 1, 0]]", "5"), ":5: starts.poses:", "valid list (got 5)"),
+    "list_in_pose": (
+        OK.replace("[[0, 1, 0]]", "[[0, [1], 0]]"),
+        ":5: starts.poses[0][1]:",
+        "valid number (got [1])",
+    ),
+    "list_for_string": (OK + "name: [x]\n", ":6: name:", "valid string (got ['x'])"),
+    "unknown_choice": (OK + "stop: {rule: foo}\n", ":6: stop.rule:", "or 'tolerance' (got 'foo')"),
+    "number_for_bool_got": (OK + "record: {enabled: 1}\n", ":6: record.enabled:", "(got 1)"),
+    "long_value_is_cut": (
+        OK + "dt: {" + ", ".join(f"k{i}: {i}" for i in range(40)) + "}\n",
+        ":6: dt:",
+        "valid number (got {'k0': 0, 'k1': 1,",
+    ),
+    "list_in_grid_point": (
+        OK + "grid: {stop.timeout: [[1]]}\n",
+        ":6: grid.stop.timeout:",
+        "valid number (got [1])",
+    ),
+    "grid_point_has_no_prefix": (
+        OK + "grid: {stop.timeout: [abc]}\n",
+        ":6: grid.stop.timeout: a number",
+        "(got 'abc')",
+    ),
+    "list_in_frontier_template": (
+        OK + "frontier:\n  classes:\n    kid:\n"
+        "      disturbance: {type: kidnap, at: [1], offset: [$m, 0, 0]}\n      range: [0, 1]\n",
+        ":9: frontier.classes.kid.disturbance: at $m = 0.0: at:",
+        "valid number (got [1])",
+    ),
+    "list_for_frontier_key": (
+        OK + "frontier:\n  seeds_per_probe: [2]\n  classes:\n    kid:\n"
+        "      disturbance: {type: kidnap, at: 1, offset: [$m, 0, 0]}\n      range: [0, 1]\n",
+        ":7: frontier.seeds_per_probe:",
+        "valid integer (got [2])",
+    ),
     "unknown_param": (OK.replace("eps:", "epsilon:"), ":4:", ", eps, "),
     "short_pose": (OK.replace("[[0, 1, 0]]", "[[0, 1]]"), ":5: starts.poses[0]", "3 numbers"),
     "bad_expression": (OK.replace("[[0, 1, 0]]", '[["sqrt(", 1, 0]]'), ":5:", "expression"),

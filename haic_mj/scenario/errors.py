@@ -130,12 +130,50 @@ def _is_dist_tag(loc: tuple, i: int, schema: Schema) -> bool:
     return loc[i - 2] == "disturbances" or (i == 4 and loc[0] == "suite")
 
 
-def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
-    """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
+def describe(err: ErrorDetails) -> str:
+    """One pydantic error's message, with what the file holds when the value has the
+    wrong type: ``Input should be a valid number (got [1])``.
+
+    Pydantic says what a key allows but not what it got, and a user who wrote ``[1]``
+    where a number goes needs to see both to find the mistake. Every place that turns a
+    pydantic error into a scenario error words it through here, so no path forgets it.
+    """
     msg = err["msg"]
     for prefix in ("Value error, ", "Assertion failed, "):
         msg = msg.removeprefix(prefix)
-    msg = strip_key(msg, loc)
+    if _wrong_type(err["type"]) and "(got " not in msg:
+        msg += f" (got {got(err.get('input'))})"
+    return msg
+
+
+def got(value: Any) -> str:
+    """A value as the file wrote it: its ``repr``, cut short when it is long.
+
+    ``params.StrictModel`` hands a number given for a bool on as the text ``the number
+    1`` (so that pydantic refuses it); that is shown as the number the file holds.
+    """
+    if isinstance(value, str) and value.startswith(_NUMBER_AS_TEXT):
+        return value.removeprefix(_NUMBER_AS_TEXT)
+    text = repr(value)
+    return text if len(text) <= _GOT_CHARS else text[: _GOT_CHARS - 3] + "..."
+
+
+_NUMBER_AS_TEXT = "the number "
+_GOT_CHARS = 60  # a whole section given where a number goes stays a readable line
+
+
+def _wrong_type(kind: str) -> bool:
+    """Whether a pydantic error type says the value has the wrong type or form (``float_type``,
+    ``int_parsing``, ``int_from_float``, ``literal_error``), not a wrong number or key."""
+    return kind.endswith(("_type", "_parsing")) or kind in _TYPE_ERRORS
+
+
+_TYPE_ERRORS = ("int_from_float", "literal_error", "enum", "is_instance_of")
+
+
+def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
+    """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
+    msg = strip_key(describe(err), loc)
     if err["type"] == "extra_forbidden":
         model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         allowed = f"; allowed: {', '.join(_keys(model))}" if model else ""
@@ -145,8 +183,8 @@ def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Sche
     if err["type"] in _BOUND_ERRORS:
         model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         bounds = _bounds(model, loc[-1]) if model and loc and isinstance(loc[-1], str) else None
-        got = f" (got {err.get('input')!r})"
-        return f"{msg}; allowed: {bounds}{got}" if bounds else f"{msg}{got}"
+        value = f" (got {got(err.get('input'))})"
+        return f"{msg}; allowed: {bounds}{value}" if bounds else f"{msg}{value}"
     if err["type"] == "missing":
         return "required key is missing"
     if err["type"] == "union_tag_invalid":

@@ -20,7 +20,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from haic_mj import registry
 from haic_mj.params import Num
 from haic_mj.params import StrictModel as _Strict
-from haic_mj.scenario.errors import LocatedError
+from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.limits import (
     MAX_FRONTIER_CLASSES,
     MAX_FRONTIER_LEVELS,
@@ -144,7 +144,7 @@ def check_templates(frontier: Frontier | None, plant_type: str) -> None:
             except ValidationError as err:
                 e = err.errors()[0]
                 key = ".".join(str(p) for p in e["loc"])
-                raise LocatedError(loc, f"at $m = {value!r}: {key}: {e['msg']}") from None
+                raise LocatedError(loc, f"at $m = {value!r}: {key}: {describe(e)}") from None
         missing = sorted(registry.get("disturbances", kind).requires - has)
         if missing:
             raise LocatedError(

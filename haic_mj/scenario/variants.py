@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from haic_mj import registry
 from haic_mj.controllers.base import controller_params
-from haic_mj.scenario.errors import LocatedError
+from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
 
@@ -230,7 +230,7 @@ def _sections(model: ScenarioModel, point: Point) -> dict[str, Any]:
                 {**sections[sec].model_dump(), field: value}
             )
         except (ValidationError, ValueError) as err:
-            msg = err.errors()[0]["msg"] if isinstance(err, ValidationError) else err
+            msg = describe(err.errors()[0]) if isinstance(err, ValidationError) else err
             raise LocatedError(("grid", key), str(msg)) from None
     return sections
 
