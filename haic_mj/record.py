@@ -58,7 +58,13 @@ def _cell(value) -> str:
     return str(value)
 
 
-def _csv_text(columns, rows) -> str:
+def csv_text(columns, rows) -> str:
+    """A CSV file's text: the header ``columns``, then one line per row (a mapping).
+
+    A key a row lacks is an empty cell; cells are written by :func:`_cell` (shortest
+    round-trip floats, ``true``/``false``), so the same results give the same bytes: runs.csv
+    files compare with ``cmp`` across batch sizes, workers and executors.
+    """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
@@ -138,11 +144,17 @@ PARTS = "parts"
 SOURCE = "scenario.yaml"
 
 
-def _atomic_write(path: Path, data: bytes | str) -> None:
+def atomic_write(path: Path, data: bytes | str) -> None:
     """Write ``path`` through a temp file in the same directory and rename it into place.
 
-    The file gets the mode the umask asks for (mkstemp would leave it 0600). A failed
-    write (a full disk, no permission) leaves the old file as it was.
+    Why atomic: a results file is read by others while a run may be stopped at any
+    moment (Ctrl-C, a killed job, a full disk). ``--resume`` trusts every part it finds
+    and ``report`` reads runs.csv and summary.json; a half-written file would be a
+    truncated part resumed as if whole, or a table of half the runs. The rename within one
+    directory is atomic on POSIX, so a reader sees the old file or the new one, never a
+    mix, and a failed write (a full disk, no permission) leaves the old file as it was.
+    The file gets the mode the umask asks for (mkstemp would leave it 0600). Every file
+    of a results directory, the frontier's included, is written through here.
     """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     try:
@@ -163,9 +175,9 @@ def scenario_digest(resolved: Any) -> str:
 
 def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None = None) -> None:
     """runs.csv, timing.csv and summary.json of ``res`` into ``out``, each atomically."""
-    _atomic_write(out / "runs.csv", _csv_text(run_columns(res.scenario), res.rows))
-    _atomic_write(out / "timing.csv", _csv_text(TIMING_COLUMNS, res.timing))
-    _atomic_write(out / "events.csv", _csv_text(EVENT_COLUMNS, res.events))
+    atomic_write(out / "runs.csv", csv_text(run_columns(res.scenario), res.rows))
+    atomic_write(out / "timing.csv", csv_text(TIMING_COLUMNS, res.timing))
+    atomic_write(out / "events.csv", csv_text(EVENT_COLUMNS, res.events))
     summary = {
         "haic_mj_version": __version__,
         "scenario": res.scenario.name,
@@ -175,7 +187,7 @@ def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None
         "wall_s": round(res.wall_s, 3),
         "resolved": res.scenario.resolved(),
     }
-    _atomic_write(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 def _write_record(out: Path, res: Results) -> None:
@@ -191,7 +203,7 @@ def _write_record(out: Path, res: Results) -> None:
     arrays["variants"] = np.array([v.name for v in res.scenario.variants])
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
-    _atomic_write(out / "record.npz", buf.getvalue())
+    atomic_write(out / "record.npz", buf.getvalue())
 
 
 class ResultsWriter:
@@ -246,7 +258,7 @@ class ResultsWriter:
             tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
             private_to_umask(tmp, directory=True)
             (tmp / PARTS).mkdir()
-            _atomic_write(
+            atomic_write(
                 tmp / SOURCE,
                 f"# {scenario.name}, as run (extends merged, --set applied)\n"
                 + yaml.safe_dump(scenario.raw, sort_keys=False, allow_unicode=True),
@@ -316,7 +328,7 @@ class ResultsWriter:
             **{f"series/{k}": v for k, v in part.series.items()},
         )
         (self.dir / PARTS).mkdir(exist_ok=True)
-        _atomic_write(self.dir / PARTS / name, buf.getvalue())
+        atomic_write(self.dir / PARTS / name, buf.getvalue())
         self.parts.append(part)
         self._refresh(complete=False)
 

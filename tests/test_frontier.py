@@ -331,3 +331,70 @@ def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
     assert estimate(sc)[0] > MAX_RUN_PERIODS
     with pytest.raises(ScenarioError, match="control periods"):
         check_budget(sc)
+
+
+# ------------------------------------------------------- the smallest search, by the CLI
+
+#: One controller, one class, one seed per probe, 1.5 s runs: three rounds in about 1 s.
+SMALLEST = """
+description: the smallest frontier search
+plant: {type: unicycle}
+controllers:
+  - type: polar
+starts: {type: poses, poses: [[0.5, 0.5, 0.5]]}
+goals: [[0, 0, 0]]
+stop: {rule: duration, timeout: 15, x_tol: 0.05, theta_tol: 0.2, v_tol: 0.05,
+       omega_tol: 0.2, hold: 0.5}
+record: {enabled: false}
+frontier:
+  seeds_per_probe: 1
+  max_probes: 4
+  classes:
+    latency:
+      disturbance: {type: sensor, latency: $m}
+      range: [0, 20]
+      integer: true
+"""
+
+
+def test_frontier_writes_its_files_through_records_public_atomic_write(
+    write_scenario, tmp_path, monkeypatch
+):
+    """frontier.csv and the merged runs.csv and summary.json go through record.atomic_write
+    (a reader never sees half a file); the spy writes for real."""
+    from haic_mj import cli, record
+
+    written: list[str] = []
+    real = record.atomic_write
+
+    def spy(path, data):
+        written.append("/".join(path.relative_to(tmp_path).parts[1:]))  # out/ or its staging
+        real(path, data)
+
+    monkeypatch.setattr(record, "atomic_write", spy)
+    path = write_scenario(SMALLEST)
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    top = {w for w in written if "/" not in w}
+    assert {"frontier.csv", "runs.csv", "summary.json", "timing.csv", "events.csv"} <= top
+    assert record.csv_text(["a", "b"], [{"a": 1.5, "b": None}]) == "a,b\n1.5,\n"
+
+
+def test_no_module_imports_a_private_name_of_record():
+    """record's helpers that other modules use are public (atomic_write, csv_text); a
+    private name is record's own, free to change."""
+    import ast
+    from pathlib import Path
+
+    from haic_mj import record
+
+    assert not hasattr(record, "_atomic_write") and not hasattr(record, "_csv_text")
+    root = Path(record.__file__).parent.parent
+    for py in [*(root / "haic_mj").rglob("*.py"), *(root / "tests").rglob("*.py")]:
+        for node in ast.walk(ast.parse(py.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module == "haic_mj.record":
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{py}: imports {private} from haic_mj.record"
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id == "record" and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):  # fmt: skip
+                raise AssertionError(f"{py}:{node.lineno}: record.{node.attr}")

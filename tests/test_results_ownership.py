@@ -550,14 +550,14 @@ def test_a_permission_error_names_the_path(tiny, tmp_path, monkeypatch, capsys):
 
     _results(tmp_path)
     before = snapshot(tmp_path)
-    real = record._atomic_write
+    real = record.atomic_write
 
     def denied(path, data):
         if path.name == "summary.json":
             raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
         return real(path, data)
 
-    monkeypatch.setattr(record, "_atomic_write", denied)
+    monkeypatch.setattr(record, "atomic_write", denied)
     rc = cli.main(["run", str(tiny), "--out", str(tmp_path / "res"), "--overwrite", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "Permission denied" in err[0], err

@@ -180,19 +180,19 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
     import shutil
 
     from haic_mj.metrics import run_columns
-    from haic_mj.record import PARTS, _atomic_write, _csv_text, read_summary
+    from haic_mj.record import PARTS, atomic_write, csv_text, read_summary
 
     scenario = writer.scenario
     table = frontier_rows(scenario.model.frontier, axes(scenario), counts, scenario.variants)
     write_frontier_csv(writer.dir / "frontier.csv", table)
     cols = list(run_columns(scenario))
     at = cols.index("level") + 1
-    _atomic_write(writer.dir / "runs.csv", _csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
-                                                     rows))  # fmt: skip
+    atomic_write(writer.dir / "runs.csv", csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
+                                                   rows))  # fmt: skip
     for name in ("timing.csv", "events.csv"):  # each round's, one after another
         texts = [(writer.dir / ROUNDS / f"{i:03d}" / name).read_text() for i in range(rounds)]
         head = texts[0].split("\n", 1)[0] + "\n" if texts else ""
-        _atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
+        atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
     variants: dict[str, Any] = {}
     wall = 0.0
     for i in range(rounds):
@@ -204,7 +204,7 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
                    frontier={"rounds": rounds, "runs": len(rows), "results": table})  # fmt: skip
     summary.pop("runs_done", None)
     summary.pop("runs_expected", None)
-    _atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     shutil.rmtree(writer.dir / PARTS, ignore_errors=True)
     writer.complete = True
     writer.wall_s = wall

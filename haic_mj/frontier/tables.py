@@ -54,9 +54,9 @@ def _end(which: str, per: Counts, m: float | None) -> dict:
 
 
 def write_frontier_csv(path: Path, rows: list[dict]) -> None:
-    from haic_mj.record import _atomic_write, _csv_text
+    from haic_mj.record import atomic_write, csv_text
 
-    _atomic_write(path, _csv_text(COLUMNS, rows))
+    atomic_write(path, csv_text(COLUMNS, rows))
 
 
 def read_frontier_csv(path: Path) -> list[dict]:
