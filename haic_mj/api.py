@@ -258,25 +258,42 @@ def _resumable(out: Path, scenario: Scenario | None):
 
 
 class Progress:
-    """A tqdm bar over goal attempts, on a terminal's stderr, once a run takes a few seconds."""
+    """A tqdm bar over goal attempts, on a terminal's stderr, once a run takes a few seconds.
+
+    A plain scenario gets one bar over its runs still to do. A frontier search runs rounds
+    whose sizes are known only as the search proceeds (each round's probes follow from
+    the last), so it gets one bar per round, labelled ``round k`` with that round's own
+    total (``frontier.run.RoundProgress``), and no bar before its first round is planned.
+    """
 
     def __init__(self, scenario: Scenario, done_runs: int = 0):
+        self._bar: Any = None
+        if scenario.model.frontier is None:
+            self._open((scenario.run_count() - done_runs) * len(scenario.goal_sequence()))
+
+    def start_round(self, index: int, total: int) -> None:
+        """Replace the bar by one for round ``index`` of a search, of ``total`` attempts."""
+        self.close()
+        self._open(total, f"round {index}")
+
+    def _open(self, total: int, label: str | None = None) -> None:
         import sys
 
         from tqdm import tqdm
 
-        total = (scenario.run_count() - done_runs) * len(scenario.goal_sequence())
         # disable=None: no bar where stderr is not a terminal (CI logs, pipes), where its
         # carriage returns would only fill the log.
-        self._bar = tqdm(
-            total=total, unit="goal", delay=2.0, file=sys.stderr, leave=False, disable=None
-        )
+        self._bar = tqdm(total=total, desc=label, unit="goal", delay=2.0, file=sys.stderr,
+                         leave=False, disable=None)  # fmt: skip
 
     def __call__(self, n: int) -> None:
-        self._bar.update(n)
+        if self._bar is not None:
+            self._bar.update(n)
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
 
 def read(directory: str | Path) -> Results:

@@ -398,3 +398,75 @@ def test_no_module_imports_a_private_name_of_record():
                     and node.value.id == "record" and node.attr.startswith("_")
                     and not node.attr.startswith("__")):  # fmt: skip
                 raise AssertionError(f"{py}:{node.lineno}: record.{node.attr}")
+
+
+def test_frontier_progress_is_one_bar_per_round_with_its_true_total(
+    write_scenario, tmp_path, monkeypatch
+):
+    """Each round's bar is labelled ``round k`` and its total is the attempts the round
+    runs (runs.csv's rows of that round), counted to the end; none before round 0."""
+    import os
+    import sys
+    from collections import Counter
+
+    from haic_mj import api
+    from haic_mj.record import ResultsWriter, read_runs
+    from haic_mj.runner import run_into
+
+    class Seen(api.Progress):
+        """The real bar, noting each round's label, total and the attempts counted."""
+
+        def __init__(self, scenario):
+            self.rounds: list[list] = []
+            super().__init__(scenario)
+
+        def start_round(self, index, total):
+            super().start_round(index, total)
+            self.rounds.append([self._bar.desc, self._bar.total, 0])
+
+        def __call__(self, n):
+            super().__call__(n)
+            self.rounds[-1][2] += n
+
+    master, slave = os.openpty()  # stderr a terminal: tqdm draws (disable=None)
+    with os.fdopen(slave, "w") as tty:
+        monkeypatch.setattr(sys, "stderr", tty)
+        sc = load_scenario(write_scenario(SMALLEST))
+        bar = Seen(sc)
+        assert bar._bar is None, "a bar before the first round is planned"
+        run_into(ResultsWriter.create(tmp_path / "out", sc), progress=bar)
+        bar.close()
+        plain = api.Progress(load_scenario(write_scenario(SMALLEST.split("frontier:")[0])))
+        assert plain._bar.total == 1 and plain._bar.desc == ""  # one run, one goal: one bar
+        plain.close()
+    monkeypatch.undo()
+    os.close(master)
+    per_round = Counter(r["round"] for r in read_runs(tmp_path / "out"))
+    assert len(per_round) >= 3, per_round
+    assert bar.rounds == [[f"round {k}", n, n] for k, n in sorted(per_round.items())]
+
+
+def test_quiet_frontier_prints_nothing_on_a_terminal(write_scenario, tmp_path):
+    """--quiet: no bar and no table, even where stderr and stdout are a terminal."""
+    import fcntl
+    import os
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    from tests.conftest import REPO
+
+    master, slave = os.openpty()  # 120 columns: a bar there would be drawn, and seen
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    proc = subprocess.run([sys.executable, "-m", "haic_mj", "run", str(write_scenario(SMALLEST)),
+                           "--out", str(tmp_path / "out"), "--quiet"],
+                          stdout=slave, stderr=slave, cwd=REPO, timeout=120)  # fmt: skip
+    os.close(slave)
+    os.set_blocking(master, False)
+    try:
+        shown = os.read(master, 65536)
+    except OSError:  # nothing written: EAGAIN, or EIO once the terminal's other end is shut
+        shown = b""
+    os.close(master)
+    assert proc.returncode == 0 and shown == b"", shown

@@ -26,7 +26,7 @@ import copy
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from haic_mj.frontier.search import Axis, Counts, next_probes
 from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
@@ -41,6 +41,22 @@ ROUNDS = "rounds"
 EXTRA_COLUMNS = ("round", "magnitude")
 #: A probe: (base variant name, class, magnitude).
 Probe = tuple[str, str, float]
+
+
+@runtime_checkable
+class RoundProgress(Protocol):
+    """A progress callable that is told each round's size before the round's runs start.
+
+    A search's rounds are planned one after another from the results so far, so no total
+    is known when it starts: a progress that has ``start_round`` (``api.Progress``) is
+    given each round's index and its true number of goal attempts (those a resumed round
+    still lacks), then counts that round's attempts as any progress callable does. A
+    plain callable just gets the counts of every round in turn.
+    """
+
+    def __call__(self, n: int) -> None: ...
+
+    def start_round(self, index: int, total: int) -> None: ...
 
 
 def axes(scenario: Scenario) -> dict[str, Axis]:
@@ -151,6 +167,8 @@ def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) 
     else:
         rdir.parent.mkdir(parents=True, exist_ok=True)
         w = ResultsWriter.create(rdir, sc)
+    if isinstance(progress, RoundProgress):
+        progress.start_round(index, (sc.run_count() - len(w.done())) * len(sc.goal_sequence()))
     run_into(w, workers=workers, progress=progress, **run_options)
     return _tagged(read_runs(rdir), sc, index)
 
