@@ -54,13 +54,15 @@ def cmd_run(args) -> int:
                              "give no scenario, --set, --out or --overwrite")  # fmt: skip
             writer = record.ResultsWriter.resume(args.resume)
             scenario, out = writer.scenario, args.resume
-            if writer.complete:
-                writer.close(keep=True)
-                print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
-                return 0
         else:
             scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
+        if args.rerun is not None and scenario.model.frontier is not None:
+            raise ScenarioError(_rerun_frontier(args.rerun, out))
+        if writer is not None and writer.complete:
+            writer.close(keep=True)
+            print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
+            return 0
         check_budget(scenario, force=args.force)
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be >= 1, got {args.workers}")
@@ -155,6 +157,20 @@ def _write_failed(err: OSError, out: Path, writer) -> str:
     else:
         left = f"{out} is as it was" if out.exists() else f"nothing was written to {out}"
     return f"cannot write {path}: {what}; {left}"
+
+
+def _rerun_frontier(mode: str, out: Path) -> str:
+    """Why ``--rerun`` is refused for a frontier search, and what records its runs instead.
+
+    A search's runs are rounds of probe scenarios planned as it goes, each its own results
+    directory under ``rounds/``; the search scenario's own variants never run, so a
+    recording of them would hold nothing. A round's scenario.yaml is an ordinary scenario
+    and records as any other.
+    """
+    return (f"--rerun {mode}: a frontier search runs rounds of probes, each its own results "
+            f"directory ({out}/rounds/NNN/), so it has no recording of its own; run it "
+            f"without --rerun, then record a round: haic-mj run "
+            f"{out}/rounds/NNN/scenario.yaml --rerun {mode}")  # fmt: skip
 
 
 def _rerun_runs(args, scenario):

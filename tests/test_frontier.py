@@ -470,3 +470,30 @@ def test_quiet_frontier_prints_nothing_on_a_terminal(write_scenario, tmp_path):
         shown = b""
     os.close(master)
     assert proc.returncode == 0 and shown == b"", shown
+
+
+@pytest.mark.parametrize("mode", ["save", "spawn", "connect"])
+def test_rerun_is_refused_for_a_frontier_before_anything_runs(write_scenario, tmp_path, mode):
+    """A search's runs are its rounds' (each its own results directory): --rerun, which
+    would record the search scenario's own variants (none of which ran), is one line, exit
+    2, nothing written, no viewer started; the line names what records a round."""
+    out = tmp_path / "out"
+    proc = run_cli("run", str(write_scenario(SMALLEST)), "--out", str(out), "--rerun", mode)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and proc.stdout == "", proc.stderr
+    assert lines[0].startswith(f"haic-mj: error: --rerun {mode}: a frontier search"), lines[0]
+    assert f"haic-mj run {out}/rounds/NNN/scenario.yaml --rerun {mode}" in lines[0]
+    assert not out.exists()
+
+
+def test_rerun_is_refused_when_resuming_a_frontier(write_scenario, tmp_path):
+    from tests.test_results_ownership import snapshot
+
+    out = tmp_path / "out"
+    assert (
+        run_cli("run", str(write_scenario(SMALLEST)), "--out", str(out), "--quiet").returncode == 0
+    )
+    before = snapshot(tmp_path)
+    proc = run_cli("run", "--resume", str(out), "--rerun", "save")
+    assert proc.returncode == 2 and "--rerun save: a frontier search" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and snapshot(tmp_path) == before
