@@ -143,8 +143,19 @@ def cmd_run(args) -> int:
     if args.report:
         for fig in report.figures(out):
             if not args.quiet:
-                print(f"figure: {fig}")
+                print(wrote(fig))
     return 0
+
+
+#: What a file the report writes is, by its suffix: the figure sets write images, and some
+#: a table beside them (the calibration map's ``calibration.md``).
+WRITTEN_KINDS = {".png": "figure", ".svg": "figure", ".pdf": "figure", ".md": "table",
+                 ".csv": "table"}  # fmt: skip
+
+
+def wrote(path: Path) -> str:
+    """The line that names a file the report wrote: ``figure: …png``, ``table: …md``."""
+    return f"{WRITTEN_KINDS.get(Path(path).suffix, 'file')}: {path}"
 
 
 def _write_failed(err: OSError, out: Path, writer) -> str:
@@ -318,7 +329,7 @@ def cmd_report(args) -> int:
     print(report.extra_tables(args.dir))
     if not args.no_figures:
         for fig in report.figures(args.dir):
-            print(f"figure: {fig}")
+            print(wrote(fig))
     return 0
 
 

@@ -191,3 +191,36 @@ def test_calibrated_model_fails_only_traj_4_with_the_small_eps():
     assert [r["goal"] for r in small if not r["reached"]] == [4]
     reached = [abs(r["y_N"]) for r in small if r["reached"]]
     assert np.median([abs(r["y_N"]) for r in big]) > 3 * np.median(reached)
+
+
+#: The smallest calibration map: both ε over a two-point plant grid, one 2 s run each.
+SMALLEST_MAP = """
+description: the smallest calibration map
+plant: {type: unicycle}
+controllers:
+  - type: haic
+    grid: {eps: [0.05, 0.005]}
+grid:
+  plant.substeps: [1, 2]
+starts: {type: poses, poses: [[0.5, 0.5, 0.5]]}
+stop: {rule: duration, timeout: 2}
+record: {enabled: false}
+report: {figures: [calibration]}
+"""
+
+
+def test_report_names_the_map_a_figure_and_its_table_a_table(tmp_path):
+    """`run --report` and `report DIR` name each file as what it is (calibration.md was
+    printed as a figure)."""
+    from tests.conftest import run_cli
+
+    path, out = tmp_path / "map.yaml", tmp_path / "out"
+    path.write_text(SMALLEST_MAP)
+    ran = run_cli("run", str(path), "--out", str(out), "--workers", "1", "--report")
+    reported = run_cli("report", str(out))
+    for proc in (ran, reported):
+        assert proc.returncode == 0, proc.stderr
+        named = [line for line in proc.stdout.splitlines() if str(out / "figures") in line]
+        assert named == [f"figure: {out / 'figures' / 'calibration_map.png'}",
+                         f"table: {out / 'figures' / 'calibration.md'}"], named  # fmt: skip
+    assert (out / "figures" / "calibration.md").read_text().strip()
