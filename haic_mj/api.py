@@ -189,6 +189,9 @@ def run(
             scheduler at ``scheduler``).
         OSError: a failed write (a full disk, no permission); results that were in ``out``
             stay as they were.
+        haic_mj.runner.executors.BatchLost: a batch whose Dask worker died more often than
+            Dask allows; the runs finished before are kept in ``out``, and ``resume=True``
+            runs the rest.
     """
     from haic_mj.ownership import API_NAMES
     from haic_mj.record import ResultsWriter

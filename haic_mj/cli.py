@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 from haic_mj import DATA_DIR
 from haic_mj.api import scenario_path, shipped_scenarios
-from haic_mj.cli_parser import EXIT_BAD_INPUT, parser
+from haic_mj.cli_parser import EXIT_BAD_INPUT, EXIT_FAILED, parser
 
 if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass
@@ -42,7 +42,7 @@ def _fail(message: str) -> int:
 def cmd_run(args) -> int:
     from haic_mj import record, report
     from haic_mj.runner import run_into
-    from haic_mj.runner.executors import check_budget, open_executor
+    from haic_mj.runner.executors import BatchLost, check_budget, open_executor
     from haic_mj.scenario import ScenarioError, load_scenario
 
     writer = None
@@ -119,6 +119,10 @@ def cmd_run(args) -> int:
         return _fail(str(err))
     except OSError as err:  # a full disk, no permission: name the path, keep what was there
         return _fail(_write_failed(err, out, writer))
+    except BatchLost as err:  # a runtime failure: what finished is on disk, resumable
+        print(f"haic-mj: error: {err}; the results written so far are kept in {out}; "
+              f"continue with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
     except KeyboardInterrupt:
         done = len(writer.done()) if writer is not None else 0
         print(f"haic-mj: interrupted; the {done} finished run(s) are in {out}; "

@@ -15,6 +15,8 @@ from haic_mj.api import DEFAULT_SCENARIO
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 
 EXIT_BAD_INPUT = 2
+#: A run that failed while it ran (a batch whose Dask worker kept dying), not bad input.
+EXIT_FAILED = 1
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
 #: ``--executor``'s choices (:data:`haic_mj.runner.executors.EXECUTORS`, spelled here so

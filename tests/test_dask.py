@@ -120,6 +120,60 @@ def test_a_killed_worker_is_retried(scenario_file, local_csv, tmp_path):
     assert (tmp_path / "dask" / "runs.csv").read_bytes() == local_csv
 
 
+def test_a_batch_whose_worker_dies_too_often_is_one_line_exit_1(
+    scenario_file, local_csv, tmp_path, monkeypatch, capsys
+):
+    """distributed.scheduler.allowed-failures = 0 and a busy worker SIGKILLed once the
+    first batch is in: Dask gives up on its batch (KilledWorker). The command says which
+    batch and why in one line, exits 1 (a runtime failure), keeps the finished batches,
+    and --resume finishes the directory to the local run's bytes."""
+    import dask
+
+    from haic_mj import cli, record
+    from haic_mj.runner.dask_executor import DaskExecutor
+
+    opened: list[DaskExecutor] = []  # the command's executor, to find its workers
+    real_open = DaskExecutor.open.__func__  # type: ignore[attr-defined]
+
+    def open_and_keep(cls, *args, **kwargs):
+        opened.append(real_open(cls, *args, **kwargs))
+        return opened[-1]
+
+    killed: list[int] = []
+    real_add = record.ResultsWriter.add
+
+    def add_then_kill(self, part):
+        real_add(self, part)
+        if killed:
+            return
+        client = opened[0].client
+        busy = [w for w, keys in client.processing().items() if keys]
+        assert busy, "no worker holds a batch: nothing left to kill"
+        pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+
+    monkeypatch.setattr(DaskExecutor, "open", classmethod(open_and_keep))
+    monkeypatch.setattr(record.ResultsWriter, "add", add_then_kill)
+    out = tmp_path / "dask"
+    argv = ["run", str(scenario_file), "--out", str(out), "--executor", "dask", "--workers", "2",
+            "--quiet"]  # fmt: skip
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        rc = cli.main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1 and len(err) == 1, err
+    assert err[0].startswith("haic-mj: error: the batch of variant 'polar', runs "), err[0]
+    assert "its Dask worker died 1 time(s)" in err[0] and "allowed-failures = 0" in err[0]
+    assert f"kept in {out}; continue with: haic-mj run --resume {out}" in err[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["complete"] and 0 < summary["runs_done"] < summary["runs_expected"]
+    assert killed and not alive(killed[0])
+
+    rc = cli.main(["run", "--resume", str(out), "--executor", "dask", "--workers", "2", "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    assert (out / "runs.csv").read_bytes() == local_csv
+
+
 def _runs_done(out: Path) -> int:
     try:
         return json.loads((out / "summary.json").read_text())["runs_done"]

@@ -127,6 +127,8 @@ def run_frontier_into(
     ``run_options`` go on to :func:`haic_mj.runner.executors.run_into` for every round
     (an executor choice, say). On an interruption the directory is left resumable.
     """
+    from haic_mj.runner.executors import BatchLost
+
     scenario = writer.scenario
     try:
         counts: dict[tuple[str, str], Counts] = {}
@@ -139,7 +141,7 @@ def run_frontier_into(
             rows += got
             index += 1
         _finish(writer, counts, rows, index)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, BatchLost):  # the rounds so far stay, resumable
         writer.close(keep=True)
         raise
     except BaseException:

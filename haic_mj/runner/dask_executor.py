@@ -23,7 +23,7 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from haic_mj.runner.executors import _sigint_ignored
+from haic_mj.runner.executors import BatchLost, _sigint_ignored
 from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import ScenarioError
 
@@ -194,14 +194,25 @@ class DaskExecutor:
         """Run ``batches`` on the cluster, handing each result to ``done`` as it completes.
 
         On an error or an interruption the batches not yet finished are cancelled, so the
-        cluster is free for the next round (or to be closed)."""
+        cluster is free for the next round (or to be closed).
+
+        Raises:
+            BatchLost: a batch whose worker died more often than the scheduler's
+                ``distributed.scheduler.allowed-failures`` (Dask's ``KilledWorker``).
+        """
+        from distributed import KilledWorker
+
         futures = [
             self.client.submit(simulate_batch, scenario, vi, runs, pure=False, retries=RETRIES)
             for vi, runs in batches
         ]
+        batch_of = {fut.key: batch for fut, batch in zip(futures, batches, strict=True)}
         try:
             for fut in _as_completed(futures, self.client):
-                res = fut.result()
+                try:
+                    res = fut.result()
+                except KilledWorker as err:
+                    raise BatchLost(lost_batch(scenario, *batch_of[fut.key], err)) from err
                 if progress is not None:
                     progress(len(res.rows))
                 done(res)
@@ -220,6 +231,20 @@ class DaskExecutor:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def lost_batch(scenario: Scenario, vi: int, runs: np.ndarray, err: Any) -> str:
+    """What a ``KilledWorker`` means for the run, in words: the batch (variant, runs) and
+    how often its worker died; Dask's own message names only a task key."""
+    first, last = int(runs[0]), int(runs[-1])
+    which = f"run {first}" if len(runs) == 1 else f"runs {first}-{last}"
+    if len(runs) > 1 and last - first + 1 != len(runs):
+        which = "runs " + ", ".join(str(int(r)) for r in runs)
+    deaths = err.allowed_failures + 1
+    worker = getattr(err.last_worker, "address", err.last_worker)
+    return (f"the batch of variant {scenario.variants[vi].name!r}, {which}: its Dask worker "
+            f"died {deaths} time(s) while running it (last on {worker}), more than "
+            f"distributed.scheduler.allowed-failures = {err.allowed_failures} allows")  # fmt: skip
 
 
 def _as_completed(futures: list, client: Any) -> Any:

@@ -36,6 +36,16 @@ if TYPE_CHECKING:
 EXECUTORS = ("local", "dask")
 
 
+class BatchLost(RuntimeError):
+    """A batch that could not be run: the worker running it died more often than the
+    executor allows (Dask's ``KilledWorker``); ``str()`` names the batch and why.
+
+    A runtime failure, not bad input, and not the results' fault: every batch finished
+    before it is on disk, so :func:`run_into` keeps the directory resumable, as after
+    Ctrl-C, and ``--resume`` runs only what is missing.
+    """
+
+
 class Executor(Protocol):
     """Where batches run. ``workers`` is the parallelism batches are planned for."""
 
@@ -264,7 +274,7 @@ def run_into(
         run_batches(writer.scenario, batches, ex.workers, progress, observer, writer.add, ex)
         writer.wall_s += time.perf_counter() - t0
         writer.finish()
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, BatchLost):
         writer.close(keep=True)  # a resumable partial, in place of what was there
         raise
     except BaseException:
