@@ -99,6 +99,13 @@ CASES = {
         ":7: frontier.seeds_per_probe:",
         "valid integer (got [2])",
     ),
+    "number_for_extends": (OK + "extends: 5\n", ":6: extends:", "scenario file (got 5)"),
+    "list_for_frontier_type": (
+        OK + "frontier:\n  classes:\n    kid:\n"
+        "      disturbance: {type: [kidnap], at: 1, offset: [$m, 0, 0]}\n      range: [0, 1]\n",
+        ":9: frontier.classes.kid.disturbance:",
+        "type: must be a disturbance name, got ['kidnap']",
+    ),
     "unknown_param": (OK.replace("eps:", "epsilon:"), ":4:", ", eps, "),
     "short_pose": (OK.replace("[[0, 1, 0]]", "[[0, 1]]"), ":5: starts.poses[0]", "3 numbers"),
     "bad_expression": (OK.replace("[[0, 1, 0]]", '[["sqrt(", 1, 0]]'), ":5:", "expression"),

@@ -20,7 +20,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from haic_mj import registry
 from haic_mj.params import Num
 from haic_mj.params import StrictModel as _Strict
-from haic_mj.scenario.errors import LocatedError, describe
+from haic_mj.scenario.errors import LocatedError, describe, got
 from haic_mj.scenario.limits import (
     MAX_FRONTIER_CLASSES,
     MAX_FRONTIER_LEVELS,
@@ -44,8 +44,10 @@ class FrontierClass(_Strict):
     @field_validator("disturbance")
     @classmethod
     def _has_placeholder(cls, v: dict[str, Any]) -> dict[str, Any]:
-        if not isinstance(v.get("type"), str):
+        if "type" not in v:
             raise ValueError("needs a 'type' (a disturbance name)")
+        if not isinstance(v["type"], str):
+            raise ValueError(f"type: must be a disturbance name, got {got(v['type'])}")
         if not _mentions(v):
             raise ValueError(f"must contain the magnitude placeholder {PLACEHOLDER!r} somewhere")
         return v

@@ -24,6 +24,7 @@ from haic_mj.scenario.errors import (
     ScenarioError,
     clean_loc,
     fmt_key,
+    got,
     pydantic_message,
     source,
     strip_key,
@@ -129,7 +130,9 @@ def _extend(path: Path, raw: dict, lines: dict, seen: tuple) -> dict:
         return raw
     at = where(path, _line(lines.get(("extends",))))
     if not isinstance(base_name, str) or not base_name.strip():
-        raise ScenarioError(f"{at}: extends: must be the path of another scenario file")
+        raise ScenarioError(
+            f"{at}: extends: must be the path of another scenario file (got {got(base_name)})"
+        )
     if len(seen) > MAX_EXTENDS:
         raise ScenarioError(f"{at}: extends: more than {MAX_EXTENDS} files deep")
     base_path = _base_path(path, base_name)
