@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 from haic_mj import DATA_DIR
 from haic_mj.api import scenario_path, shipped_scenarios
-from haic_mj.cli_parser import EXIT_BAD_INPUT, parser
+from haic_mj.cli_parser import EXIT_BAD_INPUT, EXIT_FAILED, parser
 
 if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass
@@ -42,7 +42,7 @@ def _fail(message: str) -> int:
 def cmd_run(args) -> int:
     from haic_mj import record, report
     from haic_mj.runner import run_into
-    from haic_mj.runner.executors import check_budget, open_executor
+    from haic_mj.runner.executors import BatchLost, check_budget, open_executor
     from haic_mj.scenario import ScenarioError, load_scenario
 
     writer = None
@@ -54,13 +54,15 @@ def cmd_run(args) -> int:
                              "give no scenario, --set, --out or --overwrite")  # fmt: skip
             writer = record.ResultsWriter.resume(args.resume)
             scenario, out = writer.scenario, args.resume
-            if writer.complete:
-                writer.close(keep=True)
-                print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
-                return 0
         else:
             scenario = load_scenario(scenario_path(args.scenario), args.overrides)
             out = args.out or (Path("results") / scenario.name)
+        if args.rerun is not None and scenario.model.frontier is not None:
+            raise ScenarioError(_rerun_frontier(args.rerun, out))
+        if writer is not None and writer.complete:
+            writer.close(keep=True)
+            print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
+            return 0
         check_budget(scenario, force=args.force)
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be >= 1, got {args.workers}")
@@ -117,6 +119,10 @@ def cmd_run(args) -> int:
         return _fail(str(err))
     except OSError as err:  # a full disk, no permission: name the path, keep what was there
         return _fail(_write_failed(err, out, writer))
+    except BatchLost as err:  # a runtime failure: what finished is on disk, resumable
+        print(f"haic-mj: error: {err}; the results written so far are kept in {out}; "
+              f"continue with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
     except KeyboardInterrupt:
         done = len(writer.done()) if writer is not None else 0
         print(f"haic-mj: interrupted; the {done} finished run(s) are in {out}; "
@@ -141,8 +147,19 @@ def cmd_run(args) -> int:
     if args.report:
         for fig in report.figures(out):
             if not args.quiet:
-                print(f"figure: {fig}")
+                print(wrote(fig))
     return 0
+
+
+#: What a file the report writes is, by its suffix: the figure sets write images, and some
+#: a table beside them (the calibration map's ``calibration.md``).
+WRITTEN_KINDS = {".png": "figure", ".svg": "figure", ".pdf": "figure", ".md": "table",
+                 ".csv": "table"}  # fmt: skip
+
+
+def wrote(path: Path) -> str:
+    """The line that names a file the report wrote: ``figure: …png``, ``table: …md``."""
+    return f"{WRITTEN_KINDS.get(Path(path).suffix, 'file')}: {path}"
 
 
 def _write_failed(err: OSError, out: Path, writer) -> str:
@@ -155,6 +172,20 @@ def _write_failed(err: OSError, out: Path, writer) -> str:
     else:
         left = f"{out} is as it was" if out.exists() else f"nothing was written to {out}"
     return f"cannot write {path}: {what}; {left}"
+
+
+def _rerun_frontier(mode: str, out: Path) -> str:
+    """Why ``--rerun`` is refused for a frontier search, and what records its runs instead.
+
+    A search's runs are rounds of probe scenarios planned as it goes, each its own results
+    directory under ``rounds/``; the search scenario's own variants never run, so a
+    recording of them would hold nothing. A round's scenario.yaml is an ordinary scenario
+    and records as any other.
+    """
+    return (f"--rerun {mode}: a frontier search runs rounds of probes, each its own results "
+            f"directory ({out}/rounds/NNN/), so it has no recording of its own; run it "
+            f"without --rerun, then record a round: haic-mj run "
+            f"{out}/rounds/NNN/scenario.yaml --rerun {mode}")  # fmt: skip
 
 
 def _rerun_runs(args, scenario):
@@ -302,7 +333,7 @@ def cmd_report(args) -> int:
     print(report.extra_tables(args.dir))
     if not args.no_figures:
         for fig in report.figures(args.dir):
-            print(f"figure: {fig}")
+            print(wrote(fig))
     return 0
 
 

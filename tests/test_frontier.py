@@ -331,3 +331,169 @@ def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
     assert estimate(sc)[0] > MAX_RUN_PERIODS
     with pytest.raises(ScenarioError, match="control periods"):
         check_budget(sc)
+
+
+# ------------------------------------------------------- the smallest search, by the CLI
+
+#: One controller, one class, one seed per probe, 1.5 s runs: three rounds in about 1 s.
+SMALLEST = """
+description: the smallest frontier search
+plant: {type: unicycle}
+controllers:
+  - type: polar
+starts: {type: poses, poses: [[0.5, 0.5, 0.5]]}
+goals: [[0, 0, 0]]
+stop: {rule: duration, timeout: 15, x_tol: 0.05, theta_tol: 0.2, v_tol: 0.05,
+       omega_tol: 0.2, hold: 0.5}
+record: {enabled: false}
+frontier:
+  seeds_per_probe: 1
+  max_probes: 4
+  classes:
+    latency:
+      disturbance: {type: sensor, latency: $m}
+      range: [0, 20]
+      integer: true
+"""
+
+
+def test_frontier_writes_its_files_through_records_public_atomic_write(
+    write_scenario, tmp_path, monkeypatch
+):
+    """frontier.csv and the merged runs.csv and summary.json go through record.atomic_write
+    (a reader never sees half a file); the spy writes for real."""
+    from haic_mj import cli, record
+
+    written: list[str] = []
+    real = record.atomic_write
+
+    def spy(path, data):
+        written.append("/".join(path.relative_to(tmp_path).parts[1:]))  # out/ or its staging
+        real(path, data)
+
+    monkeypatch.setattr(record, "atomic_write", spy)
+    path = write_scenario(SMALLEST)
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    top = {w for w in written if "/" not in w}
+    assert {"frontier.csv", "runs.csv", "summary.json", "timing.csv", "events.csv"} <= top
+    assert record.csv_text(["a", "b"], [{"a": 1.5, "b": None}]) == "a,b\n1.5,\n"
+
+
+def test_no_module_imports_a_private_name_of_record():
+    """record's helpers that other modules use are public (atomic_write, csv_text); a
+    private name is record's own, free to change."""
+    import ast
+    from pathlib import Path
+
+    from haic_mj import record
+
+    assert not hasattr(record, "_atomic_write") and not hasattr(record, "_csv_text")
+    root = Path(record.__file__).parent.parent
+    for py in [*(root / "haic_mj").rglob("*.py"), *(root / "tests").rglob("*.py")]:
+        for node in ast.walk(ast.parse(py.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module == "haic_mj.record":
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{py}: imports {private} from haic_mj.record"
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id == "record" and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):  # fmt: skip
+                raise AssertionError(f"{py}:{node.lineno}: record.{node.attr}")
+
+
+def test_frontier_progress_is_one_bar_per_round_with_its_true_total(
+    write_scenario, tmp_path, monkeypatch
+):
+    """Each round's bar is labelled ``round k`` and its total is the attempts the round
+    runs (runs.csv's rows of that round), counted to the end; none before round 0."""
+    import os
+    import sys
+    from collections import Counter
+
+    from haic_mj import api
+    from haic_mj.record import ResultsWriter, read_runs
+    from haic_mj.runner import run_into
+
+    class Seen(api.Progress):
+        """The real bar, noting each round's label, total and the attempts counted."""
+
+        def __init__(self, scenario):
+            self.rounds: list[list] = []
+            super().__init__(scenario)
+
+        def start_round(self, index, total):
+            super().start_round(index, total)
+            self.rounds.append([self._bar.desc, self._bar.total, 0])
+
+        def __call__(self, n):
+            super().__call__(n)
+            self.rounds[-1][2] += n
+
+    master, slave = os.openpty()  # stderr a terminal: tqdm draws (disable=None)
+    with os.fdopen(slave, "w") as tty:
+        monkeypatch.setattr(sys, "stderr", tty)
+        sc = load_scenario(write_scenario(SMALLEST))
+        bar = Seen(sc)
+        assert bar._bar is None, "a bar before the first round is planned"
+        run_into(ResultsWriter.create(tmp_path / "out", sc), progress=bar)
+        bar.close()
+        plain = api.Progress(load_scenario(write_scenario(SMALLEST.split("frontier:")[0])))
+        assert plain._bar.total == 1 and plain._bar.desc == ""  # one run, one goal: one bar
+        plain.close()
+    monkeypatch.undo()
+    os.close(master)
+    per_round = Counter(r["round"] for r in read_runs(tmp_path / "out"))
+    assert len(per_round) >= 3, per_round
+    assert bar.rounds == [[f"round {k}", n, n] for k, n in sorted(per_round.items())]
+
+
+def test_quiet_frontier_prints_nothing_on_a_terminal(write_scenario, tmp_path):
+    """--quiet: no bar and no table, even where stderr and stdout are a terminal."""
+    import fcntl
+    import os
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    from tests.conftest import REPO
+
+    master, slave = os.openpty()  # 120 columns: a bar there would be drawn, and seen
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    proc = subprocess.run([sys.executable, "-m", "haic_mj", "run", str(write_scenario(SMALLEST)),
+                           "--out", str(tmp_path / "out"), "--quiet"],
+                          stdout=slave, stderr=slave, cwd=REPO, timeout=120)  # fmt: skip
+    os.close(slave)
+    os.set_blocking(master, False)
+    try:
+        shown = os.read(master, 65536)
+    except OSError:  # nothing written: EAGAIN, or EIO once the terminal's other end is shut
+        shown = b""
+    os.close(master)
+    assert proc.returncode == 0 and shown == b"", shown
+
+
+@pytest.mark.parametrize("mode", ["save", "spawn", "connect"])
+def test_rerun_is_refused_for_a_frontier_before_anything_runs(write_scenario, tmp_path, mode):
+    """A search's runs are its rounds' (each its own results directory): --rerun, which
+    would record the search scenario's own variants (none of which ran), is one line, exit
+    2, nothing written, no viewer started; the line names what records a round."""
+    out = tmp_path / "out"
+    proc = run_cli("run", str(write_scenario(SMALLEST)), "--out", str(out), "--rerun", mode)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and proc.stdout == "", proc.stderr
+    assert lines[0].startswith(f"haic-mj: error: --rerun {mode}: a frontier search"), lines[0]
+    assert f"haic-mj run {out}/rounds/NNN/scenario.yaml --rerun {mode}" in lines[0]
+    assert not out.exists()
+
+
+def test_rerun_is_refused_when_resuming_a_frontier(write_scenario, tmp_path):
+    from tests.test_results_ownership import snapshot
+
+    out = tmp_path / "out"
+    assert (
+        run_cli("run", str(write_scenario(SMALLEST)), "--out", str(out), "--quiet").returncode == 0
+    )
+    before = snapshot(tmp_path)
+    proc = run_cli("run", "--resume", str(out), "--rerun", "save")
+    assert proc.returncode == 2 and "--rerun save: a frontier search" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and snapshot(tmp_path) == before

@@ -26,7 +26,7 @@ import copy
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from haic_mj.frontier.search import Axis, Counts, next_probes
 from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
@@ -41,6 +41,22 @@ ROUNDS = "rounds"
 EXTRA_COLUMNS = ("round", "magnitude")
 #: A probe: (base variant name, class, magnitude).
 Probe = tuple[str, str, float]
+
+
+@runtime_checkable
+class RoundProgress(Protocol):
+    """A progress callable that is told each round's size before the round's runs start.
+
+    A search's rounds are planned one after another from the results so far, so no total
+    is known when it starts: a progress that has ``start_round`` (``api.Progress``) is
+    given each round's index and its true number of goal attempts (those a resumed round
+    still lacks), then counts that round's attempts as any progress callable does. A
+    plain callable just gets the counts of every round in turn.
+    """
+
+    def __call__(self, n: int) -> None: ...
+
+    def start_round(self, index: int, total: int) -> None: ...
 
 
 def axes(scenario: Scenario) -> dict[str, Axis]:
@@ -111,6 +127,8 @@ def run_frontier_into(
     ``run_options`` go on to :func:`haic_mj.runner.executors.run_into` for every round
     (an executor choice, say). On an interruption the directory is left resumable.
     """
+    from haic_mj.runner.executors import BatchLost
+
     scenario = writer.scenario
     try:
         counts: dict[tuple[str, str], Counts] = {}
@@ -123,7 +141,7 @@ def run_frontier_into(
             rows += got
             index += 1
         _finish(writer, counts, rows, index)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, BatchLost):  # the rounds so far stay, resumable
         writer.close(keep=True)
         raise
     except BaseException:
@@ -151,6 +169,8 @@ def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) 
     else:
         rdir.parent.mkdir(parents=True, exist_ok=True)
         w = ResultsWriter.create(rdir, sc)
+    if isinstance(progress, RoundProgress):
+        progress.start_round(index, (sc.run_count() - len(w.done())) * len(sc.goal_sequence()))
     run_into(w, workers=workers, progress=progress, **run_options)
     return _tagged(read_runs(rdir), sc, index)
 
@@ -180,19 +200,19 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
     import shutil
 
     from haic_mj.metrics import run_columns
-    from haic_mj.record import PARTS, _atomic_write, _csv_text, read_summary
+    from haic_mj.record import PARTS, atomic_write, csv_text, read_summary
 
     scenario = writer.scenario
     table = frontier_rows(scenario.model.frontier, axes(scenario), counts, scenario.variants)
     write_frontier_csv(writer.dir / "frontier.csv", table)
     cols = list(run_columns(scenario))
     at = cols.index("level") + 1
-    _atomic_write(writer.dir / "runs.csv", _csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
-                                                     rows))  # fmt: skip
+    atomic_write(writer.dir / "runs.csv", csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
+                                                   rows))  # fmt: skip
     for name in ("timing.csv", "events.csv"):  # each round's, one after another
         texts = [(writer.dir / ROUNDS / f"{i:03d}" / name).read_text() for i in range(rounds)]
         head = texts[0].split("\n", 1)[0] + "\n" if texts else ""
-        _atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
+        atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
     variants: dict[str, Any] = {}
     wall = 0.0
     for i in range(rounds):
@@ -204,7 +224,7 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
                    frontier={"rounds": rounds, "runs": len(rows), "results": table})  # fmt: skip
     summary.pop("runs_done", None)
     summary.pop("runs_expected", None)
-    _atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     shutil.rmtree(writer.dir / PARTS, ignore_errors=True)
     writer.complete = True
     writer.wall_s = wall
