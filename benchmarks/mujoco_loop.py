@@ -12,9 +12,10 @@ the 2-core development machine), so two figures taken minutes apart do not make 
   recording off) on one lap of the arena, for a lockstep batch of B runs: its physics
   steps/s as a share of bare (goal >= 90 %); and the same runs one at a time (B = 1, the
   per-run path);
-* the same batch stepped by two threads, and as two batches on two warm worker
-  processes: the speed-up over one core (goal >= 1.7x), beside what this machine gives
-  two processes of bare ``mj_step`` at once (the most any two-core path can reach here);
+* the same batch stepped by two threads, and two such batches on two warm worker
+  processes against the two one after the other on one core: the speed-up (goal >= 1.7x),
+  beside what this machine gives two processes of bare ``mj_step`` at once (the most any
+  two-core path can reach here);
 * a cut of the robustness suite (four batched controllers, ``--suite-stride``: every k-th
   of its cells, at the suite's own 20 seeds per cell, 30 s), each cell run as a lockstep
   batch and by the per-run path back to back: wall time per run (goal >= 3x), beside the
@@ -134,12 +135,13 @@ def _batch(args) -> object:  # a worker's job: one batch (module level, so it pi
 def loop_round(batch: int, pool: ProcessPoolExecutor, replay: Replay, flip: bool) -> dict:
     """One round: every closed-loop figure and its bare baselines, back to back."""
     sc, sc2, runs = arena(batch), arena(batch, threads=2), np.arange(batch)
-    halves = [(sc, h) for h in np.array_split(runs, 2)]
+    pair = [(arena(2 * batch), ids) for ids in (runs, runs + batch)]  # two full batches
     jobs = {
         "lockstep": lambda: [simulate_batch(sc, 0, runs)],
         "per_run": lambda: [simulate_batch(sc, 0, np.array([r])) for r in runs],
         "threads2": lambda: [simulate_batch(sc2, 0, runs)],
-        "workers2": lambda: list(pool.map(_batch, halves)),
+        "serial2": lambda: [_batch(job) for job in pair],
+        "workers2": lambda: list(pool.map(_batch, pair)),
     }
     order = list(jobs)[::-1] if flip else list(jobs)
     r = {"bare": bare_steps_per_s(), "replay": replay.steps_per_s()}
@@ -166,7 +168,7 @@ def loop_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
                 ("lockstep / bare", r["lockstep"] / r["bare"]),
                 ("lockstep / per_run", r["lockstep"] / r["per_run"]),
                 ("threads2 / lockstep", r["threads2"] / r["lockstep"]),
-                ("workers2 / lockstep", r["workers2"] / r["lockstep"]),
+                ("workers2 / serial2", r["workers2"] / r["serial2"]),
                 ("bare x2 / bare", r["bare2"] / r["bare"]),
                 ("bare", r["bare"]),
                 ("replay", r["replay"]),
@@ -226,7 +228,7 @@ def main() -> None:
         ("lockstep / bare", "lockstep: share of bare driving straight"),
         ("lockstep / per_run", "lockstep vs one run at a time"),
         ("threads2 / lockstep", "2 threads vs one core, lockstep (goal >= 1.7)"),
-        ("workers2 / lockstep", "2 warm workers vs one core, lockstep (goal >= 1.7)"),
+        ("workers2 / serial2", "2 batches on 2 warm workers vs on one core (goal >= 1.7)"),
         ("bare x2 / bare", "2 bare mj_step processes at once vs one: this machine's ceiling"),
     ):  # fmt: skip
         print(f"  {what:66} {_median(r[key])}")

@@ -126,3 +126,35 @@ def test_worker_exits_when_its_parent_is_gone():
     t0 = time.monotonic()
     proc = subprocess.run([sys.executable, "-c", code], env=env, timeout=60)
     assert proc.returncode == 1 and time.monotonic() - t0 < 20
+
+
+def test_a_killed_pool_worker_is_one_line_exit_1_and_resumable(tmp_path):
+    """A pool process killed mid-run (the out-of-memory killer, a stray ``kill -9``)
+    breaks the pool: one line naming a lost batch, exit code 1, no traceback; what
+    finished stays and ``--resume`` completes the run to the uninterrupted bytes."""
+    proc = _start(tmp_path)
+    pool: list[int] = []
+    try:
+        pool = _wait_workers(proc, 2)
+        os.kill(pool[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        reap(pool)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 1, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert "worker process of the local pool died" in lines[0]
+    assert "the batch of variant" in lines[0] and "haic-mj run --resume" in lines[0]
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    out = tmp_path / "out"
+    resumed = subprocess.run([sys.executable, "-m", "haic_mj", "run", "--resume", str(out),
+                              "--quiet", "--workers", "2"], cwd=tmp_path, env=env,
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    whole = subprocess.run([sys.executable, "-m", "haic_mj", *LONG, "--workers", "2", "--out",
+                            str(tmp_path / "whole")], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert whole.returncode == 0, whole.stderr
+    assert (out / "runs.csv").read_bytes() == (tmp_path / "whole" / "runs.csv").read_bytes()

@@ -23,7 +23,7 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from haic_mj.runner.executors import BatchLost, _sigint_ignored
+from haic_mj.runner.executors import BatchLost, describe_batch, sigint_ignored
 from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import ScenarioError
 
@@ -159,7 +159,7 @@ class DaskExecutor:
         if scheduler is None:
             if workers is None:
                 raise ValueError("a local cluster needs its number of workers")
-            with _sigint_ignored():  # a terminal's Ctrl-C is this process's to handle
+            with sigint_ignored():  # a terminal's Ctrl-C is this process's to handle
                 cluster = distributed.LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
@@ -236,14 +236,10 @@ class DaskExecutor:
 def lost_batch(scenario: Scenario, vi: int, runs: np.ndarray, err: Any) -> str:
     """What a ``KilledWorker`` means for the run, in words: the batch (variant, runs) and
     how often its worker died; Dask's own message names only a task key."""
-    first, last = int(runs[0]), int(runs[-1])
-    which = f"run {first}" if len(runs) == 1 else f"runs {first}-{last}"
-    if len(runs) > 1 and last - first + 1 != len(runs):
-        which = "runs " + ", ".join(str(int(r)) for r in runs)
     deaths = err.allowed_failures + 1
     worker = getattr(err.last_worker, "address", err.last_worker)
-    return (f"the batch of variant {scenario.variants[vi].name!r}, {which}: its Dask worker "
-            f"died {deaths} time(s) while running it (last on {worker}), more than "
+    return (f"{describe_batch(scenario, vi, runs)}: its Dask worker died {deaths} time(s) "
+            f"while running it (last on {worker}), more than "
             f"distributed.scheduler.allowed-failures = {err.allowed_failures} allows")  # fmt: skip
 
 

@@ -17,6 +17,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from multiprocessing import get_context
 from typing import TYPE_CHECKING, Protocol
@@ -38,7 +39,9 @@ EXECUTORS = ("local", "dask")
 
 class BatchLost(RuntimeError):
     """A batch that could not be run: the worker running it died more often than the
-    executor allows (Dask's ``KilledWorker``); ``str()`` names the batch and why.
+    executor allows (Dask's ``KilledWorker``), or a process of the local pool died (a
+    signal, the out-of-memory killer), which breaks the pool; ``str()`` names the batch
+    and why.
 
     A runtime failure, not bad input, and not the results' fault: every batch finished
     before it is on disk, so :func:`run_into` keeps the directory resumable, as after
@@ -106,6 +109,23 @@ def open_executor(
     return LocalExecutor(default_workers() if workers is None else workers)
 
 
+def describe_batch(scenario: Scenario, vi: int, runs: np.ndarray) -> str:
+    """A batch in words for an error line: its variant's name and its runs."""
+    first, last = int(runs[0]), int(runs[-1])
+    which = f"run {first}" if len(runs) == 1 else f"runs {first}-{last}"
+    if len(runs) > 1 and last - first + 1 != len(runs):
+        which = "runs " + ", ".join(str(int(r)) for r in runs)
+    return f"the batch of variant {scenario.variants[vi].name!r}, {which}"
+
+
+def _pool_broken(scenario: Scenario, unfinished: list[tuple[int, np.ndarray]]) -> str:
+    """Why a local run stopped when a pool process died, and what did not finish."""
+    more = f" and {len(unfinished) - 1} more" if len(unfinished) > 1 else ""
+    return (f"a worker process of the local pool died (killed by a signal, or by the "
+            f"out-of-memory killer) with {describe_batch(scenario, *unfinished[0])}{more} "
+            f"unfinished")  # fmt: skip
+
+
 def _worker(args):
     scenario, vi, runs = args
     return simulate_batch(scenario, vi, runs)
@@ -146,7 +166,7 @@ def _die_with_parent(parent: int) -> None:
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
+def sigint_ignored() -> Iterator[None]:
     """Ignore SIGINT while the pool starts its processes (they inherit it through exec),
     so a Ctrl-C while a worker is still importing prints no traceback there. Only the
     main thread may change a handler; elsewhere this does nothing."""
@@ -211,13 +231,19 @@ def run_batches(
         initargs=(os.getpid(),),
     )
     try:
-        with _sigint_ignored():  # the workers start with it ignored, even before importing
+        with sigint_ignored():  # the workers start with it ignored, even before importing
             futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
+        written: set[int] = set()
         for fut in as_completed(futures):
-            res = fut.result()
+            try:
+                res = fut.result()
+            except BrokenProcessPool as err:
+                lost = [b for k, b in enumerate(batches) if k not in written]
+                raise BatchLost(_pool_broken(scenario, lost)) from err
             if progress is not None:
                 progress(len(res.rows))
             done(res)
+            written.add(futures.index(fut))
     except BaseException:
         # Ctrl-C or a failed batch: do not wait for the other batches to finish.
         _stop_pool(ex)
