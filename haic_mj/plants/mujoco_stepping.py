@@ -121,8 +121,8 @@ def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     """What the plant reads after a period, brought up to date for the state reached:
     positions (body, geom and site poses) and the position and velocity sensors (the
     mocap pose, the wheel encoders). The same numbers ``mj_forward`` gives them, at a
-    fifth of its cost: the constraint solve it would add is redone by the next step
-    anyway, and nothing here changes the state, inputs or warm start the step starts
+    fraction of its cost: the collision and constraint solve it would add are redone by
+    the next step anyway, and nothing here changes the state, inputs or warm start the step starts
     from. Acceleration-stage quantities (``qacc``, contact forces, acceleration
     sensors) are left as the last substep computed them."""
     mujoco.mj_kinematics(m, d)

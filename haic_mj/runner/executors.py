@@ -233,17 +233,16 @@ def run_batches(
     try:
         with sigint_ignored():  # the workers start with it ignored, even before importing
             futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
-        written: set[int] = set()
+        unwritten = dict(zip(futures, batches, strict=True))
         for fut in as_completed(futures):
             try:
                 res = fut.result()
             except BrokenProcessPool as err:
-                lost = [b for k, b in enumerate(batches) if k not in written]
-                raise BatchLost(_pool_broken(scenario, lost)) from err
+                raise BatchLost(_pool_broken(scenario, list(unwritten.values()))) from err
             if progress is not None:
                 progress(len(res.rows))
             done(res)
-            written.add(futures.index(fut))
+            del unwritten[fut]
     except BaseException:
         # Ctrl-C or a failed batch: do not wait for the other batches to finish.
         _stop_pool(ex)
