@@ -115,8 +115,14 @@ class StrictModel(BaseModel):
                 and isinstance(value, int | float)
                 and not isinstance(value, bool)
             ):
-                fixed[key] = f"the number {value!r}"
+                fixed[key] = f"{NUMBER_FOR_BOOL}{value!r}"
         return fixed
+
+
+#: How a number given for a bool is handed on to pydantic: as text, so that it is refused
+#: (lax mode would take ``1`` as ``true``); error lines show the number again
+#: (``scenario.errors.got``).
+NUMBER_FOR_BOOL = "the number "
 
 
 def _mentions(annotation: Any, kind: Any) -> bool:

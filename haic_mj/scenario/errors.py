@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel
 
+from haic_mj.params import NUMBER_FOR_BOOL
+
 if TYPE_CHECKING:
     from pydantic_core import ErrorDetails
 
@@ -149,16 +151,16 @@ def describe(err: ErrorDetails) -> str:
 def got(value: Any) -> str:
     """A value as the file wrote it: its ``repr``, cut short when it is long.
 
-    ``params.StrictModel`` hands a number given for a bool on as the text ``the number
-    1`` (so that pydantic refuses it); that is shown as the number the file holds.
+    ``params.StrictModel`` hands a number given for a bool on as text
+    (:data:`~haic_mj.params.NUMBER_FOR_BOOL`, so that pydantic refuses it); that is shown
+    as the number the file holds.
     """
-    if isinstance(value, str) and value.startswith(_NUMBER_AS_TEXT):
-        return value.removeprefix(_NUMBER_AS_TEXT)
+    if isinstance(value, str) and value.startswith(NUMBER_FOR_BOOL):
+        return value.removeprefix(NUMBER_FOR_BOOL)
     text = repr(value)
     return text if len(text) <= _GOT_CHARS else text[: _GOT_CHARS - 3] + "..."
 
 
-_NUMBER_AS_TEXT = "the number "
 _GOT_CHARS = 60  # a whole section given where a number goes stays a readable line
 
 
