@@ -71,13 +71,11 @@ class Replay:
     at a time. The physics is the closed loop's, step for step (checked: the replayed
     poses are the recorded ones, bitwise), so the ratio counts only what the loop adds."""
 
-    def __init__(self, scenario, runs: np.ndarray) -> None:
-        self.scenario, self.runs = scenario, runs
-        rec = load_scenario(SCENARIO_DIR / "thesis_arena.yaml", [*ARENA, "record.enabled=true",
-                            f"repeats={len(runs)}"])  # fmt: skip
-        res = simulate_batch(rec, 0, runs)
+    def __init__(self, batch: int) -> None:
+        self.scenario, self.runs = arena(batch), np.arange(batch)
+        res = simulate_batch(arena(batch, record=True), 0, self.runs)
         self.periods = res.lengths - 1  # the pose after the last one is not recorded
-        self.poses = res.series["pose"][np.arange(len(runs)), self.periods]
+        self.poses = res.series["pose"][self.runs, self.periods]
         plant = self._plant()
         lo, hi = plant.wheel_speed_limit
         self.cmds = np.clip(plant.wheel_speeds(res.series["u"]), lo, hi)
@@ -105,15 +103,14 @@ class Replay:
         return int(self.periods.sum()) * SUBSTEPS / wall
 
 
-ARENA = ("laps=1", "controllers=[{type: haic, params: {eps: 0.05}}]")
-
-
-def arena(batch: int, threads: int = 1):
-    """One lap of the arena for ``batch`` seeds of HAIC (ε = 0.05), recording off."""
+def arena(batch: int, threads: int = 1, record: bool = False):
+    """One lap of the arena for ``batch`` seeds of HAIC (ε = 0.05), recording off unless
+    ``record`` (the replay's inputs)."""
     return load_scenario(
         SCENARIO_DIR / "thesis_arena.yaml",
-        [*ARENA, "record.enabled=false", f"repeats={batch}", f"plant.threads={threads}"],
-    )
+        ["laps=1", "controllers=[{type: haic, params: {eps: 0.05}}]", f"repeats={batch}",
+         f"record.enabled={str(record).lower()}", f"plant.threads={threads}"],
+    )  # fmt: skip
 
 
 def _physics_steps(results) -> int:
@@ -157,7 +154,7 @@ def loop_round(batch: int, pool: ProcessPoolExecutor, replay: Replay, flip: bool
 def loop_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
     """Per-round ratios of the closed loop (see the module docstring)."""
     out: dict[str, list[float]] = {}
-    replay = Replay(arena(batch), np.arange(batch))
+    replay = Replay(batch)
     with ProcessPoolExecutor(2) as pool:
         pool.map(bare_steps_per_s, [0.05, 0.05])  # start both workers before timing
         for k in range(rounds):
@@ -198,7 +195,7 @@ def suite_pairs(seeds: int, stride: int) -> dict[str, float]:
             res = sides[side]()
             wall[side] = time.perf_counter() - t0
         lock, per, runs = lock + wall["lock"], per + wall["per"], runs + len(ids)
-        physics += _physics_steps(res) / bare
+        physics += _physics_steps(res) / bare  # either side: the same runs, the same steps
         ratios.append(wall["per"] / wall["lock"])
     return {"cells": len(cells), "runs": runs, "lock": lock, "per": per,
             "physics": physics, "lo": min(ratios), "hi": max(ratios)}  # fmt: skip
