@@ -1,7 +1,8 @@
 """The example plugin package (examples/haic_mj_examples), installed as a user installs it.
 
 The package is installed into a fresh virtual environment that sees this environment's
-packages (``--system-site-packages``: haic-mj and its dependencies come from here), with
+packages (tests/child_venv.py: haic-mj and its dependencies come from here, whether this
+is a venv, a conda environment or a system Python), with
 ``pip install --no-deps --no-build-isolation``, and its scenario is run through that
 environment's interpreter and the ``haic-mj`` command line. Nothing under ``haic_mj/``
 names the plugins: the registry finds them through their entry points.
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests import child_venv
 from tests.conftest import REPO
 
 EXAMPLES = REPO / "examples" / "haic_mj_examples"
@@ -84,11 +86,7 @@ def venv(tmp_path_factory) -> Path:
     # Built from a copy: setuptools writes build/ and *.egg-info beside the sources.
     src = root / "haic_mj_examples"
     shutil.copytree(EXAMPLES, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__py*"))
-    subprocess.run(
-        [sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", root / "venv"],
-        check=True,
-    )
-    python = root / "venv" / ("Scripts" if os.name == "nt" else "bin") / "python"
+    python = child_venv.make(root / "venv")
     pip = ("-m", "pip", "install", "--quiet", "--disable-pip-version-check")
     if not _builds_wheels(python, root):
         # Python 3.11's own setuptools (65) cannot build a wheel without the wheel package;
