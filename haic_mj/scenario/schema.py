@@ -301,9 +301,8 @@ def typed_params(kind: registry.Kind, name: str) -> type[BaseModel]:
         ComponentError: unknown name, an import error, or a broken contract.
     """
     base = registry.get(kind, name).Params
-    return create_model(
-        base.__name__, __base__=base, __module__=base.__module__, type=(Literal[name], ...)
-    )
+    tag: Any = Literal[name]  # a type made at run time: mypy >= 2 refuses the bare form here
+    return create_model(base.__name__, __base__=base, __module__=base.__module__, type=(tag, ...))
 
 
 class Schema:

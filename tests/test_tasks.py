@@ -1,0 +1,142 @@
+"""Task distributions (haic_mj/scenario/tasks.py): each seed draws its own task.
+
+Checked: the draws stay inside their declared support, a run's draws depend on (seed,
+run, part) alone — so a batch of runs draws exactly what each run draws alone, in any
+order — the start geometry around the goal, and the raw-entry helpers that validate a
+disturbance at both ends of its distributions and draw it per run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from haic_mj.scenario.tasks import (
+    NORMAL_TRUNCATION,
+    START_PART,
+    Normal,
+    RandomStarts,
+    Uniform,
+    as_distribution,
+    at_ends,
+    drawn,
+    has_distributions,
+    task_rng,
+)
+
+
+def test_uniform_draws_stay_in_their_interval_and_cover_it():
+    d = Uniform.model_validate({"uniform": ["-pi/2", 1.0]})
+    rng = np.random.default_rng(0)
+    x = np.array([d.draw(rng) for _ in range(4000)])
+    assert x.min() >= -np.pi / 2 and x.max() <= 1.0
+    # Both ends are reached to within 1 % of the width, and the mean is the midpoint.
+    assert x.min() < -np.pi / 2 + 0.03 and x.max() > 0.97
+    assert abs(x.mean() - (1.0 - np.pi / 2) / 2) < 0.05
+
+
+def test_normal_is_truncated_at_its_support():
+    d = Normal.model_validate({"normal": [1.0, 0.5]})
+    low, high = d.support()
+    assert (low, high) == (1.0 - NORMAL_TRUNCATION * 0.5, 1.0 + NORMAL_TRUNCATION * 0.5)
+    rng = np.random.default_rng(1)
+    x = np.array([d.draw(rng) for _ in range(20000)])
+    assert low <= x.min() and x.max() <= high
+    assert abs(x.mean() - 1.0) < 0.02 and abs(x.std() - 0.5) < 0.02
+
+
+@pytest.mark.parametrize(
+    ("raw", "why"),
+    [
+        ({"uniform": [2, 1]}, "low <= high"),
+        ({"normal": [0, -1]}, "std >= 0"),
+        ({"uniform": [0, 1e300]}, "out of range"),
+        ({"uniform": [0]}, "Field required"),
+    ],
+)
+def test_malformed_distributions_are_refused(raw, why):
+    with pytest.raises(ValidationError, match=why):
+        as_distribution(raw)
+
+
+def test_a_runs_draws_depend_on_seed_run_and_part_only():
+    a = task_rng(7, 3, START_PART).random(5)
+    assert np.array_equal(a, task_rng(7, 3, START_PART).random(5))
+    for other in (task_rng(8, 3, START_PART), task_rng(7, 4, START_PART), task_rng(7, 3, 1)):
+        assert not np.array_equal(a, other.random(5))
+
+
+def test_a_batch_draws_what_each_run_draws_alone():
+    starts = RandomStarts.model_validate(
+        {"type": "random",
+         "around_goal": {"distance": {"uniform": [0.3, 0.8]}, "bearing": {"uniform": ["-pi", "pi"]},
+                         "heading": {"normal": [0, 0.5]}}}
+    )  # fmt: skip
+    goal = np.array([0.5, 0.5, 0.0])
+    batch = starts.draw(0, range(32), goal)
+    alone = np.concatenate([starts.draw(0, [r], goal) for r in reversed(range(32))])[::-1]
+    assert batch.tobytes() == alone.tobytes()
+    # Seeds are different tasks: no two of the 32 starts coincide.
+    assert len({tuple(p) for p in batch.round(6)}) == 32
+
+
+def test_around_goal_places_the_start_in_the_goals_frame():
+    starts = RandomStarts.model_validate(
+        {"type": "random", "around_goal": {"distance": 0.5, "bearing": "pi/2", "heading": 0.25}}
+    )
+    # A goal facing +y: bearing pi/2 in its frame points to -x in the world.
+    (pose,) = starts.draw(0, [0], np.array([1.0, 2.0, np.pi / 2]))
+    np.testing.assert_allclose(pose, [0.5, 2.0, np.pi / 2 + 0.25], atol=1e-12)
+
+
+def test_a_box_start_draws_each_coordinate():
+    starts = RandomStarts.model_validate(
+        {"type": "random", "box": {"x": {"uniform": [-1, 1]}, "y": 0.25, "theta": 0}}
+    )
+    poses = starts.draw(3, range(200), np.zeros(3))
+    assert (np.abs(poses[:, 0]) <= 1).all() and poses[:, 0].std() > 0.4
+    assert (poses[:, 1] == 0.25).all() and (poses[:, 2] == 0).all()
+
+
+@pytest.mark.parametrize(
+    ("raw", "why"),
+    [
+        ({"type": "random"}, "exactly one"),
+        ({"type": "random", "around_goal": {"distance": {"uniform": [-0.1, 1]}}}, ">= 0"),
+        (
+            {"type": "random", "box": {"x": 0, "y": 0}, "around_goal": {"distance": 1}},
+            "exactly one",
+        ),
+    ],
+)
+def test_bad_random_starts_are_refused(raw, why):
+    with pytest.raises(ValidationError, match=why):
+        RandomStarts.model_validate(raw)
+
+
+ENTRY = {
+    "type": "push",
+    "at": {"uniform": [20, 40]},
+    "impulse": [0, {"normal": [2.0, 0.5]}],
+    "duration": 0.2,
+}
+
+
+def test_entries_are_checked_at_both_ends_of_their_distributions():
+    low, high = at_ends(ENTRY)
+    assert low == {"type": "push", "at": 20.0, "impulse": [0, 0.0], "duration": 0.2}
+    assert high == {"type": "push", "at": 40.0, "impulse": [0, 4.0], "duration": 0.2}
+    assert has_distributions(ENTRY) and not has_distributions(low)
+    # Without distributions the entry is handed back untouched (the same object).
+    fixed = {"type": "push", "at": 30, "impulse": [0, 2.0]}
+    assert at_ends(fixed)[0] is fixed and drawn(fixed, np.random.default_rng(0)) is fixed
+
+
+def test_an_entry_is_drawn_in_its_own_order_from_its_own_generator():
+    a = drawn(ENTRY, task_rng(0, 5, 1))
+    b = drawn(ENTRY, task_rng(0, 5, 1))
+    assert a == b and 20 <= a["at"] <= 40 and 0 <= a["impulse"][1] <= 4
+    assert a["type"] == "push" and a["duration"] == 0.2 and a["impulse"][0] == 0
+    assert drawn(ENTRY, task_rng(0, 6, 1)) != a
+    assert ENTRY["at"] == {"uniform": [20, 40]}  # the raw entry is not changed
