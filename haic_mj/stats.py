@@ -1,14 +1,26 @@
-"""Intervals for the rates and medians a results directory reports.
+"""Intervals for the rates and medians a results directory reports, and paired comparisons.
 
 "100 %" from 3 runs is not evidence: its 95 % Wilson interval is [44 %, 100 %]. So every
 rate in summary.json carries a Wilson score interval and every median a percentile
 bootstrap interval. The bootstrap draws from a generator seeded with a constant, so the
 same rows give the same interval on every machine, with any number of workers.
 
-Whether two rates differ is Fisher's exact test (:func:`fisher_exact`), with Holm's
-correction (:func:`holm`) where one table makes several comparisons; paired comparisons
-on shared starts (which variant's J is lower) use the sign test (:func:`sign_test`).
-Written here with exact binomial coefficients, so scipy is not a dependency.
+Whether two rates of independent samples differ is Fisher's exact test
+(:func:`fisher_exact`), with Holm's correction (:func:`holm`) where one table makes
+several comparisons. Controllers that see the same random numbers per seed (common random
+numbers) are compared *paired*, seed against seed: success by McNemar's exact test on the
+discordant pairs (:func:`mcnemar`), a metric by the Wilcoxon signed-rank test
+(:func:`wilcoxon`) or a paired bootstrap of the difference (:func:`paired_bootstrap`), a
+declared primary comparison's success rates by their paired difference with Newcombe's
+interval (:func:`paired_rate_difference`). Across cells, the aggregate views of Agarwal et
+al. 2021 (the ``rliable`` package): the probability of improvement
+(:func:`probability_of_improvement`) and the performance profile
+(:func:`performance_profile`).
+
+The exact tests (Fisher, sign test, McNemar) sum exact binomial coefficients, and the
+Wilson interval is the textbook formula: they agree with scipy.stats to the last bits or
+better, and every summary.json keeps its bytes. The Wilcoxon test is scipy's: its exact
+and normal-approximation branches, ties and zeros are scipy's business.
 
 A leaf module: it imports nothing from ``haic_mj``.
 """
@@ -16,7 +28,9 @@ A leaf module: it imports nothing from ``haic_mj``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +40,8 @@ Z95 = 1.959963984540054
 BOOTSTRAP_RESAMPLES = 2000
 #: The bootstrap generator's seed (a constant: intervals are part of the results).
 BOOTSTRAP_SEED = 20230601
+#: What a paired bootstrap may summarise the differences by.
+STATISTICS: dict[str, Callable[..., Any]] = {"median": np.median, "mean": np.mean}
 #: Runs in a 2×2 table up to which Fisher's test sums exact integer probabilities.
 FISHER_EXACT_LIMIT = 20_000
 #: Relative tolerance for equally probable tables in the log-space sum (as R and scipy).
@@ -53,12 +69,18 @@ def bootstrap_median(
     NaN and None are left out. Deterministic: the generator is seeded with ``seed`` only.
     """
     x = np.asarray([v for v in values if v is not None], dtype=float)
-    x = x[np.isfinite(x)]
+    return _bootstrap(x[np.isfinite(x)], np.median, resamples, seed)
+
+
+def _bootstrap(
+    x: np.ndarray, statistic: Callable[..., Any], resamples: int, seed: int
+) -> tuple[float, float] | None:
+    """The 95 % percentile interval of ``statistic`` over resamples of ``x`` (None: empty)."""
     if x.size == 0:
         return None
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    medians = np.median(x[rng.integers(0, x.size, size=(resamples, x.size))], axis=1)
-    lo, hi = np.percentile(medians, [2.5, 97.5])
+    values = statistic(x[rng.integers(0, x.size, size=(resamples, x.size))], axis=1)
+    lo, hi = np.percentile(values, [2.5, 97.5])
     return float(lo), float(hi)
 
 
@@ -135,3 +157,162 @@ def sign_test(wins: int, losses: int) -> float:
         return 1.0
     tail = sum(math.comb(n, i) for i in range(min(wins, losses) + 1))
     return min(1.0, 2 * tail / 2**n)
+
+
+# ------------------------------------------------------------------ paired comparisons
+
+
+@dataclass(frozen=True)
+class Paired:
+    """One paired test, named, with the number of pairs it compared and why p is what it is."""
+
+    test: str
+    #: pairs with a value on both sides (a pair missing either side is left out)
+    n: int
+    pvalue: float
+    #: what decided the p-value, for the table: the discordant counts, or an edge case
+    note: str
+
+
+@dataclass(frozen=True)
+class Effect:
+    """An effect size (x against y) with its 95 % interval and the number of pairs."""
+
+    estimate: float
+    ci: tuple[float, float]
+    n: int
+
+
+def _pairs(x: Sequence[float | None], y: Sequence[float | None]) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs with a finite value on both sides, as two float arrays."""
+    if len(x) != len(y):
+        raise ValueError(f"paired samples have one value per seed each, not {len(x)} and {len(y)}")
+    a = np.asarray([np.nan if v is None else v for v in x], dtype=float)
+    b = np.asarray([np.nan if v is None else v for v in y], dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    return a[keep], b[keep]
+
+
+def mcnemar(x: Sequence[bool | None], y: Sequence[bool | None]) -> Paired:
+    """McNemar's exact test of two paired success records (one entry per seed, each side).
+
+    Only the discordant pairs carry evidence: ``b`` seeds where x succeeds and y fails,
+    ``c`` the other way. Under no difference b is Binomial(b + c, 1/2), so the test is
+    the exact two-sided binomial test of b against c (:func:`sign_test`, equal to scipy's
+    ``binomtest(b, b + c).pvalue``). No discordant pair: no evidence either way, p = 1.
+    """
+    a, b_ = _pairs(x, y)
+    b, c = int(np.sum((a > 0) & (b_ == 0))), int(np.sum((a == 0) & (b_ > 0)))
+    note = f"discordant {b} vs {c}" if b + c else "no discordant pairs"
+    return Paired("McNemar exact", int(a.size), sign_test(b, c), note)
+
+
+def wilcoxon(x: Sequence[float | None], y: Sequence[float | None]) -> Paired:
+    """The Wilcoxon signed-rank test of paired values x - y (scipy's, two-sided).
+
+    Zero differences are left out (scipy's ``zero_method="wilcox"``). Where every
+    difference is zero (every pair tied) there is nothing to rank: p = 1, said so.
+    """
+    import scipy.stats  # about 1 s to import: every run's summary imports this module
+
+    a, b = _pairs(x, y)
+    d = a - b
+    if not np.any(d != 0):
+        return Paired("Wilcoxon signed-rank", int(d.size), 1.0, "all differences zero")
+    p = float(scipy.stats.wilcoxon(d).pvalue)
+    return Paired("Wilcoxon signed-rank", int(d.size), p, f"{int(np.sum(d != 0))} non-zero")
+
+
+def paired_bootstrap(
+    x: Sequence[float | None],
+    y: Sequence[float | None],
+    statistic: str = "median",
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> Effect | None:
+    """The median (or mean) of the paired differences x - y with its 95 % bootstrap interval.
+
+    Pairs are resampled whole, so the interval keeps what the pairing removes (the seed's
+    own difficulty). Seeded like :func:`bootstrap_median`; None without a complete pair.
+    """
+    stat = STATISTICS[statistic]
+    a, b = _pairs(x, y)
+    ci = _bootstrap(a - b, stat, resamples, seed)
+    return None if ci is None else Effect(float(stat(a - b)), ci, int(a.size))
+
+
+def paired_rate_difference(
+    x: Sequence[bool | None], y: Sequence[bool | None], z: float = Z95
+) -> Effect | None:
+    """The difference of two paired success rates, x's minus y's, with Newcombe's interval.
+
+    Newcombe's method 10 (Statistics in Medicine 17, 2635-2650, 1998): each rate's
+    Wilson interval, combined through the correlation φ of the 2×2 table of pairs. Unlike
+    a bootstrap of 0/1 differences it has width where every pair agrees (20/20 against
+    20/20 is not "exactly 0"). None without a complete pair.
+    """
+    a_, b_ = _pairs(x, y)
+    n = int(a_.size)
+    if n == 0:
+        return None
+    s, f = a_ > 0, b_ > 0
+    a, b, c, d = (int(np.sum(s & f)), int(np.sum(s & ~f)), int(np.sum(~s & f)),
+                  int(np.sum(~s & ~f)))  # fmt: skip
+    p1, p2 = (a + b) / n, (a + c) / n
+    (l1, u1), (l2, u2) = wilson(a + b, n, z) or (0.0, 1.0), wilson(a + c, n, z) or (0.0, 1.0)
+    margins = (a + b) * (c + d) * (a + c) * (b + d)
+    phi = 0.0
+    if margins:
+        phi = max(a * d - b * c - n / 2, 0.0) if a * d > b * c else a * d - b * c
+        phi /= math.sqrt(margins)
+    lo = math.sqrt(max(0.0, (p1 - l1) ** 2 - 2 * phi * (p1 - l1) * (u2 - p2) + (u2 - p2) ** 2))
+    hi = math.sqrt(max(0.0, (u1 - p1) ** 2 - 2 * phi * (u1 - p1) * (p2 - l2) + (p2 - l2) ** 2))
+    return Effect(p1 - p2, (max(-1.0, p1 - p2 - lo), min(1.0, p1 - p2 + hi)), n)
+
+
+# ---------------------------------------------------- aggregate views across cells (rliable)
+
+
+def probability_of_improvement(
+    x: Sequence[Sequence[float]],
+    y: Sequence[Sequence[float]],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> Effect:
+    """P(X > Y): the chance that controller x beats y on a random run of a random task.
+
+    ``x[m]`` and ``y[m]`` are the scores of task (cell) m, one per run (1.0/0.0 for
+    success, or a metric where larger is better). Per task, the Mann-Whitney probability
+    P(x > y) + P(x = y) / 2 over every pair of runs; averaged over tasks, as rliable's
+    ``metrics.probability_of_improvement`` (Agarwal et al. 2021). The 95 % interval is its
+    stratified bootstrap: within each task, x's runs and y's runs resampled apart
+    (rliable's ``StratifiedIndependentBootstrap``), with this module's seeded generator.
+    ``n`` is the number of tasks.
+    """
+    if len(x) != len(y) or not x:
+        raise ValueError(f"one score list per task on both sides, not {len(x)} and {len(y)}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    point, boot = 0.0, np.zeros(resamples)
+    for xm, ym in zip(x, y, strict=True):
+        a, b = np.asarray(xm, dtype=float), np.asarray(ym, dtype=float)
+        point += float(_beats(a[None, :], b[None, :])[0])
+        ra = a[rng.integers(0, a.size, size=(resamples, a.size))]
+        rb = b[rng.integers(0, b.size, size=(resamples, b.size))]
+        boot += _beats(ra, rb)
+    lo, hi = np.percentile(boot / len(x), [2.5, 97.5])
+    return Effect(point / len(x), (float(lo), float(hi)), len(x))
+
+
+def _beats(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per row, P(a > b) + P(a = b) / 2 over all pairs of a row of ``a`` and one of ``b``."""
+    gt = (a[:, :, None] > b[:, None, :]).mean(axis=(1, 2))
+    return gt + 0.5 * (a[:, :, None] == b[:, None, :]).mean(axis=(1, 2))
+
+
+def performance_profile(rates: Sequence[float], taus: Sequence[float]) -> list[float]:
+    """The fraction of cells whose success rate is at or above each ``tau`` (rliable's
+    average-score distribution, with ``>=`` where rliable counts ``>``)."""
+    r = np.asarray(rates, dtype=float)
+    if r.size == 0:
+        return [0.0 for _ in taus]
+    return [float(np.mean(r >= t)) for t in taus]

@@ -1,12 +1,29 @@
-"""Intervals, Fisher's exact test, Holm and the sign test (haic_mj.stats); summary intervals."""
+"""Intervals, Fisher's exact test, Holm and the sign test (haic_mj.stats); summary intervals;
+the paired tests (McNemar, Wilcoxon, paired bootstrap, Newcombe) and the rliable views,
+against textbook values, scipy and (where installed) rliable."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
+import scipy.stats
 
 from haic_mj import stats
-from haic_mj.stats import bootstrap_median, fisher_exact, holm, sign_test, wilson
+from haic_mj.stats import (
+    bootstrap_median,
+    fisher_exact,
+    holm,
+    mcnemar,
+    paired_bootstrap,
+    paired_rate_difference,
+    performance_profile,
+    probability_of_improvement,
+    sign_test,
+    wilcoxon,
+    wilson,
+)
 
 
 @pytest.mark.parametrize(
@@ -122,3 +139,140 @@ def test_sign_test_matches_the_binomial():
     assert sign_test(0, 0) == 1.0
     assert sign_test(26, 11) == pytest.approx(0.0200738519, rel=1e-8)
     assert sign_test(11, 26) == sign_test(26, 11)
+
+
+def test_wilson_is_scipys_wilson_interval():
+    """The hand-written interval is scipy's ``binomtest(k, n).proportion_ci("wilson")`` to
+    the last bits (kept hand-written: summary.json keeps its bytes)."""
+    for n in (1, 2, 3, 7, 10, 20, 50, 137):
+        for k in range(n + 1):
+            ci = scipy.stats.binomtest(k, n).proportion_ci(0.95, "wilson")
+            assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-15), (k, n)
+
+
+def _pairs(b: int, c: int, a: int = 0, d: int = 0) -> tuple[list[bool], list[bool]]:
+    """Paired success records with a both, b x only, c y only, d neither."""
+    x = [True] * a + [True] * b + [False] * c + [False] * d
+    y = [True] * a + [False] * b + [True] * c + [False] * d
+    return x, y
+
+
+def test_mcnemar_matches_the_textbook_example_and_scipy():
+    # Armitage and Berry's two culture media on 50 specimens: 20 both, 12 A only, 2 B only,
+    # 16 neither; the exact (binomial) McNemar test gives P = 0.0129 (212 / 2^14).
+    got = mcnemar(*_pairs(12, 2, a=20, d=16))
+    assert got.pvalue == pytest.approx(212 / 2**14, rel=1e-12) and got.n == 50
+    assert got.test == "McNemar exact" and got.note == "discordant 12 vs 2"
+    for b, c in [(0, 5), (3, 4), (9, 1), (17, 30)]:
+        theirs = scipy.stats.binomtest(b, b + c).pvalue
+        assert mcnemar(*_pairs(b, c, a=3, d=2)).pvalue == pytest.approx(theirs, rel=1e-12)
+
+
+def test_mcnemar_without_discordant_pairs_is_p_one():
+    got = mcnemar(*_pairs(0, 0, a=20))  # 20/20 against 20/20: no evidence either way
+    assert (got.pvalue, got.note, got.n) == (1.0, "no discordant pairs", 20)
+    # a seed missing on either side is left out of the pairs
+    assert mcnemar([True, None, False], [False, True, None]).n == 1
+
+
+def test_wilcoxon_matches_the_exact_textbook_value_and_scipy():
+    # Hollander and Wolfe's paired depression scores (n = 9): the negative differences
+    # have ranks 2 and 3, T- = 5; 10 of the 2^9 sign patterns give T- <= 5, so the exact
+    # two-sided p = 2 * 10 / 512.
+    x = [1.83, 0.50, 1.62, 2.48, 1.68, 1.88, 1.55, 3.06, 1.30]
+    y = [0.878, 0.647, 0.598, 2.05, 1.06, 1.29, 1.06, 3.14, 1.29]
+    got = wilcoxon(x, y)
+    assert got.pvalue == pytest.approx(20 / 512, rel=1e-12)
+    assert (got.test, got.n) == ("Wilcoxon signed-rank", 9)
+    rng = np.random.default_rng(4)
+    for n in (5, 20, 80):
+        a, b = rng.normal(size=n), rng.normal(0.3, size=n)
+        assert wilcoxon(a, b).pvalue == pytest.approx(scipy.stats.wilcoxon(a - b).pvalue)
+
+
+def test_wilcoxon_all_ties_is_p_one_without_a_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = wilcoxon([0.13] * 20, [0.13] * 20)
+    assert (got.pvalue, got.note, got.n) == (1.0, "all differences zero", 20)
+    assert wilcoxon([1.0, None], [None, 2.0]).pvalue == 1.0  # no complete pair
+    with pytest.raises(ValueError, match="one value per seed"):
+        wilcoxon([1.0, 2.0], [1.0])
+
+
+def test_paired_bootstrap_keeps_the_pairing():
+    """Each seed's own difficulty varies a lot, the difference little: the paired interval
+    is narrow around the difference, the medians' intervals each wide."""
+    rng = np.random.default_rng(2)
+    difficulty = rng.normal(0.0, 5.0, size=40)
+    x, y = difficulty + 1.0 + rng.normal(0, 0.1, 40), difficulty
+    got = paired_bootstrap(list(x), list(y))
+    assert got is not None and got == paired_bootstrap(list(x), list(y))  # seeded
+    assert got.estimate == pytest.approx(float(np.median(x - y))) and got.n == 40
+    assert got.ci[0] < got.estimate < got.ci[1] and got.ci[1] - got.ci[0] < 0.2
+    wide = bootstrap_median(list(x))
+    assert wide is not None and wide[1] - wide[0] > 1.0
+    mean = paired_bootstrap(list(x), list(y), statistic="mean")
+    assert mean is not None and mean.estimate == pytest.approx(float(np.mean(x - y)))
+
+
+def test_paired_bootstrap_edge_cases():
+    same = paired_bootstrap([2.0, 3.0, 5.0], [1.0, 2.0, 4.0])  # every difference 1: known
+    assert same is not None and (same.estimate, same.ci) == (1.0, (1.0, 1.0))
+    assert paired_bootstrap([None, 1.0], [1.0, float("nan")]) is None
+
+
+def test_paired_rate_difference_is_newcombes_interval():
+    # Agresti's presidential approval (n = 1600: 794 both, 150 first only, 86 second only,
+    # 570 neither): difference 0.04, Wald interval [0.021, 0.059]; at this n the score
+    # interval is the same to three decimals.
+    got = paired_rate_difference(*_pairs(150, 86, a=794, d=570))
+    assert got is not None and got.estimate == pytest.approx(0.04) and got.n == 1600
+    assert got.ci == pytest.approx((0.021, 0.059), abs=1e-3)
+    # Swapping the sides negates it.
+    back = paired_rate_difference(*reversed(_pairs(150, 86, a=794, d=570)))
+    assert back is not None and back.ci == pytest.approx((-got.ci[1], -got.ci[0]))
+    # 20/20 against 20/20 is no difference, but not "exactly 0": the Wilson half-widths.
+    tie = paired_rate_difference(*_pairs(0, 0, a=20))
+    lo, _ = wilson(20, 20) or (0.0, 0.0)
+    assert tie is not None and tie.estimate == 0.0
+    assert tie.ci == pytest.approx((-(1 - lo), 1 - lo))
+    assert paired_rate_difference([], []) is None
+
+
+def test_probability_of_improvement_matches_hand_counts():
+    # task 1: x = 1, 1, 0 against y = 1, 0, 0: of 9 pairs 4 wins and 4 ties: 6/9;
+    # task 2: x never beats y; the mean over tasks is 1/3.
+    got = probability_of_improvement([[1, 1, 0], [0, 0]], [[1, 0, 0], [1, 1]])
+    assert got.estimate == pytest.approx(1 / 3) and got.n == 2
+    assert got.ci[0] <= got.estimate <= got.ci[1]
+    same = probability_of_improvement([[1, 0, 1]], [[1, 0, 1]])
+    assert same.estimate == 0.5
+    with pytest.raises(ValueError, match="one score list per task"):
+        probability_of_improvement([[1.0]], [])
+
+
+def test_performance_profile_counts_cells_at_or_above():
+    assert performance_profile([0.0, 0.5, 1.0, 1.0], [0.0, 0.5, 0.75, 1.0]) == [1, 0.75, 0.5, 0.5]
+    assert performance_profile([], [0.5]) == [0.0]
+
+
+def test_aggregate_views_agree_with_rliable():
+    """rliable is not a dependency: this runs where it is installed."""
+    rly = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    rng = np.random.default_rng(3)
+    x = (rng.random((10, 6)) < 0.7).astype(float)  # runs x tasks, as rliable takes them
+    y = (rng.random((12, 6)) < 0.5).astype(float)
+    ours = probability_of_improvement(list(x.T), list(y.T))
+    assert ours.estimate == pytest.approx(metrics.probability_of_improvement(x, y), rel=1e-12)
+    _, ci = rly.get_interval_estimates(
+        {"xy": [x, y]},
+        lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+        reps=2000,
+        random_state=np.random.RandomState(0),
+    )
+    assert ours.ci == pytest.approx((ci["xy"][0][0], ci["xy"][1][0]), abs=0.02)
+    taus = np.array([0.0, 0.5, 0.7, 1.0])
+    theirs = rly.average_score_distributions(x, taus - 1e-9)  # rliable counts > tau
+    assert performance_profile(x.mean(axis=0), taus) == pytest.approx(theirs)
