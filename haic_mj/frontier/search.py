@@ -1,13 +1,13 @@
-"""The bisection itself: from the results so far to the next magnitudes to probe.
+"""The search itself: from the results so far to the next magnitudes (and seeds) to probe.
 
 Pure logic on ``{magnitude: (successes, trials)}``, one search per (controller, class);
-it imports nothing that runs a simulation, so it is tested on synthetic success curves.
+it imports nothing that runs a simulation (only :mod:`haic_mj.stats`, a leaf, for the
+Wilson interval), so it is tested on synthetic success curves.
 
-The model (docs/frontiers.md): success falls as the disturbance gets worse. Positions
-along the range are *severities* u in [0, 1] (0 the mild end, 1 the worse end; in log
-magnitude for a ``log`` class), so a ``worse: decreasing`` class (floor friction, wheel
-gain) is searched exactly like an increasing one. For a level L, the *bracket* is the
-first probe, from the mild end, whose point rate is below L (``fail``), and the probe
+Positions along the range are *severities* u in [0, 1] (0 the mild end, 1 the worse end;
+in log magnitude for a ``log`` class), so a ``worse: decreasing`` class (floor friction,
+wheel gain) is searched exactly like an increasing one. For a level L, the *bracket* is
+the first probe, from the mild end, whose point rate is below L (``fail``), and the probe
 just milder than it (``pass``, whose rate is >= L by construction). A level is
 
 * ``open`` while its bracket is wider than the tolerance: its midpoint is probed next;
@@ -17,9 +17,23 @@ just milder than it (``pass``, whose rate is >= L by construction). A level is
 * ``below`` when the mild end already fails;
 * ``max_probes`` when the probe budget ran out with the bracket still wide.
 
-Because the bracket is the *first* failure from the mild side, a non-monotone curve
-(a lucky pass beyond a failure) cannot move the frontier outwards: the estimate is the
-conservative one.
+Success need not fall monotonically with the magnitude (a kidnap far enough away can land
+the robot where it recovers). So the search first *scans* the range on a coarse grid
+(:attr:`Axis.scan` points, the ends included; :data:`MIN_SCAN` or more where a scenario
+asks for the scan, 2 for the ends only) and only then bisects. Because the bracket is
+the *first* failure from the mild side, a lucky pass beyond a failure cannot move the
+frontier outwards; a scan point that passes beyond the first failure marks the level
+``non_monotone`` (and the class is non-monotone where any of its levels is).
+
+Two checks guard a bracket once it is settled:
+
+* *seeds* (:func:`top_up`): a bracket end whose Wilson interval still holds the level is
+  run on more seeds (doubled, up to :data:`SEED_CAP`) before the bracket is bisected
+  further, since 8/8 cannot tell 70 % from 95 %; the extra results may move the
+  bracket, which the search then follows (:func:`next_round`);
+* *time* (:func:`time_limited`): each bracket end re-run with :data:`LONGER` times the run
+  length; where the verdict changes, the frontier measures the run length, not the
+  controller, and is reported as time-limited.
 """
 
 from __future__ import annotations
@@ -28,8 +42,16 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from haic_mj.stats import wilson
+
 #: Significant digits a probed magnitude is rounded to (so it prints as it is).
 DIGITS = 6
+#: The fewest scan points that detect a non-monotone response (issue: at least 6).
+MIN_SCAN = 6
+#: The most seeds a bracket end is topped up to.
+SEED_CAP = 32
+#: The run length a bracket end is re-run with, as a multiple of the search's.
+LONGER = 1.5
 
 Status = Literal["open", "found", "above", "below", "max_probes"]
 Counts = dict[float, tuple[int, int]]
@@ -46,6 +68,8 @@ class Axis:
     log: bool = False
     tolerance: float = 0.05
     max_probes: int = 8
+    #: points of the coarse scan before bisecting, both ends included (2: the ends only)
+    scan: int = 2
 
     def severity(self, m: float) -> float:
         """Position of ``m`` in the range: 0 the mild end, 1 the worse end."""
@@ -84,6 +108,9 @@ class Bracket:
     m_pass: float | None
     #: the level crossing, interpolated linearly in severity between the bracket's rates
     estimate: float | None
+    #: a scan point beyond the first failure passes again: the response is not monotone
+    #: (bisection points are left out: near the frontier, a pass there may be noise)
+    non_monotone: bool = False
 
 
 def rate(c: tuple[int, int]) -> float:
@@ -101,8 +128,10 @@ def bracket(axis: Axis, counts: Counts, level: float) -> Bracket:
     fail = next((i for i, m in enumerate(ms) if rate(counts[m]) < level), None)
     if fail is None:
         return Bracket(level, "above", None, ms[-1], None)
+    grid = scan_grid(axis)
+    wavy = any(rate(counts[m]) >= level for m in ms[fail + 1 :] if m in grid)
     if fail == 0:
-        return Bracket(level, "below", ms[0], None, None)
+        return Bracket(level, "below", ms[0], None, None, wavy)
     a, b = ms[fail - 1], ms[fail]
     ra, rb = rate(counts[a]), rate(counts[b])
     ua, ub = axis.severity(a), axis.severity(b)
@@ -113,7 +142,7 @@ def bracket(axis: Axis, counts: Counts, level: float) -> Bracket:
         status = "max_probes"
     else:
         status = "open"
-    return Bracket(level, status, b, a, estimate)
+    return Bracket(level, status, b, a, estimate, wavy)
 
 
 def _narrow(axis: Axis, a: float, b: float) -> bool:
@@ -130,15 +159,23 @@ def _midpoint(axis: Axis, a: float, b: float) -> float:
     return axis.rounded(axis.magnitude((axis.severity(a) + axis.severity(b)) / 2))
 
 
+def scan_grid(axis: Axis) -> list[float]:
+    """The coarse scan: ``axis.scan`` magnitudes evenly spaced in severity, mild end first
+    (rounded as probed, so a whole-number class may have fewer)."""
+    mild, worse = axis.ends()
+    inner = [axis.rounded(axis.magnitude(i / (axis.scan - 1))) for i in range(1, axis.scan - 1)]
+    return list(dict.fromkeys([mild, *inner, worse]))
+
+
 def next_probes(axis: Axis, counts: Counts, levels: list[float]) -> list[float]:
     """The magnitudes to probe next (none: every level is settled).
 
-    First the two ends of the range; then the midpoint of every open level's bracket,
-    each once, mildest first, within the probe budget.
+    First the scan grid (with ``scan = 2``, the two ends of the range); then the midpoint
+    of every open level's bracket, each once, mildest first, within the probe budget.
     """
-    ends = [m for m in axis.ends() if m not in counts]
-    if ends:
-        return ends[: axis.max_probes - len(counts)]
+    grid = [m for m in scan_grid(axis) if m not in counts]
+    if grid:
+        return grid[: axis.max_probes - len(counts)]
     todo: list[float] = []
     for level in levels:
         b = bracket(axis, counts, level)
@@ -148,6 +185,68 @@ def next_probes(axis: Axis, counts: Counts, levels: list[float]) -> list[float]:
                 todo.append(mid)
     todo.sort(key=axis.severity)
     return todo[: max(0, axis.max_probes - len(counts))]
+
+
+def top_up(
+    axis: Axis, counts: Counts, levels: list[float], cap: int = SEED_CAP
+) -> dict[float, int]:
+    """Extra seeds for the bracket ends whose Wilson interval still holds their level.
+
+    Each such end gets as many seeds again as it has (8, 16, 32 ...), up to ``cap`` in
+    all. The answer maps a magnitude to the seeds to add (runs n .. n + extra - 1 of its
+    probe), mildest first. Empty: every end's interval excludes its level, or the end is
+    at the cap.
+    """
+    extra: dict[float, int] = {}
+    for level in levels:
+        for m in _ends(bracket(axis, counts, level)):
+            s, n = counts[m]
+            lo, hi = wilson(s, n) or (0.0, 1.0)
+            if lo <= level <= hi and n < cap:
+                extra[m] = min(n, cap - n)
+    return {m: extra[m] for m in sorted(extra, key=axis.severity)}
+
+
+def _ends(b: Bracket) -> list[float]:
+    return [m for m in (b.m_pass, b.m_fail) if m is not None]
+
+
+def next_round(
+    axis: Axis, counts: Counts, levels: list[float], seeds: int, cap: int = SEED_CAP
+) -> dict[float, int]:
+    """The next round as ``{magnitude: seeds to add}`` (empty: the search is finished).
+
+    First the scan grid, ``seeds`` each. Then, per level, its bracket ends' top-up
+    (:func:`top_up`) where their seeds cannot yet tell the level apart, and otherwise its
+    bisection (:func:`next_probes`, ``seeds`` each): a bracket is narrowed only from ends
+    that are decided, or at the cap, since bisecting towards an undecided end bisects
+    noise. A top-up may move a bracket, which the bisection then follows. Every
+    magnitude's seeds are bounded by ``cap`` and the magnitudes by the probe budget, so
+    the search ends.
+    """
+    grid = [m for m in scan_grid(axis) if m not in counts]
+    if grid:
+        return dict.fromkeys(grid[: axis.max_probes - len(counts)], seeds)
+    extra = top_up(axis, counts, levels, cap)
+    decided = [lv for lv in levels if not set(_ends(bracket(axis, counts, lv))) & set(extra)]
+    todo = {**dict.fromkeys(next_probes(axis, counts, decided), seeds), **extra}
+    return {m: todo[m] for m in sorted(todo, key=axis.severity)}
+
+
+def passes(c: tuple[int, int], level: float) -> bool:
+    """A probe's verdict at ``level``: its point rate is at or above it."""
+    return rate(c) >= level
+
+
+def time_limited(b: Bracket, counts: Counts, longer: Counts) -> list[float]:
+    """The bracket ends whose verdict changes when run :data:`LONGER` times as long.
+
+    ``longer`` holds the results of the same seeds with the longer run; an end missing
+    there is not judged. Non-empty: the level is time-limited (the frontier measures the
+    run length, not the controller's robustness).
+    """
+    return [m for m in _ends(b) if m in longer
+            and passes(counts[m], b.level) != passes(longer[m], b.level)]  # fmt: skip
 
 
 def brackets(axis: Axis, counts: Counts, levels: list[float]) -> list[Bracket]:
