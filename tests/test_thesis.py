@@ -1,11 +1,20 @@
-"""The thesis' chapter 4 (and section 3-3) reproduced from the shipped scenarios."""
+"""The thesis' chapter 4 (and section 3-3) reproduced from the shipped scenarios; chapter 5's
+arena compared per trajectory, in the thesis' own counts and unit."""
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
+from haic_mj.report.thesis import (
+    THESIS_ARENA_PER_TRAJECTORY,
+    THESIS_ARENA_REACHED,
+    arena_table,
+    per_trajectory,
+)
 from haic_mj.runner import run_scenario
 from haic_mj.scenario import load_scenario
 
@@ -79,3 +88,55 @@ def test_aic_limit():
     (aic,), (haic,) = res["aic"], res["haic"]
     assert not aic["converged"] and (aic["x_N"], aic["y_N"], aic["theta_N"]) == (0.0, 1.0, 0.0)
     assert haic["converged"] and abs(haic["y_N"]) < 0.01
+
+
+def _laps(name: str, reached: list[int]) -> list[dict]:
+    """One run of 10 laps of goals 1..5; goal g reached in its first ``reached[g - 1]`` laps."""
+    return [{"variant": name, "controller": name, "lap": lap, "goal": g,
+             "reached": lap <= reached[g - 1], "x_N": 0.001, "y_N": 0.01, "theta_N": 0.02}
+            for lap in range(1, 11) for g in range(1, 6)]  # fmt: skip
+
+
+def _eps(eps: float, alg3: bool = False) -> SimpleNamespace:
+    return SimpleNamespace(params=SimpleNamespace(eps=eps, reset_on_goal=alg3))
+
+
+def test_chapter5_counts_are_the_thesis_per_trajectory():
+    """Section 5-2: eps = 0.05 reaches all 50; eps = 0.005 traj-3 1/10 (Fig. 5-9), traj-4
+    5/10 (Fig. 5-10), the other three 10/10 (Fig. 5-8's 30 samples): 36/50, not 30/50."""
+    assert THESIS_ARENA_PER_TRAJECTORY[0.05] == (10, 10, 10, 10, 10)
+    assert THESIS_ARENA_PER_TRAJECTORY[0.005] == (10, 10, 1, 5, 10)
+    assert THESIS_ARENA_REACHED == {0.05: 50, 0.005: 36}
+
+
+def test_arena_comparison_is_per_trajectory_in_attempts_of_one_run_without_a_p_value():
+    rows = _laps("all", [10] * 5) + _laps("calibrated", [10, 10, 10, 0, 10])
+    counts = per_trajectory(_laps("all", [10] * 5), 0.005)
+    assert counts is not None
+    assert [(c.trajectory, c.ours, c.theirs, c.laps) for c in counts] == [
+        (1, 10, 10, 10), (2, 10, 10, 10), (3, 10, 1, 10), (4, 10, 5, 10), (5, 10, 10, 10),
+    ]  # fmt: skip
+    text = arena_table(rows, {"all": _eps(0.005), "calibrated": _eps(0.005)})
+    ours = text.split("against the thesis")[1]
+    assert "unit: attempts of one run" in ours and "not independent trials" in ours
+    assert "p =" not in text and "Fisher" not in text
+    assert ("all: 50/50 reached (thesis 36/50): NOT reproduced on traj-3 (all reached "
+            "where the thesis missed 9), traj-4 (all reached where the thesis missed 5)"
+            ) in ours  # fmt: skip
+    # The calibrated arena's traj-3 10/10 and traj-4 0/10: the opposite of the thesis.
+    assert ("calibrated: 40/50 reached (thesis 36/50): NOT reproduced on traj-3 (all reached "
+            "where the thesis missed 9), traj-4 (0 against 5 reached)") in ours  # fmt: skip
+    row = next(line for line in ours.splitlines() if line.startswith("| calibrated "))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells == ["calibrated", "10 vs 10", "10 vs 10", "10 vs 1", "0 vs 5", "10 vs 10"]
+
+
+def test_arena_comparison_names_what_it_leaves_out():
+    rows = _laps("steady", [10] * 5) + _laps("reset", [10] * 5) + _laps("other", [10] * 5)
+    variants = {"steady": _eps(0.05), "reset": _eps(0.005, alg3=True), "other": _eps(0.01)}
+    text = arena_table(rows, variants)
+    assert "steady: 50/50 reached (thesis 50/50): as in the thesis" in text
+    assert "reset: Algorithm 3 was not run on the robot in the thesis" in text
+    assert "other:" not in text  # the thesis has no eps = 0.01 count
+    assert per_trajectory(_laps("x", [10] * 5)[:-1], 0.005) is None  # not 10 laps of each
+    assert "no variant with the thesis" in arena_table(rows)
