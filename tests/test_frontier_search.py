@@ -58,6 +58,10 @@ def test_scan_grid_spans_the_range_mild_end_first():
     assert scan_grid(Axis(0.0, 3.0, integer=True, scan=8)) == [0.0, 1.0, 2.0, 3.0]
     assert scan_grid(Axis(0.2, 1.0, worse="decreasing", scan=MIN_SCAN))[:2] == [1.0, 0.84]
     assert len(scan_grid(Axis(1e-4, 1.0, log=True, scan=MIN_SCAN))) == MIN_SCAN
+    # A probe budget below the scan ends the search where the budget does.
+    small = Axis(0.0, 1.0, scan=MIN_SCAN, max_probes=4)
+    assert next_round(small, {}, LEVELS, 8) == {0.0: 8, 0.2: 8, 0.4: 8, 0.6: 8}
+    assert next_round(small, {0.0: (8, 8), 0.2: (8, 8), 0.4: (0, 8), 0.6: (0, 8)}, LEVELS, 8) == {}
 
 
 def test_non_monotone_response_finds_the_first_failure_and_is_flagged():

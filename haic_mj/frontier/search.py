@@ -224,9 +224,8 @@ def next_round(
     magnitude's seeds are bounded by ``cap`` and the magnitudes by the probe budget, so
     the search ends.
     """
-    grid = [m for m in scan_grid(axis) if m not in counts]
-    if grid:
-        return dict.fromkeys(grid[: axis.max_probes - len(counts)], seeds)
+    if not all(m in counts for m in scan_grid(axis)):  # the scan (within the budget)
+        return dict.fromkeys(next_probes(axis, counts, levels), seeds)
     extra = top_up(axis, counts, levels, cap)
     decided = [lv for lv in levels if not set(_ends(bracket(axis, counts, lv))) & set(extra)]
     todo = {**dict.fromkeys(next_probes(axis, counts, decided), seeds), **extra}
