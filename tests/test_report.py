@@ -97,10 +97,10 @@ def test_arena_comparison_reads_eps_and_algorithm_from_parameters():
     text = report.arena_table(rows, variants)
     assert "steady: 50/50 reached (thesis 50/50): as in the thesis" in text
     assert "reset: Algorithm 3 was not run on the robot in the thesis" in text
-    assert "careful: 50/50 reached (thesis 30/50): NOT reproduced" in text
-    # 50/50 against the thesis' 30/50 is a difference Fisher's test sees; 50/50 vs 50/50 not.
-    assert "two-sided: p = 1.8e-07)" in text.split("careful: 50/50")[1].splitlines()[0]
-    assert "steady: 50/50 reached (thesis 50/50): as in the thesis (Fisher" in text
+    assert "careful: 50/50 reached (thesis 36/50): NOT reproduced" in text
+    # 50 attempts of one run are not independent trials: counts side by side, no p-value.
+    assert "unit: attempts of one run" in text and "p =" not in text
+    assert "steady: 50/50 reached (thesis 50/50): as in the thesis\n" in text
     row = next(r for r in _table_rows(text) if r[:2] == ["haic eps=0.05", "traj-1"])
     assert row[2] == "10/10 100 % [72, 100]"  # in the table ...
     assert "haic eps=0.05: 50/50" not in text  # ... but its eps is 0.01: not compared
