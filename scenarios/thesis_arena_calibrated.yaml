@@ -4,9 +4,10 @@
 # breakaway torque 0.14 N·m on average, the right wheel's 1.4x, the left's 0.6x
 # (wheel_imbalance 0.4: 0.196 and 0.084 N·m, damping likewise). FITTED to the thesis'
 # reported outcome, not measured on a robot. It is the closest point of the map, not a
-# reproduction: eps = 0.05 reaches every goal and eps = 0.005's failures are traj-4's
-# (mu_r stalled on a stale mu_r'), but traj-3's failure (theta never settles) appears at
-# no point of the grid.
+# reproduction: eps = 0.05 reaches every goal and eps = 0.005 fails all 10 traj-4 attempts,
+# by another mechanism than the thesis' (theta creeps through the deadband with the top
+# layer switched off, mu_r' = 0; docs/calibration.md), and reaches all 10 of traj-3. Per
+# trajectory that is the opposite of the thesis (traj-3 1/10, traj-4 5/10: 36/50).
 extends: thesis_arena.yaml
 description: "Thesis 5-2 on the calibrated drivetrain (breakaway 0.14 N·m, L/R 0.6x/1.4x): Alg. 2, eps 0.05/0.005, 10 laps"
 plant:

@@ -1,7 +1,8 @@
 # Calibration study (docs/calibration.md): where on a grid of the physical parameters the
 # thesis names (5-1, 5-2) does the MuJoCo model give the thesis' chapter-5 outcome?
-# Thesis: Algorithm 2 reached 50/50 goals with eps = 0.05 and 30/50 with eps = 0.005,
-# the failures in traj-3 (heading never settles) and traj-4 (stalled on a stale mu_r').
+# Thesis: Algorithm 2 reached 50/50 goals with eps = 0.05 and 36/50 with eps = 0.005,
+# the failures in traj-3 (1/10: heading never settles) and traj-4 (5/10: stalled on a
+# stale mu_r'); traj-1, 2, 5 10/10.
 # Grid: the wheels' breakaway torque (N·m, both wheels), how unequal the two wheels are
 # (wheel_imbalance a: left x(1-a), right x(1+a)), and omni rollers that drag
 # (caster_friction, sliding friction of both casters). One lap has all five
