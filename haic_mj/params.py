@@ -1,24 +1,27 @@
 """Building blocks of parameter models, shared by the scenario schema and every component.
 
-A component (controller, plant, disturbance) declares its parameters as one model —
-a pydantic model, or for controllers a frozen dataclass — and the scenario loader
-validates a file's values against it. This module gives those models their common
-pieces: :data:`Num` (a finite number that may be written ``"pi/2"``), :data:`Pose`, the
-strict base :class:`StrictModel`, and :func:`describe`, which lists a model's parameters
-with defaults and units for ``haic-mj components``.
+A component (controller, plant, disturbance) declares its parameters as one pydantic
+model, and the scenario loader validates a file's values against it. This module gives
+those models their common pieces: :data:`Num` (a finite number that may be written
+``"pi/2"``), :data:`Pose`, the strict base :class:`StrictModel`, and :func:`describe`,
+which lists a model's parameters with defaults and units for ``haic-mj components``.
 
-Units are declared where the parameter is: ``Field(..., json_schema_extra={"unit": "m"})``
-on a pydantic field, ``field(default=..., metadata={"unit": "m/s"})`` on a dataclass
-field; a description comes from ``Field(description=...)`` or the class docstring's
+A controller's parameters derive from :class:`ControllerParams`. Its field types
+(:data:`Real`, :data:`Flag`) and rules (:func:`rule`, :func:`in_range`) declare each
+range once, on the field, in the words a scenario error shows; a bad value is a
+:class:`ParamError`, which carries the key as data.
+
+Units are declared where the parameter is: ``Field(..., json_schema_extra={"unit": "m"})``;
+a description comes from ``Field(description=...)`` or the class docstring's
 ``Attributes:`` section.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 import re
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -28,6 +31,9 @@ from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
     model_validator,
 )
 
@@ -59,24 +65,6 @@ def _bounded(value: float) -> float:
     if not -NUM_MAX <= value <= NUM_MAX:
         raise ValueError(f"{value:g} is out of range; allowed: -{NUM_MAX:g} to {NUM_MAX:g}")
     return value
-
-
-def check_range(name: str, value: Any, low: float, high: float, *, low_open: bool = False) -> None:
-    """Refuse a parameter outside ``[low, high]`` (``(low, high]`` with ``low_open``).
-
-    For the controllers' dataclass parameters, whose ``__post_init__`` calls it.
-
-    Raises:
-        ValueError: ``name: must be in [low, high], got value``.
-    """
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a number, got {value!r}") from None
-    ok = (low < x if low_open else low <= x) and x <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise ValueError(f"{name}: must be in {bracket}{low:g}, {high:g}], got {value!r}")
 
 
 #: A finite number no larger than :data:`NUM_MAX`: inf, nan and 1e300 would only fail
@@ -149,46 +137,25 @@ class ParamInfo:
     doc: str
 
 
-def describe(model: type) -> list[ParamInfo]:
-    """The parameters of a pydantic model or a dataclass, in declaration order."""
+def describe(model: type[BaseModel]) -> list[ParamInfo]:
+    """The parameters of a model, in declaration order (without ``type`` and ``T``, which
+    a scenario sets elsewhere)."""
     docs = _attribute_docs(model)
     out: list[ParamInfo] = []
-    if isinstance(model, type) and issubclass(model, BaseModel):
-        for name, f in model.model_fields.items():
-            if name == "type":
-                continue
-            extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
-            default: Any = None if f.is_required() else f.get_default(call_default_factory=True)
-            out.append(
-                ParamInfo(
-                    name,
-                    _type_name(f.annotation),
-                    "(required)" if f.is_required() else default,
-                    str(extra.get("unit", "")),
-                    f.description or docs.get(name, ""),
-                )
+    for name, f in model.model_fields.items():
+        if name in ("type", "T"):
+            continue
+        extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
+        default: Any = None if f.is_required() else f.get_default(call_default_factory=True)
+        out.append(
+            ParamInfo(
+                name,
+                _type_name(f.annotation),
+                "(required)" if f.is_required() else default,
+                str(extra.get("unit", "")),
+                f.description or docs.get(name, ""),
             )
-        return out
-    if dataclasses.is_dataclass(model):
-        hints = typing.get_type_hints(model)
-        for fld in dataclasses.fields(model):
-            if fld.name == "T" or not fld.init:
-                continue
-            if fld.default is not dataclasses.MISSING:
-                default = fld.default
-            elif fld.default_factory is not dataclasses.MISSING:
-                default = fld.default_factory()
-            else:
-                default = "(required)"
-            out.append(
-                ParamInfo(
-                    fld.name,
-                    _type_name(hints.get(fld.name, fld.type)),
-                    default,
-                    str(fld.metadata.get("unit", "")),
-                    str(fld.metadata.get("doc", "")) or docs.get(fld.name, ""),
-                )
-            )
+        )
     return out
 
 
@@ -208,7 +175,7 @@ def _attribute_docs(cls: type) -> dict[str, str]:
     first ". " (or the entry's end).
     """
     out: dict[str, str] = {}
-    for klass in reversed(getattr(cls, "__mro__", (cls,))):
+    for klass in reversed(cls.__mro__):
         doc = inspect.getdoc(klass) or ""
         if "Attributes:" not in doc:
             continue
@@ -218,3 +185,95 @@ def _attribute_docs(cls: type) -> dict[str, str]:
             text = " ".join(line.strip() for line in m.group(2).splitlines())
             out[m.group(1)] = text.split(". ", 1)[0].rstrip(".") + "."
     return out
+
+
+# ------------------------------------------------------------------------- controllers
+
+
+class ParamError(ValueError):
+    """A bad component parameter: ``key`` (None when no one key is to blame) and ``msg``.
+
+    ``str(err)`` is ``key: msg``; the scenario loader reads the key from ``err.key`` to
+    point at its line.
+    """
+
+    def __init__(self, key: str | None, msg: str) -> None:
+        super().__init__(f"{key}: {msg}" if key else msg)
+        self.key, self.msg = key, msg
+
+    @classmethod
+    def first(cls, err: ValidationError, model: type[BaseModel]) -> ParamError:
+        """The first problem pydantic found (an unknown key before a bad value), worded as
+        a scenario error line says it."""
+        errors = err.errors()
+        extra = sorted(str(e["loc"][0]) for e in errors if e["type"] == "extra_forbidden")
+        if extra:
+            allowed = ", ".join(sorted(set(model.model_fields) - {"T"}))
+            return cls(extra[0], f"unknown parameter; allowed: {allowed}")
+        e = errors[0]
+        key = str(e["loc"][0]) if e["loc"] else None
+        if e["type"] == "value_error":
+            return cls(key, e["msg"].removeprefix("Value error, "))
+        return cls(key, f"{e['msg']} (got {e['input']!r})")
+
+
+def parse_numbers(value: Any) -> Any:
+    """:func:`~haic_mj.expr.parse_number`, element by element in a list (a list where one
+    number goes is then refused as the list of numbers it is)."""
+    return [parse_number(v) for v in value] if isinstance(value, list) else parse_number(value)
+
+
+def _flag(value: Any) -> bool:
+    if not isinstance(value, bool):  # pydantic's lax mode would read 1 as true
+        raise ValueError(f"must be true or false, got {value!r}")
+    return value
+
+
+#: A controller's number: may be written ``"pi/2"``; its range is a :func:`rule` or
+#: :func:`in_range` of its own (inf and nan are refused there, in its words).
+Real = Annotated[float, BeforeValidator(parse_numbers)]
+#: A controller's switch: ``true`` or ``false`` and nothing else.
+Flag = Annotated[bool, BeforeValidator(_flag)]
+
+
+def rule(test: Callable[[Any], bool], message: str) -> AfterValidator:
+    """A check of a field's value: ``message`` (formatted with the field's ``name`` and
+    ``value``) when ``test(value)`` is false. Declared on the field, in its ``Annotated``."""
+
+    def run(value: Any, info: ValidationInfo) -> Any:
+        if not test(value):
+            raise ValueError(message.format(name=info.field_name, value=value))
+        return value
+
+    return AfterValidator(run)
+
+
+def in_range(low: float, high: float, *, low_open: bool = False) -> AfterValidator:
+    """The value lies in ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+    bracket = "(" if low_open else "["
+    return rule(
+        lambda x: (low < x if low_open else low <= x) and x <= high,
+        f"must be in {bracket}{low:g}, {high:g}], got {{value!r}}",
+    )
+
+
+class ControllerParams(StrictModel):
+    """Base of every controller's parameters: the control period ``T`` and strictness.
+
+    ``T`` is the scenario's ``dt`` (:func:`haic_mj.controllers.base.controller_params`
+    sets it; a scenario may not). Numbers and booleans are kept apart by the field types
+    (:data:`Real`, :data:`Flag`) in the controllers' own words, so the base's conversion
+    to text is not needed here.
+
+    Attributes:
+        T: control period in seconds (forward-Euler step of beliefs and input).
+    """
+
+    T: Annotated[Real, rule(lambda x: x > 0, "must be > 0, got {value!r}")] = Field(
+        0.1, json_schema_extra={"unit": "s"}
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numbers_are_not_booleans(cls, data: Any) -> Any:
+        return data  # Real and Flag refuse a bool for a number and a number for a bool

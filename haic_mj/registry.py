@@ -23,10 +23,13 @@ import importlib
 import importlib.metadata
 from typing import TYPE_CHECKING, Any, Literal, overload
 
+from haic_mj.controllers.base import Controller
+from haic_mj.params import ControllerParams
+from haic_mj.signals import SignalSpec
+
 if TYPE_CHECKING:
     from typing import TypeAlias
 
-    from haic_mj.controllers.base import Controller
     from haic_mj.disturbances.base import Disturbance
     from haic_mj.plants.base import Plant
 
@@ -187,7 +190,7 @@ def _load(target: Any, noun: str, name: str) -> type:
 #: What each kind must define: attribute -> what it must be (for the error message).
 _REQUIRED: dict[str, dict[str, str]] = {
     "controllers": {
-        "Params": "its parameter model (a frozen dataclass or a pydantic model)",
+        "Params": "its parameter model, a subclass of haic_mj.params.ControllerParams",
         "batched": "a bool: computes a whole batch with array operations",
         "signal_specs": "a tuple of haic_mj.signals.SignalSpec",
         "reset": "a method reset(obs)",
@@ -222,18 +225,25 @@ def check_contract(kind: str, cls: type, name: str = "") -> None:
                 f"{label}: {_target(cls)} does not meet the {noun} contract: it has no "
                 f"{attr!r} ({what}; see docs/extending.md)"
             )
-    from haic_mj.signals import SignalSpec
-
+    if kind == "controllers" and not issubclass(cls, Controller):
+        raise ComponentError(
+            f"{label}: {_target(cls)} does not meet the controller contract: it does not "
+            f"subclass haic_mj.controllers.base.Controller (see docs/extending.md)"
+        )
+    if kind == "controllers" and not (
+        isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)
+    ):
+        raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
     for attr in ("signal_specs", "diagnostic_specs"):
-        specs = getattr(cls, attr, ())
-        if attr in _REQUIRED[kind] and not all(isinstance(s, SignalSpec) for s in specs):
+        if attr in _REQUIRED[kind] and not all(
+            isinstance(s, SignalSpec) for s in getattr(cls, attr)
+        ):
             raise ComponentError(f"{label}: {attr} must be a tuple of SignalSpec")
     for attr in ("capabilities", "requires"):
         if attr in _REQUIRED[kind] and not isinstance(getattr(cls, attr), frozenset):
             raise ComponentError(f"{label}: {attr} must be a frozenset of names")
-    stage = getattr(cls, "stage", None)  # a disturbance has one: checked above
-    if kind == "disturbances" and stage not in ("world", "sensor"):
-        raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {stage!r}")
+    if kind == "disturbances" and cls.stage not in ("world", "sensor"):
+        raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {cls.stage!r}")
 
 
 # --------------------------------------------------------------------------- built-ins

@@ -31,8 +31,6 @@ from haic_mj.controllers.base import (
     Observation,
     controller_params,
     make_controller,
-    panels,
-    plot_overlays,
 )
 from haic_mj.frames import to_goal_frame
 from haic_mj.plants.base import CAPABILITIES
@@ -141,9 +139,9 @@ def test_controller_declares_its_contract(name):
     assert len(names) == len(set(names)), "signal names must be unique"
     for spec in cls.signal_specs:
         assert spec.kind in ("state", "counter")
-    drawn = [s for s in cls.signal_specs if s.record] + list(plot_overlays(cls))
+    drawn = [s for s in cls.signal_specs if s.record] + list(cls.plot_overlays)
     groups = {g for s in drawn for g in s.panels() if g}
-    declared = {p.group for p in panels(cls)}
+    declared = {p.group for p in cls.panels}
     assert declared <= groups, f"panels no signal is drawn in: {sorted(declared - groups)}"
 
 

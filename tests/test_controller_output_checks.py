@@ -2,23 +2,22 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
+from haic_mj.controllers.base import Controller
+from haic_mj.params import ControllerParams
 from haic_mj.registry import ComponentError
 from haic_mj.runner import simulate_batch
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import SignalSpec
 
 
-@dataclass(frozen=True)
-class _Params:
-    T: float = 0.1
+class _Params(ControllerParams):
+    pass
 
 
-class _Base:
+class _Base(Controller):
     Params = _Params
     batched = True
     signal_specs = (SignalSpec("speed", unit="m/s"),)

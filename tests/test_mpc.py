@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from haic_mj.controllers.base import Observation, make_params
+from haic_mj.controllers.base import Observation, controller_params
 from haic_mj.controllers.mpc import (
     MPC,
     STATUS_BAD_OBSERVATION,
@@ -56,15 +56,15 @@ def test_discrete_model_is_the_exact_step_and_rk4_is_close():
 
 
 def test_params_are_validated():
-    with pytest.raises(ValueError, match="unknown parameter 'horizon'"):
-        make_params(MPCParams, {"horizon": 10})
+    with pytest.raises(ValueError, match="horizon: unknown parameter"):
+        controller_params("mpc", {"horizon": 10}, 0.1)
     with pytest.raises(ValueError, match="cost"):
         MPCParams(cost="cubic")
     with pytest.raises(ValueError, match="N must be a positive int"):
         MPCParams(N=0)
     with pytest.raises(ValueError, match="v_max"):
         MPCParams(v_max=-1.0)
-    assert make_params(MPCParams, {"cost": "quadratic", "N": 10}).N == 10
+    assert MPCParams(cost="quadratic", N=10).N == 10
 
 
 # -- behaviour ----------------------------------------------------------------------

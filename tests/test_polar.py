@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from haic_mj.controllers.base import Observation, make_params
+from haic_mj.controllers.base import Observation, controller_params
 from haic_mj.controllers.polar import Polar, PolarParams, polar_coordinates
 from haic_mj.frames import wrap_angle
 from tests.conftest import converged, unicycle_step
@@ -45,9 +45,9 @@ def test_params_enforce_the_stability_conditions():
         PolarParams(k_rho=2.0, k_alpha=2.0)
     with pytest.raises(ValueError, match="v_max"):
         PolarParams(v_max=0.0)
-    with pytest.raises(ValueError, match="unknown parameter 'k_gamma'"):
-        make_params(PolarParams, {"k_gamma": 1.0})
-    assert make_params(PolarParams, {"k_rho": 0.5, "k_alpha": 2.0, "k_beta": -0.5}).k_rho == 0.5
+    with pytest.raises(ValueError, match="k_gamma: unknown parameter"):
+        controller_params("polar", {"k_gamma": 1.0}, 0.1)
+    assert PolarParams(k_rho=0.5, k_alpha=2.0, k_beta=-0.5).k_rho == 0.5
 
 
 def test_polar_coordinates_forwards_and_reversed():

@@ -9,8 +9,6 @@ sweep of section 4-1. The closed loops drive the ideal unicycle directly, as
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -87,9 +85,7 @@ def test_defaults_are_the_thesis_and_the_preset_turns_every_remedy_on():
     assert isinstance(r, RobustHAICParams) and isinstance(r, HAICParams) and r.eps == 0.01
     assert r.robust_options == ("clear_rate_on_switch", "hysteresis", "eps_adapt", "continuous_o_T")
     # Only the remedies differ from the thesis preset.
-    differ = {
-        f.name for f in dataclasses.fields(HAICParams) if getattr(d, f.name) != getattr(r, f.name)
-    }
+    differ = {name for name in HAICParams.model_fields if getattr(d, name) != getattr(r, name)}
     assert differ == {"eps", *r.robust_options}
 
 

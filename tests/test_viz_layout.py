@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from haic_mj import registry
-from haic_mj.controllers.base import controller_class, make_controller
+from haic_mj.controllers.base import Controller, controller_class
 from haic_mj.frames import quat_matrix, quat_yaw, xyzw, yaw_quat
+from haic_mj.params import ControllerParams
 from haic_mj.runner import replay
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import Panel, SignalSpec
@@ -37,8 +38,7 @@ def by_group(panels) -> dict:
 
 def test_haic_on_mujoco_has_the_thesis_panels():
     haic = controller_class("haic")
-    ctrl = make_controller("haic", controller_class("haic").Params(eps=0.02))
-    panels = build_panels(haic, ctrl, registry.get("plants", "mujoco"))
+    panels = build_panels(haic, haic.Params(eps=0.02), registry.get("plants", "mujoco"))
     assert groups(panels) == ["pose", "input", "cost", "mu_x", "mu_y", "mu_theta", "top", "n",
                               "switch", "free_energy", "wheels", "slip", "plant"]  # fmt: skip
     p = by_group(panels)
@@ -66,13 +66,11 @@ def test_each_controller_gets_the_panels_it_declares():
 # ----------------------------------------------------------------------------- a new one
 
 
-@dataclass(frozen=True)
-class MineParams:
+class MineParams(ControllerParams):
     gain: float = 0.5
-    T: float = 0.1
 
 
-class Mine:
+class Mine(Controller):
     """A controller this project does not ship: drives straight, reports two signals."""
 
     Params: ClassVar[type] = MineParams

@@ -28,25 +28,56 @@ Discretisation is forward Euler with period ``T`` (3-16); defaults are the thesi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Annotated, ClassVar
 
 import numpy as np
+from pydantic import BeforeValidator, Field
 
-from haic_mj.controllers.base import Observation
-from haic_mj.params import GAIN_MAX, PRECISION_MAX, check_range
+from haic_mj.controllers.base import Controller, Observation
+from haic_mj.params import (
+    GAIN_MAX,
+    PRECISION_MAX,
+    ControllerParams,
+    Real,
+    in_range,
+    parse_numbers,
+    rule,
+)
 from haic_mj.signals import Panel, SignalSpec
 
 Vec3 = tuple[float, float, float]
 _ONES: Vec3 = (1.0, 1.0, 1.0)
 
 
-@dataclass(frozen=True)
-class AICParams:
+def _three(value: object) -> object:
+    value = parse_numbers(value)
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ValueError(f"must be a list of 3 numbers, got {value!r}")
+    return value
+
+
+#: A learning rate κ, 1/s: > 0 and at most GAIN_MAX.
+Gain = Annotated[
+    Real,
+    rule(lambda x: x > 0, "must be > 0, got {value!r}"),
+    in_range(0.0, GAIN_MAX, low_open=True),
+]
+#: The diagonal of a precision matrix Π, three entries in [0, PRECISION_MAX].
+Precisions = Annotated[
+    Vec3,
+    BeforeValidator(_three),
+    rule(
+        lambda v: all(0.0 <= x <= PRECISION_MAX for x in v),
+        f"must be 3 precisions in [0, {PRECISION_MAX:g}], got {{value!r}}",
+    ),
+]
+
+
+class AICParams(ControllerParams):
     """Hyperparameters of the bottom layer (thesis section 3-2, defaults (4-1)).
 
     Attributes:
-        T: control period in seconds (forward-Euler step of beliefs and input).
         kappa_mu: belief learning rate κ_μ.
         kappa_u: action learning rate κ_u.
         pi_o: diagonal of Π_o = Σ_o⁻¹, precision of the observed pose [x, y, θ].
@@ -55,30 +86,12 @@ class AICParams:
         pi_mu_p: diagonal of Π_μ', precision of f'(μ') = −μ'.
     """
 
-    T: float = field(default=0.1, metadata={"unit": "s"})
-    kappa_mu: float = field(default=1.0, metadata={"unit": "1/s"})
-    kappa_u: float = field(default=1.0, metadata={"unit": "1/s"})
-    pi_o: Vec3 = field(default=_ONES, metadata={"unit": "1/m², 1/m², 1/rad²"})
-    pi_o_p: Vec3 = field(default=_ONES, metadata={"unit": "s²/m², s²/m², s²/rad²"})
-    pi_mu: Vec3 = field(default=_ONES, metadata={"unit": "s²/m², s²/m², s²/rad²"})
-    pi_mu_p: Vec3 = field(default=_ONES, metadata={"unit": "s⁴/m², s⁴/m², s⁴/rad²"})
-
-    def __post_init__(self) -> None:
-        for name in ("T", "kappa_mu", "kappa_u"):
-            if not float(getattr(self, name)) > 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
-        for name in ("kappa_mu", "kappa_u"):
-            check_range(name, getattr(self, name), 0.0, GAIN_MAX, low_open=True)
-        for name in ("pi_o", "pi_o_p", "pi_mu", "pi_mu_p"):
-            value = getattr(self, name)
-            if np.isscalar(value):
-                value = (float(value),) * 3  # type: ignore[arg-type]  # isscalar's guard admits complex
-            value = tuple(float(x) for x in value)
-            if len(value) != 3 or not all(0.0 <= x <= PRECISION_MAX for x in value):
-                raise ValueError(
-                    f"{name}: must be 3 precisions in [0, {PRECISION_MAX:g}], got {value!r}"
-                )
-            object.__setattr__(self, name, value)
+    kappa_mu: Gain = Field(1.0, json_schema_extra={"unit": "1/s"})
+    kappa_u: Gain = Field(1.0, json_schema_extra={"unit": "1/s"})
+    pi_o: Precisions = Field(_ONES, json_schema_extra={"unit": "1/m², 1/m², 1/rad²"})
+    pi_o_p: Precisions = Field(_ONES, json_schema_extra={"unit": "s²/m², s²/m², s²/rad²"})
+    pi_mu: Precisions = Field(_ONES, json_schema_extra={"unit": "s²/m², s²/m², s²/rad²"})
+    pi_mu_p: Precisions = Field(_ONES, json_schema_extra={"unit": "s⁴/m², s⁴/m², s⁴/rad²"})
 
 
 def observed_velocity(o_theta: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -199,7 +212,7 @@ BOTTOM_PANELS: tuple[Panel, ...] = (
 )
 
 
-class AIC:
+class AIC(Controller):
     """Plain AIC, thesis Algorithm 1: the bottom layer with ``μ_ref = 0``.
 
     It cannot stabilise a full pose: from ``z = [0, 1, 0]`` at rest the action gradient

@@ -13,25 +13,27 @@ Observations are already in the current goal's frame (docs/architecture.md: the 
 frame change), so a controller never knows where the goal is in the world — it always
 steers to the origin, as in the thesis (2-7).
 
-Hyperparameters live in one frozen dataclass per controller; :func:`make_params`
-turns a mapping into it and rejects unknown names, so a typo in a scenario file is an
-error and not a silently ignored key.
+Hyperparameters live in one pydantic model per controller, a subclass of
+:class:`~haic_mj.params.ControllerParams` whose fields declare their ranges;
+:func:`controller_params` validates a scenario's mapping into it, so a typo in a scenario
+file is an error and not a silently ignored key.
+
+Every controller subclasses :class:`Controller`, which gives the optional attributes
+(``panels``, ``plot_overlays``, ``event_signals``, :meth:`Controller.reference_lines`)
+their defaults: a viewer reads them from the class, never from a built controller.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import typing
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import TypeAdapter, ValidationError
+from pydantic import ValidationError
 
+from haic_mj.frames import wrap_angle
+from haic_mj.params import ControllerParams, ParamError
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
-
-if TYPE_CHECKING:
-    from _typeshed import DataclassInstance
 
 
 @dataclass(frozen=True)
@@ -59,50 +61,44 @@ class Observation:
         return cls(pose=pose, goal_changed=np.zeros(pose.shape[0], dtype=bool))
 
 
-class Controller(Protocol):
-    """Structural type of every controller (see module docstring).
+class Controller:
+    """Base class of every controller (see module docstring).
 
-    ``Params``, ``batched`` and ``signal_specs`` are required (the registry checks them);
-    ``panels`` (titles of the plot groups its signals use), ``plot_overlays`` (loop signals
-    such as ``obs_goal_frame`` drawn in its panels) and ``reference_lines()`` (constants
-    drawn beside its signals) are optional.
+    ``Params``, ``batched`` and ``signal_specs`` are required (the registry checks them),
+    as are :meth:`reset`, :meth:`step` and :meth:`signals`. The rest have defaults here:
+    ``panels`` (titles of the plot groups its signals use; none: each group is titled by
+    its name), ``plot_overlays`` (loop signals such as ``obs_goal_frame`` drawn in its
+    panels), ``event_signals`` (scalar signals whose every change is an event of the run's
+    log) and :meth:`reference_lines` (constants drawn beside its signals).
     """
 
-    #: The frozen parameter dataclass (or pydantic model) the controller is built with.
-    Params: ClassVar[type]
+    #: The parameter model the controller is built with (a ControllerParams subclass).
+    Params: ClassVar[type[ControllerParams]]
     #: True when :meth:`step` computes a whole batch with array operations; False when it
     #: loops over runs (MPC), so the runner gives each run its own batch.
     batched: ClassVar[bool]
     #: What :meth:`signals` returns, in its order.
     signal_specs: ClassVar[tuple[SignalSpec, ...]]
+    panels: ClassVar[tuple[Panel, ...]] = ()
+    plot_overlays: ClassVar[tuple[SignalSpec, ...]] = ()
+    event_signals: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, params: Any) -> None: ...
+    def __init__(self, params: Any) -> None:
+        self.params = params
 
-    def reset(self, obs: Observation) -> None: ...
+    @classmethod
+    def reference_lines(cls, params: Any) -> tuple[ReferenceLine, ...]:
+        """Constants drawn beside its signals for these ``params`` (HAIC's ε beside n)."""
+        return ()
 
-    def step(self, obs: Observation) -> np.ndarray: ...
+    def reset(self, obs: Observation) -> None:
+        raise NotImplementedError
 
-    def signals(self) -> dict[str, np.ndarray]: ...
+    def step(self, obs: Observation) -> np.ndarray:
+        raise NotImplementedError
 
-
-P = TypeVar("P", bound="DataclassInstance")
-
-
-def make_params(cls: type[P], values: dict[str, Any] | None) -> P:
-    """Build the frozen parameter dataclass ``cls`` from ``values``.
-
-    Raises:
-        ValueError: naming the unknown key and the allowed ones.
-    """
-    values = dict(values or {})
-    allowed = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - allowed)
-    if unknown:
-        raise ValueError(
-            f"unknown parameter {unknown[0]!r} for {cls.__name__}; "
-            f"allowed: {', '.join(sorted(allowed))}"
-        )
-    return cls(**values)
+    def signals(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
 
 
 def checked_pose(obs: Observation, batch: int | None = None) -> np.ndarray:
@@ -114,8 +110,6 @@ def checked_pose(obs: Observation, batch: int | None = None) -> np.ndarray:
     Raises:
         ValueError: on a wrong shape or a batch size other than ``batch``.
     """
-    from haic_mj.frames import wrap_angle
-
     pose = np.array(obs.pose, dtype=float)
     if pose.ndim != 2 or pose.shape[1] != 3:
         raise ValueError(f"expected a pose of shape (B, 3), got {pose.shape}")
@@ -135,75 +129,22 @@ def controller_class(name: str) -> type[Controller]:
     return registry.get("controllers", name)
 
 
-def panels(cls: type) -> tuple[Panel, ...]:
-    """The plot panels a component declares (none: each signal gets a default panel)."""
-    return tuple(getattr(cls, "panels", ()))
-
-
-def plot_overlays(cls: type) -> tuple[SignalSpec, ...]:
-    """The loop signals a controller wants drawn in its own panels."""
-    return tuple(getattr(cls, "plot_overlays", ()))
-
-
-def reference_lines(ctrl: Any) -> tuple[ReferenceLine, ...]:
-    """Constants a controller instance draws beside its signals (HAIC's ε)."""
-    fn = getattr(ctrl, "reference_lines", None)
-    return tuple(fn()) if fn is not None else ()
-
-
-def controller_params(name: str, values: dict[str, Any], dt: float) -> Any:
-    """Validate ``values`` into the frozen params dataclass of controller ``name``.
+def controller_params(name: str, values: dict[str, Any], dt: float) -> ControllerParams:
+    """Validate ``values`` into the params model of controller ``name``.
 
     The control period ``T`` is the scenario's ``dt`` and cannot be set per controller,
     so controller and runner can never disagree about it.
 
     Raises:
-        ValueError: one line naming the bad key and what is allowed.
+        ParamError: naming the bad key (as data and in its text) and what is allowed.
     """
-    from haic_mj.expr import parse_number
-
     params_cls = controller_class(name).Params
     if "T" in values:
-        raise ValueError("T: the control period is the scenario's 'dt', not a controller key")
-    allowed = {f.name for f in dataclasses.fields(params_cls)} - {"T"}
-    unknown = sorted(set(values) - allowed)
-    if unknown:
-        raise ValueError(f"{unknown[0]}: unknown parameter; allowed: {', '.join(sorted(allowed))}")
-    hints = typing.get_type_hints(params_cls)
-    typed = {}
-    for key, value in values.items():
-        if hints[key] is bool and not isinstance(value, bool):  # lax pydantic takes 1 as true
-            raise ValueError(f"{key}: must be true or false, got {value!r}")
-        if _numeric(hints[key]):
-            try:
-                is_list = isinstance(value, list)
-                value = [parse_number(v) for v in value] if is_list else parse_number(value)
-            except ValueError as err:
-                raise ValueError(f"{key}: {err}") from None
-        size = _fixed_length(hints[key])
-        if size is not None and (not isinstance(value, list | tuple) or len(value) != size):
-            raise ValueError(f"{key}: must be a list of {size} numbers, got {value!r}")
-        try:
-            typed[key] = TypeAdapter(hints[key]).validate_python(value)
-        except ValidationError as err:
-            raise ValueError(f"{key}: {err.errors()[0]['msg']} (got {value!r})") from None
-    return make_params(params_cls, {**typed, "T": float(dt)})
-
-
-def _fixed_length(hint: Any) -> int | None:
-    """The length of a fixed-size tuple hint (``tuple[float, float, float]``), else None."""
-    args = typing.get_args(hint)
-    if typing.get_origin(hint) is tuple and args and Ellipsis not in args:
-        return len(args)
-    return None
-
-
-def _numeric(hint: Any) -> bool:
-    """True for float fields and tuples of floats: those accept ``"pi/2"``-style strings."""
-    if hint is float:
-        return True
-    args = typing.get_args(hint)
-    return bool(args) and all(a is float or a is Ellipsis for a in args)
+        raise ParamError("T", "the control period is the scenario's 'dt', not a controller key")
+    try:
+        return params_cls.model_validate({**values, "T": float(dt)})
+    except ValidationError as err:
+        raise ParamError.first(err, params_cls) from None
 
 
 def make_controller(name: str, params: Any) -> Controller:

@@ -91,10 +91,10 @@ name               symbol      meaning, unit                                    
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import ClassVar, cast
+from typing import Annotated, Any, ClassVar, cast
 
 import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
 
 from haic_mj.controllers.aic import (
     BOTTOM_OVERLAYS,
@@ -102,12 +102,13 @@ from haic_mj.controllers.aic import (
     BOTTOM_SIGNALS,
     AICParams,
     BottomState,
+    Gain,
     bottom_init,
     bottom_step,
     observed_velocity,
 )
-from haic_mj.controllers.base import Observation
-from haic_mj.params import GAIN_MAX, check_range
+from haic_mj.controllers.base import Controller, Observation
+from haic_mj.params import Flag, Real, in_range, rule
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 
 #: Algorithm 2 line 6: keeps arctan finite when μ'_x = 0.
@@ -131,8 +132,20 @@ ROBUST_HYSTERESIS = 2.0
 #: The robust preset's ε adaptation gain a (module docstring, "The preset").
 ROBUST_EPS_ADAPT = 20.0
 
+#: ε, m/s: > 0, at most EPS_MAX.
+Threshold = Annotated[
+    Real, rule(lambda x: x > 0, "must be > 0, got {value!r}"), in_range(0.0, EPS_MAX, low_open=True)
+]
+#: The hysteresis factor h: 1 (none) to HYSTERESIS_MAX.
+Hysteresis = Annotated[
+    Real, rule(lambda x: x >= 1, "must be >= 1, got {value!r}"), in_range(1.0, HYSTERESIS_MAX)
+]
+#: The ε adaptation gain a: 0 (none) to EPS_ADAPT_MAX.
+EpsAdapt = Annotated[
+    Real, rule(lambda x: x >= 0, "must be >= 0, got {value!r}"), in_range(0.0, EPS_ADAPT_MAX)
+]
 
-@dataclass(frozen=True)
+
 class HAICParams(AICParams):
     """HAIC hyperparameters: the bottom layer's (:class:`AICParams`) plus the top layer's.
 
@@ -159,37 +172,27 @@ class HAICParams(AICParams):
             [0, π/2] (0 is the thesis' arctan, π/2 a fully continuous o_T).
     """
 
-    eps: float = field(default=1e-3, metadata={"unit": "m/s"})
-    kappa_r: float = field(default=1.0, metadata={"unit": "1/s"})
-    reset_on_goal: bool = False
-    clear_rate_on_switch: bool = False
-    hysteresis: float = field(default=1.0, metadata={"unit": "—"})
-    eps_adapt: float = field(default=0.0, metadata={"unit": "—"})
-    eps_adapt_tau: float = field(default=EPS_ADAPT_TAU, metadata={"unit": "s"})
-    continuous_o_T: bool = False
-    o_T_margin: float = field(default=O_T_MARGIN, metadata={"unit": "rad"})
+    eps: Threshold = Field(1e-3, json_schema_extra={"unit": "m/s"})
+    kappa_r: Gain = Field(1.0, json_schema_extra={"unit": "1/s"})
+    reset_on_goal: Flag = False
+    clear_rate_on_switch: Flag = False
+    hysteresis: Hysteresis = Field(1.0, json_schema_extra={"unit": "—"})
+    eps_adapt: EpsAdapt = Field(0.0, json_schema_extra={"unit": "—"})
+    eps_adapt_tau: Annotated[Real, in_range(0.0, EPS_ADAPT_TAU_MAX)] = Field(
+        EPS_ADAPT_TAU, validate_default=True, json_schema_extra={"unit": "s"}
+    )
+    continuous_o_T: Flag = False
+    o_T_margin: Annotated[
+        Real, rule(lambda x: 0 <= x <= 0.5 * math.pi, "must be in [0, pi/2], got {value!r}")
+    ] = Field(O_T_MARGIN, json_schema_extra={"unit": "rad"})
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not float(self.eps) > 0.0:
-            raise ValueError(f"eps: must be > 0, got {self.eps!r}")
-        if not float(self.kappa_r) > 0.0:
-            raise ValueError(f"kappa_r: must be > 0, got {self.kappa_r!r}")
-        if not float(self.hysteresis) >= 1.0:
-            raise ValueError(f"hysteresis: must be >= 1, got {self.hysteresis!r}")
-        if not float(self.eps_adapt) >= 0.0:
-            raise ValueError(f"eps_adapt: must be >= 0, got {self.eps_adapt!r}")
-        if not 0.0 <= float(self.o_T_margin) <= 0.5 * math.pi:
-            raise ValueError(f"o_T_margin: must be in [0, pi/2], got {self.o_T_margin!r}")
-        check_range("eps", self.eps, 0.0, EPS_MAX, low_open=True)
-        check_range("kappa_r", self.kappa_r, 0.0, GAIN_MAX, low_open=True)
-        check_range("hysteresis", self.hysteresis, 1.0, HYSTERESIS_MAX)
-        check_range("eps_adapt", self.eps_adapt, 0.0, EPS_ADAPT_MAX)
-        check_range("eps_adapt_tau", self.eps_adapt_tau, 0.0, EPS_ADAPT_TAU_MAX)
-        if not float(self.eps_adapt_tau) >= float(self.T):
-            raise ValueError(
-                f"eps_adapt_tau: must be >= the control period {self.T}, got {self.eps_adapt_tau!r}"
-            )
+    @field_validator("eps_adapt_tau")
+    @classmethod
+    def _no_shorter_than_a_period(cls, tau: float, info: ValidationInfo) -> float:
+        T = info.data.get("T")  # missing when T itself was refused
+        if T is not None and not tau >= T:
+            raise ValueError(f"must be >= the control period {T}, got {tau!r}")
+        return tau
 
     @property
     def robust_options(self) -> tuple[str, ...]:
@@ -203,12 +206,11 @@ class HAICParams(AICParams):
         return tuple(k for k, v in on.items() if v)
 
     @classmethod
-    def robust(cls, **overrides) -> RobustHAICParams:
+    def robust(cls, **overrides: Any) -> RobustHAICParams:
         """The robust-HAIC preset (every remedy on, see :class:`RobustHAICParams`)."""
         return RobustHAICParams(**overrides)
 
 
-@dataclass(frozen=True)
 class RobustHAICParams(HAICParams):
     """The robust-HAIC preset: :class:`HAICParams` with every remedy on.
 
@@ -216,10 +218,10 @@ class RobustHAICParams(HAICParams):
     module docstring ("Robust HAIC", "The preset"); any of them can be overridden.
     """
 
-    clear_rate_on_switch: bool = True
-    hysteresis: float = ROBUST_HYSTERESIS
-    eps_adapt: float = ROBUST_EPS_ADAPT
-    continuous_o_T: bool = True
+    clear_rate_on_switch: Flag = True
+    hysteresis: Hysteresis = Field(ROBUST_HYSTERESIS, json_schema_extra={"unit": "—"})
+    eps_adapt: EpsAdapt = Field(ROBUST_EPS_ADAPT, json_schema_extra={"unit": "—"})
+    continuous_o_T: Flag = True
 
 
 def top_observation(mu_p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -300,10 +302,10 @@ HAIC_PANELS: tuple[Panel, ...] = (
 )
 
 
-class HAIC:
+class HAIC(Controller):
     """HAIC controller, batched over runs (see the module docstring for the signals)."""
 
-    Params: ClassVar[type] = HAICParams
+    Params: ClassVar[type[HAICParams]] = HAICParams
     batched: ClassVar[bool] = True
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = HAIC_SIGNALS
     panels: ClassVar[tuple[Panel, ...]] = HAIC_PANELS
@@ -311,9 +313,10 @@ class HAIC:
     #: Signals whose every change is an event of the run's log (viewers): the switch (3-36).
     event_signals: ClassVar[tuple[str, ...]] = ("sigma_oT_inv", "sigma_mur_inv")
 
-    def reference_lines(self) -> tuple[ReferenceLine, ...]:
+    @classmethod
+    def reference_lines(cls, params: HAICParams) -> tuple[ReferenceLine, ...]:
         """ε drawn beside n (3-36): the threshold the switch compares n with."""
-        return (ReferenceLine("n", "ε", float(self.params.eps)),)
+        return (ReferenceLine("n", "ε", float(params.eps)),)
 
     def __init__(self, params: HAICParams | None = None):
         self.params = params or HAICParams()
@@ -424,7 +427,7 @@ class HAIC:
 class RobustHAIC(HAIC):
     """HAIC with every remedy on (:class:`RobustHAICParams`); scenario type ``robust_haic``."""
 
-    Params: ClassVar[type] = RobustHAICParams
+    Params: ClassVar[type[HAICParams]] = RobustHAICParams
 
     def __init__(self, params: HAICParams | None = None):
         super().__init__(params or RobustHAICParams())

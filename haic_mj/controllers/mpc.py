@@ -76,14 +76,23 @@ because the frame it was expressed in has jumped, and the solve starts cold.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import casadi as ca
 import numpy as np
+from pydantic import Field
 
-from haic_mj.controllers.base import Observation, checked_pose
-from haic_mj.params import PRECISION_MAX, SPEED_MAX, THRESHOLD_MAX, check_range
+from haic_mj.controllers.base import Controller, Observation, checked_pose
+from haic_mj.params import (
+    PRECISION_MAX,
+    SPEED_MAX,
+    THRESHOLD_MAX,
+    ControllerParams,
+    Flag,
+    Real,
+    in_range,
+    rule,
+)
 from haic_mj.signals import Panel, SignalSpec
 
 #: IPOPT return status → the small integer recorded in ``solver_status``.
@@ -120,9 +129,31 @@ _SCALE_FLOOR = 1e-12
 #: Longest horizon N (steps) and most IPOPT iterations per solve.
 N_MAX, MAX_ITER_MAX = 1000, 100_000
 
+_POSITIVE = rule(
+    lambda x: math.isfinite(x) and x > 0,
+    "MPCParams.{name} must be a finite number > 0, got {value!r}",
+)
+_NON_NEGATIVE = rule(
+    lambda x: math.isfinite(x) and x >= 0,
+    "MPCParams.{name} must be a finite number >= 0, got {value!r}",
+)
+#: A count (horizon, iterations): a positive int; its ``in_range`` gives the most.
+Count = Annotated[
+    int, rule(lambda n: n >= 1, "MPCParams.{name} must be a positive int, got {value!r}")
+]
+#: A state weight of the cost, > 0; an input weight, >= 0; a bound on |v| or |ω|.
+StateWeight = Annotated[Real, _POSITIVE, in_range(0.0, PRECISION_MAX)]
+InputWeight = Annotated[Real, _NON_NEGATIVE, in_range(0.0, PRECISION_MAX)]
+SpeedLimit = Annotated[Real, _POSITIVE, in_range(0.0, SPEED_MAX, low_open=True)]
 
-@dataclass(frozen=True)
-class MPCParams:
+
+def _one_of(choices: tuple[str, ...]) -> Any:
+    return rule(
+        lambda v: v in choices, f"MPCParams.{{name}} must be one of {choices}, got {{value!r}}"
+    )
+
+
+class MPCParams(ControllerParams):
     """Hyperparameters of :class:`MPC`.
 
     Where the defaults come from: P means the paper's formulation. C means chosen here,
@@ -163,52 +194,24 @@ class MPCParams:
         tol: IPOPT's convergence tolerance (IPOPT's default, 1e-8).
     """
 
-    cost: str = "worthmann"
-    N: int = field(default=20, metadata={"unit": "steps"})
-    T: float = field(default=0.1, metadata={"unit": "s"})
-    q_x: float = 1.0
-    q_y: float = 10.0
-    q_theta: float = 1.0
-    r_v: float = 0.1
-    r_omega: float = 0.1
-    v_max: float = field(default=0.6, metadata={"unit": "m/s"})
-    omega_max: float = field(default=math.pi / 4, metadata={"unit": "rad/s"})
-    discretisation: str = "exact"
-    scale_objective: bool = True
-    dual_warm_start: bool = True
-    max_iter: int = field(default=200, metadata={"unit": "iterations"})
-    tol: float = field(default=1e-8, metadata={"unit": "—"})
-
-    def __post_init__(self) -> None:
-        if self.cost not in _COSTS:
-            raise ValueError(f"MPCParams.cost must be one of {_COSTS}, got {self.cost!r}")
-        if self.discretisation not in _DISCRETISATIONS:
-            raise ValueError(
-                f"MPCParams.discretisation must be one of {_DISCRETISATIONS}, "
-                f"got {self.discretisation!r}"
-            )
-        for name in ("N", "max_iter"):
-            val = getattr(self, name)
-            if not isinstance(val, int) or isinstance(val, bool) or val < 1:
-                raise ValueError(f"MPCParams.{name} must be a positive int, got {val!r}")
-        for name in ("T", "v_max", "omega_max", "tol", "q_x", "q_y", "q_theta"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-                raise ValueError(f"MPCParams.{name} must be a finite number > 0, got {val!r}")
-        for name in ("r_v", "r_omega"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
-                raise ValueError(f"MPCParams.{name} must be a finite number >= 0, got {val!r}")
-        for name, high in (("N", N_MAX), ("max_iter", MAX_ITER_MAX)):
-            check_range(name, getattr(self, name), 1, high)
-        for name in ("q_x", "q_y", "q_theta", "r_v", "r_omega"):
-            check_range(name, getattr(self, name), 0.0, PRECISION_MAX)
-        for name in ("v_max", "omega_max"):
-            check_range(name, getattr(self, name), 0.0, SPEED_MAX, low_open=True)
-        check_range("tol", self.tol, 0.0, THRESHOLD_MAX, low_open=True)
-        for name in ("scale_objective", "dual_warm_start"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"MPCParams.{name} must be a bool, got {getattr(self, name)!r}")
+    cost: Annotated[str, _one_of(_COSTS)] = "worthmann"
+    N: Annotated[Count, in_range(1, N_MAX)] = Field(20, json_schema_extra={"unit": "steps"})
+    q_x: StateWeight = 1.0
+    q_y: StateWeight = 10.0
+    q_theta: StateWeight = 1.0
+    r_v: InputWeight = 0.1
+    r_omega: InputWeight = 0.1
+    v_max: SpeedLimit = Field(0.6, json_schema_extra={"unit": "m/s"})
+    omega_max: SpeedLimit = Field(math.pi / 4, json_schema_extra={"unit": "rad/s"})
+    discretisation: Annotated[str, _one_of(_DISCRETISATIONS)] = "exact"
+    scale_objective: Flag = True
+    dual_warm_start: Flag = True
+    max_iter: Annotated[Count, in_range(1, MAX_ITER_MAX)] = Field(
+        200, json_schema_extra={"unit": "iterations"}
+    )
+    tol: Annotated[Real, _POSITIVE, in_range(0.0, THRESHOLD_MAX, low_open=True)] = Field(
+        1e-8, json_schema_extra={"unit": "—"}
+    )
 
 
 def _sinc(a: ca.SX) -> ca.SX:
@@ -259,7 +262,7 @@ def _stage_cost(p: MPCParams, z: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
     return state + p.r_v * u[0] ** e + p.r_omega * u[1] ** e, state
 
 
-class MPC:
+class MPC(Controller):
     """Batched nonlinear MPC (Worthmann et al. 2016) with one warm start per run.
 
     The NLP and its IPOPT instance are built once, in the constructor, and shared by all
@@ -271,7 +274,7 @@ class MPC:
         params: the frozen hyperparameters (defaults: :class:`MPCParams`).
     """
 
-    Params: ClassVar[type] = MPCParams
+    Params: ClassVar[type[MPCParams]] = MPCParams
     #: The runs are solved one after another: big batches buy nothing.
     batched: ClassVar[bool] = False
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = (

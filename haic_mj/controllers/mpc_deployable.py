@@ -40,22 +40,30 @@ False, ``solver_iters`` 0 and ``cost`` nan: nothing was solved, and nothing fail
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import casadi as ca
 import numpy as np
+from pydantic import Field, model_validator
 
 from haic_mj.controllers.base import Observation, checked_pose
-from haic_mj.controllers.mpc import MPC, N_MAX, MPCParams
-from haic_mj.params import GAIN_MAX, NUM_MAX, PRECISION_MAX, check_range
+from haic_mj.controllers.mpc import MPC, N_MAX, Count, MPCParams
+from haic_mj.params import GAIN_MAX, NUM_MAX, PRECISION_MAX, Real, in_range, rule
 from haic_mj.signals import Panel, SignalSpec
 
 #: ``solver_status`` of a step taken inside the goal region, where nothing is solved.
 STATUS_GOAL_REGION = 13
 
 
-@dataclass(frozen=True)
+_NON_NEGATIVE = rule(
+    lambda x: math.isfinite(x) and x >= 0,
+    "MPCDeployableParams.{name} must be a finite number >= 0, got {value!r}",
+)
+_POSITIVE = rule(lambda x: x > 0, "MPCDeployableParams.{name} must be > 0, got {value}")
+#: A distance (m) or angle (rad) of the goal region.
+Tolerance = Annotated[Real, _NON_NEGATIVE, in_range(0.0, NUM_MAX)]
+
+
 class MPCDeployableParams(MPCParams):
     """Hyperparameters of :class:`MPCDeployable`: the paper MPC's, plus the goal region.
 
@@ -90,38 +98,26 @@ class MPCDeployableParams(MPCParams):
             outlier cells (docs/mpc-deployable.md).
     """
 
-    N: int = field(default=10, metadata={"unit": "steps"})
-    rho_stop: float = field(default=0.005, metadata={"unit": "m"})
-    rho_release: float = field(default=0.03, metadata={"unit": "m"})
-    theta_stop: float = field(default=0.025, metadata={"unit": "rad"})
-    k_theta: float = field(default=1.0, metadata={"unit": "1/s"})
-    terminal_weight: float = field(default=0.0, metadata={"unit": "—"})
-    confirm: int = field(default=3, metadata={"unit": "periods"})
+    N: Annotated[Count, in_range(1, N_MAX)] = Field(10, json_schema_extra={"unit": "steps"})
+    rho_stop: Annotated[Tolerance, _POSITIVE] = Field(0.005, json_schema_extra={"unit": "m"})
+    rho_release: Tolerance = Field(0.03, json_schema_extra={"unit": "m"})
+    theta_stop: Tolerance = Field(0.025, json_schema_extra={"unit": "rad"})
+    k_theta: Annotated[Real, _NON_NEGATIVE, _POSITIVE, in_range(0.0, GAIN_MAX, low_open=True)] = (
+        Field(1.0, json_schema_extra={"unit": "1/s"})
+    )
+    terminal_weight: Annotated[Real, _NON_NEGATIVE, in_range(0.0, PRECISION_MAX)] = Field(
+        0.0, json_schema_extra={"unit": "—"}
+    )
+    confirm: Annotated[int, in_range(1, N_MAX)] = Field(3, json_schema_extra={"unit": "periods"})
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("rho_stop", "rho_release", "theta_stop", "k_theta", "terminal_weight"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
-                raise ValueError(
-                    f"MPCDeployableParams.{name} must be a finite number >= 0, got {val!r}"
-                )
-        for name in ("rho_stop", "k_theta"):
-            val = getattr(self, name)
-            if not val > 0:
-                raise ValueError(f"MPCDeployableParams.{name} must be > 0, got {val}")
+    @model_validator(mode="after")
+    def _release_beyond_stop(self) -> MPCDeployableParams:
         if self.rho_release < self.rho_stop:
             raise ValueError(
                 f"MPCDeployableParams: need rho_release >= rho_stop, got "
                 f"{self.rho_release} < {self.rho_stop}"
             )
-        for name in ("rho_stop", "rho_release", "theta_stop"):
-            check_range(name, getattr(self, name), 0.0, NUM_MAX)
-        check_range("k_theta", self.k_theta, 0.0, GAIN_MAX, low_open=True)
-        check_range("terminal_weight", self.terminal_weight, 0.0, PRECISION_MAX)
-        if not isinstance(self.confirm, int) or isinstance(self.confirm, bool):
-            raise ValueError(f"MPCDeployableParams.confirm must be an int, got {self.confirm!r}")
-        check_range("confirm", self.confirm, 1, N_MAX)
+        return self
 
 
 class MPCDeployable(MPC):
@@ -131,7 +127,7 @@ class MPCDeployable(MPC):
         params: the frozen hyperparameters (defaults: :class:`MPCDeployableParams`).
     """
 
-    Params: ClassVar[type] = MPCDeployableParams
+    Params: ClassVar[type[MPCParams]] = MPCDeployableParams
     batched: ClassVar[bool] = False
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
         *MPC.signal_specs,

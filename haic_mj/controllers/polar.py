@@ -56,19 +56,40 @@ reversing  True when the run drives backwards                           bool   (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
+from pydantic import Field, model_validator
 
-from haic_mj.controllers.base import Observation, checked_pose
+from haic_mj.controllers.base import Controller, Observation, checked_pose
 from haic_mj.frames import wrap_angle
-from haic_mj.params import GAIN_MAX, NUM_MAX, SPEED_MAX, check_range
+from haic_mj.params import (
+    GAIN_MAX,
+    NUM_MAX,
+    SPEED_MAX,
+    ControllerParams,
+    Flag,
+    Real,
+    in_range,
+    rule,
+)
 from haic_mj.signals import Panel, SignalSpec
 
+_FINITE = rule(math.isfinite, "PolarParams.{name} must be a finite number, got {value!r}")
+#: A gain of the law, 1/s: finite, |k| at most GAIN_MAX (the signs are the model's rules).
+PolarGain = Annotated[Real, _FINITE, in_range(-GAIN_MAX, GAIN_MAX)]
+#: A limit on |v| or |ω|, or None for none.
+Limit = Annotated[
+    Real,
+    rule(
+        lambda x: math.isfinite(x) and x > 0,
+        "PolarParams.{name} must be None or a number > 0, got {value!r}",
+    ),
+    in_range(0.0, SPEED_MAX, low_open=True),
+]
 
-@dataclass(frozen=True)
-class PolarParams:
+
+class PolarParams(ControllerParams):
     """Gains and limits of :class:`Polar`.
 
     The default gains (1, 5, −2) are those of Corke's RVC3 example. They were kept after
@@ -108,24 +129,19 @@ class PolarParams:
         clip_alpha: clip α to [−π/2, π/2], as in Corke's implementation.
     """
 
-    T: float = field(default=0.1, metadata={"unit": "s"})
-    k_rho: float = field(default=1.0, metadata={"unit": "1/s"})
-    k_alpha: float = field(default=5.0, metadata={"unit": "1/s"})
-    k_beta: float = field(default=-2.0, metadata={"unit": "1/s"})
-    v_max: float | None = field(default=None, metadata={"unit": "m/s"})
-    omega_max: float | None = field(default=None, metadata={"unit": "rad/s"})
-    rho_stop: float = 0.0
-    k_theta: float = 1.0
-    allow_reverse: bool = True
-    clip_alpha: bool = True
+    k_rho: PolarGain = Field(1.0, json_schema_extra={"unit": "1/s"})
+    k_alpha: PolarGain = Field(5.0, json_schema_extra={"unit": "1/s"})
+    k_beta: PolarGain = Field(-2.0, json_schema_extra={"unit": "1/s"})
+    v_max: Limit | None = Field(None, json_schema_extra={"unit": "m/s"})
+    omega_max: Limit | None = Field(None, json_schema_extra={"unit": "rad/s"})
+    rho_stop: Annotated[Real, in_range(0.0, NUM_MAX)] = 0.0
+    k_theta: Annotated[Real, in_range(-GAIN_MAX, GAIN_MAX)] = 1.0
+    allow_reverse: Flag = True
+    clip_alpha: Flag = True
 
-    def __post_init__(self) -> None:
-        for name in ("T", "k_rho", "k_alpha", "k_beta"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val)):
-                raise ValueError(f"PolarParams.{name} must be a finite number, got {val!r}")
-        if not self.T > 0:
-            raise ValueError(f"PolarParams.T must be > 0, got {self.T}")
+    @model_validator(mode="after")
+    def _stable(self) -> PolarParams:
+        """The conditions of the model docstring, which tie several gains together."""
         if not (self.rho_stop >= 0 and self.k_theta > 0):
             raise ValueError(f"PolarParams: need rho_stop >= 0 and k_theta > 0, got "
                              f"{self.rho_stop}, {self.k_theta}")  # fmt: skip
@@ -138,20 +154,7 @@ class PolarParams:
                 "PolarParams: stability needs k_alpha - k_rho > 0, got "
                 f"k_alpha={self.k_alpha}, k_rho={self.k_rho}"
             )
-        for name in ("v_max", "omega_max"):
-            val = getattr(self, name)
-            if val is not None and not (
-                isinstance(val, (int, float)) and math.isfinite(val) and val > 0
-            ):
-                raise ValueError(f"PolarParams.{name} must be None or a number > 0, got {val!r}")
-            if val is not None:
-                check_range(name, val, 0.0, SPEED_MAX, low_open=True)
-        for name in ("k_rho", "k_alpha", "k_beta", "k_theta"):
-            check_range(name, getattr(self, name), -GAIN_MAX, GAIN_MAX)
-        check_range("rho_stop", self.rho_stop, 0.0, NUM_MAX)
-        for name in ("allow_reverse", "clip_alpha"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"PolarParams.{name} must be a bool, got {getattr(self, name)!r}")
+        return self
 
 
 def polar_coordinates(
@@ -171,14 +174,14 @@ def polar_coordinates(
     return rho, alpha, beta
 
 
-class Polar:
+class Polar(Controller):
     """Batched polar pose controller. Pure numpy: every run is updated in one go.
 
     Args:
         params: gains and limits (defaults: :class:`PolarParams`).
     """
 
-    Params: ClassVar[type] = PolarParams
+    Params: ClassVar[type[PolarParams]] = PolarParams
     batched: ClassVar[bool] = True
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
         SignalSpec("rho", unit="m", group="polar", labels=("ρ",), doc="distance to the goal, (P1)"),

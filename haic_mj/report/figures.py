@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from haic_mj.controllers.base import controller_class
 from haic_mj.record import read_runs, read_summary
 from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
@@ -72,16 +73,14 @@ def figures(path: Path) -> list[Path]:
 def _reference_lines(variant: Any, group: str) -> list:
     """The reference lines ``variant``'s controller draws in panel ``group`` (HAIC: ε at n).
 
-    Reference lines belong to a controller instance (HAIC's ε is a parameter), so the
-    controller is built from the variant's resolved parameters; nothing is stepped.
-    Without the variant (a scenario that no longer validates) there are none.
+    The controller class declares them from the variant's resolved parameters (HAIC's ε
+    is a parameter); no controller is built. Without the variant (a scenario that no
+    longer validates) there are none.
     """
-    from haic_mj.controllers.base import make_controller, reference_lines
-
     if variant is None:
         return []
-    ctrl = make_controller(variant.controller, variant.params)
-    return [line for line in reference_lines(ctrl) if line.group == group]
+    lines = controller_class(variant.controller).reference_lines(variant.params)
+    return [line for line in lines if line.group == group]
 
 
 def _plt():

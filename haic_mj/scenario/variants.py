@@ -7,7 +7,8 @@ capability a disturbance needs. :class:`Scenario` is what the runner, the record
 the viewers are given.
 
 Imports from the package: the registry, :mod:`haic_mj.controllers.base` (the controller
-parameter builder), :mod:`haic_mj.scenario.schema` and :mod:`haic_mj.scenario.errors`.
+parameter builder), :mod:`haic_mj.params` (its error, which names the key),
+:mod:`haic_mj.scenario.schema` and :mod:`haic_mj.scenario.errors`.
 The loader is imported only when a scenario is unpickled (it imports this module).
 """
 
@@ -22,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from haic_mj import registry
 from haic_mj.controllers.base import controller_params
+from haic_mj.params import ParamError
 from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
@@ -38,7 +40,7 @@ class Variant(BaseModel):
     name: str
     controller: str
     controller_name: str  # label and controller grid point, without scenario-wide parts
-    params: Any  # the controller's frozen params dataclass
+    params: Any  # the controller's params model
     runs_every: int = 1
     disturbances: tuple = ()
     disturbance: str = ""
@@ -112,7 +114,7 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
     """Expand controller grids × the scenario grid × the suite into named variants.
 
     A variant is named by its grid point: ``haic eps=0.001 sigma_n=0.001``. Controller
-    parameters are checked here by building the controller's frozen params dataclass, so
+    parameters are checked here by building the controller's params model, so
     an unknown name or an out-of-range value is reported at its key in the file.
 
     Raises:
@@ -203,21 +205,10 @@ def _controller_params(ci: int, entry: ControllerEntry, point: Point, dt: float)
     values = {**entry.params, **dict(point)}
     try:
         return controller_params(entry.type, values, dt=dt)
-    except (TypeError, ValueError) as err:
-        bad = _bad_key(str(err), values)
-        where = ("grid", bad) if bad in entry.grid else ("params", bad) if bad else ()
+    except ParamError as err:
+        key = err.key if err.key in values else None  # a default, or several keys: the entry
+        where = ("grid", key) if key in entry.grid else ("params", key) if key else ()
         raise LocatedError(("controllers", ci, *where), str(err)) from None
-
-
-def _bad_key(msg: str, values: dict) -> str | None:
-    """The parameter an error message is about (messages start with ``name:`` or quote it)."""
-    head = msg.split(":", 1)[0].strip()
-    if head in values:
-        return head
-    for key in values:
-        if f"'{key}'" in msg or f".{key} " in msg:
-            return key
-    return None
 
 
 def _sections(model: ScenarioModel, point: Point) -> dict[str, Any]:

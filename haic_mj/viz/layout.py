@@ -8,8 +8,9 @@ The panels of a run come from, in this order:
 1. the loop's own series, :data:`LOOP_SIGNALS` (``pose``, ``input``, ``cost``, ``obs``);
 2. the controller class: its ``signal_specs``, its ``plot_overlays`` (loop series drawn in
    its panels, e.g. the observation beside the beliefs), the titles of its ``panels``, and
-   the ``reference_lines()`` of an instance built from the variant's params (constants
-   such as HAIC's ε beside n; only built when the class has that method);
+   its ``reference_lines(params)`` for the variant's params (constants such as HAIC's ε
+   beside n); :class:`~haic_mj.controllers.base.Controller` gives each a default, and
+   no controller is built;
 3. the plant class: its ``diagnostic_specs`` and the titles of its ``panels``.
 
 Signals declared with ``record=False`` are not plotted (the loop records them itself).
@@ -37,9 +38,7 @@ from typing import Any
 import numpy as np
 
 from haic_mj import registry
-from haic_mj.controllers.base import Controller, controller_class, make_controller, plot_overlays
-from haic_mj.controllers.base import panels as declared_panels
-from haic_mj.controllers.base import reference_lines as declared_lines
+from haic_mj.controllers.base import Controller, controller_class
 from haic_mj.metrics import attempt_index
 from haic_mj.scenario import ArcStarts, Scenario
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
@@ -162,21 +161,20 @@ class _Groups:
 
 def build_panels(
     controller: type[Controller],
-    ctrl: Any = None,
+    params: Any = None,
     plant: type | None = None,
 ) -> tuple[PlotPanel, ...]:
     """The panels of a run of ``controller`` on ``plant``, from their declarations.
 
     Args:
-        controller: the controller class (``signal_specs``, optional ``panels`` and
-            ``plot_overlays``).
-        ctrl: an instance, asked for its ``reference_lines()``; None for none.
+        controller: the controller class (``signal_specs``, ``panels``, ``plot_overlays``).
+        params: the variant's controller params, for its ``reference_lines``; None for none.
         plant: the plant class (``diagnostic_specs``, optional ``panels``); None for none.
 
     Returns:
         The panels in blueprint order (module docstring).
     """
-    overlays = plot_overlays(controller)
+    overlays = controller.plot_overlays
     covered = {o.name for o in overlays if all(p is not None for p in o.panels())}
     plant_specs = getattr(plant, "diagnostic_specs", ()) if plant is not None else ()
     sources = (
@@ -185,7 +183,7 @@ def build_panels(
             "controller",
             [(s, f"ctrl.{s.name}") for s in controller.signal_specs if s.record]
             + [(o, o.name) for o in overlays],
-            declared_panels(controller),
+            controller.panels,
         ),
         ("plant", [(s, f"plant.{s.name}") for s in plant_specs if s.record], _panels(plant)),
     )
@@ -200,7 +198,7 @@ def build_panels(
         declared = [p.group for p in decl if p.group in mine]
         order += declared + [g for g in mine if g not in declared]
     lines: dict[str, list[ReferenceLine]] = {}
-    for line in declared_lines(ctrl) if ctrl is not None else ():
+    for line in controller.reference_lines(params) if params is not None else ():
         lines.setdefault(line.group, []).append(line)
     return tuple(
         PlotPanel(
@@ -210,13 +208,14 @@ def build_panels(
     )
 
 
-def _panels(cls: type | None) -> tuple[Panel, ...]:
-    return declared_panels(cls) if cls is not None else ()
+def _panels(plant: type | None) -> tuple[Panel, ...]:
+    """A plant's declared panels (optional until plants have a base class with defaults)."""
+    return tuple(getattr(plant, "panels", ())) if plant is not None else ()
 
 
 def event_series(controller: type[Controller]) -> tuple[Series, ...]:
     """The scalar signals a controller lists in ``event_signals``, as record.npz series."""
-    names = tuple(getattr(controller, "event_signals", ()))
+    names = controller.event_signals
     specs = {s.name: s for s in controller.signal_specs}
     unknown = [n for n in names if n not in specs]
     if unknown:
@@ -237,16 +236,13 @@ class VariantPlots:
 def variant_plots(variant: Any) -> VariantPlots:
     """The panels and event signals of ``variant``, resolved through the registry."""
     cls = controller_class(variant.controller)
-    # Built only to ask for its constants: a controller without any (MPC) is not built.
-    has_lines = hasattr(cls, "reference_lines")
-    ctrl = make_controller(variant.controller, variant.params) if has_lines else None
     plant = registry.get("plants", variant.plant.type)
     events = event_series(cls)
     group = ""
     if events:
         spec = next(s for s in cls.signal_specs if f"ctrl.{s.name}" == events[0].key)
         group = spec.panels()[0] or ""
-    return VariantPlots(build_panels(cls, ctrl, plant), events, group)
+    return VariantPlots(build_panels(cls, variant.params, plant), events, group)
 
 
 @dataclass(frozen=True)

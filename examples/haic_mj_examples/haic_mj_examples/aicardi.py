@@ -67,22 +67,41 @@ goal attempt to a runs.csv column of the same name.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
+from pydantic import Field
 
-from haic_mj.controllers.base import Observation, checked_pose
+from haic_mj.controllers.base import Controller, Observation, checked_pose
 from haic_mj.frames import wrap_angle
+from haic_mj.params import ControllerParams, Real, rule
 from haic_mj.signals import Panel, SignalSpec
 
+#: A gain: a finite number > 0 (``Real`` also takes ``"pi/2"``; the rule words the error).
+Gain = Annotated[
+    Real,
+    rule(
+        lambda x: math.isfinite(x) and x > 0,
+        "AicardiParams.{name} must be a finite number > 0, got {value!r}",
+    ),
+]
+#: A bound on |u| or |ω|; None (no bound) is written ``Bound | None``.
+Bound = Annotated[
+    Real,
+    rule(
+        lambda x: math.isfinite(x) and x > 0,
+        "AicardiParams.{name} must be None or a number > 0, got {value!r}",
+    ),
+]
 
-@dataclass(frozen=True)
-class AicardiParams:
+
+class AicardiParams(ControllerParams):
     """Gains and limits of :class:`Aicardi` (scenario ``params:``).
 
+    ``T``, the control period, comes from ``ControllerParams`` and is set from the
+    scenario's ``dt`` (the law does not use it).
+
     Attributes:
-        T: control period; set from the scenario's ``dt`` (the law does not use it).
         gamma: γ of (A6), > 0: the speed gain, u = γ e at α = 0.
         k: k of (A6), > 0: the gain on α.
         h: h of (A5)–(A6), > 0: the weight of θ against α.
@@ -93,29 +112,16 @@ class AicardiParams:
         k_phi: heading gain inside the goal region, > 0.
     """
 
-    T: float = field(default=0.1, metadata={"unit": "s"})
-    gamma: float = field(default=1.0, metadata={"unit": "1/s"})
-    k: float = field(default=3.0, metadata={"unit": "1/s"})
-    h: float = field(default=2.0, metadata={"unit": ""})
-    lyap_lambda: float = field(default=1.0, metadata={"unit": "1/m²"})
-    v_max: float | None = field(default=None, metadata={"unit": "m/s"})
-    omega_max: float | None = field(default=None, metadata={"unit": "rad/s"})
-    e_stop: float = field(default=0.0, metadata={"unit": "m"})
-    k_phi: float = field(default=1.0, metadata={"unit": "1/s"})
-
-    def __post_init__(self) -> None:
-        for name in ("T", "gamma", "k", "h", "lyap_lambda", "k_phi"):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-                raise ValueError(f"AicardiParams.{name} must be a finite number > 0, got {val!r}")
-        for name in ("v_max", "omega_max"):
-            val = getattr(self, name)
-            if val is not None and not (
-                isinstance(val, (int, float)) and math.isfinite(val) and val > 0
-            ):
-                raise ValueError(f"AicardiParams.{name} must be None or a number > 0, got {val!r}")
-        if not (isinstance(self.e_stop, (int, float)) and self.e_stop >= 0):
-            raise ValueError(f"AicardiParams.e_stop must be >= 0, got {self.e_stop!r}")
+    gamma: Gain = Field(1.0, json_schema_extra={"unit": "1/s"})
+    k: Gain = Field(3.0, json_schema_extra={"unit": "1/s"})
+    h: Gain = Field(2.0, json_schema_extra={"unit": ""})
+    lyap_lambda: Gain = Field(1.0, json_schema_extra={"unit": "1/m²"})
+    v_max: Bound | None = Field(None, json_schema_extra={"unit": "m/s"})
+    omega_max: Bound | None = Field(None, json_schema_extra={"unit": "rad/s"})
+    e_stop: Annotated[
+        Real, rule(lambda x: x >= 0, "AicardiParams.e_stop must be >= 0, got {value!r}")
+    ] = Field(0.0, json_schema_extra={"unit": "m"})
+    k_phi: Gain = Field(1.0, json_schema_extra={"unit": "1/s"})
 
 
 def polar_errors(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,14 +144,14 @@ def aicardi_law(
     return u, w
 
 
-class Aicardi:
+class Aicardi(Controller):
     """Batched Aicardi et al. (1995) pose controller: every run in one numpy pass.
 
     Args:
         params: gains and limits (defaults: :class:`AicardiParams`).
     """
 
-    Params: ClassVar[type] = AicardiParams
+    Params: ClassVar[type[AicardiParams]] = AicardiParams
     batched: ClassVar[bool] = True
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
         SignalSpec("e", unit="m", group="aicardi_e", labels=("e",), doc="distance, (A1)"),
