@@ -215,8 +215,14 @@ _REQUIRED: dict[str, dict[str, str]] = {
 }
 
 
-def check_contract(kind: str, cls: type, name: str = "") -> None:
-    """Raise :class:`ComponentError` naming the first thing ``cls`` lacks for its kind."""
+def check_contract(kind: str, cls: Any, name: str = "") -> None:
+    """Raise :class:`ComponentError` naming the first thing ``cls`` lacks for its kind.
+
+    A controller must also subclass :class:`~haic_mj.controllers.base.Controller` (the
+    defaults of its optional attributes) with ``Params`` a
+    :class:`~haic_mj.params.ControllerParams`; that is checked after the attributes, so a
+    class that has none is told which one it lacks first.
+    """
     noun = NOUN[kind]
     label = f"{noun} {name or cls.__name__!r}"
     for attr, what in _REQUIRED[kind].items():

@@ -162,7 +162,7 @@ class _Groups:
 def build_panels(
     controller: type[Controller],
     params: Any = None,
-    plant: type | None = None,
+    plant: Any = None,
 ) -> tuple[PlotPanel, ...]:
     """The panels of a run of ``controller`` on ``plant``, from their declarations.
 
@@ -176,7 +176,7 @@ def build_panels(
     """
     overlays = controller.plot_overlays
     covered = {o.name for o in overlays if all(p is not None for p in o.panels())}
-    plant_specs = getattr(plant, "diagnostic_specs", ()) if plant is not None else ()
+    plant_specs = plant.diagnostic_specs if plant is not None else ()
     sources = (
         ("loop", [(s, s.name) for s in LOOP_SIGNALS if s.name not in covered], LOOP_PANELS),
         (
