@@ -227,19 +227,20 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
     label = f"{noun} {name or cls.__name__!r}"
     for attr, what in _REQUIRED[kind].items():
         if not hasattr(cls, attr):
+            raise ComponentError(_lacks(label, cls, noun, attr, what))
+    if kind == "controllers":
+        if not issubclass(cls, Controller):
             raise ComponentError(
-                f"{label}: {_target(cls)} does not meet the {noun} contract: it has no "
-                f"{attr!r} ({what}; see docs/extending.md)"
+                f"{label}: {_target(cls)} does not meet the controller contract: it does not "
+                f"subclass haic_mj.controllers.base.Controller (see docs/extending.md)"
             )
-    if kind == "controllers" and not issubclass(cls, Controller):
-        raise ComponentError(
-            f"{label}: {_target(cls)} does not meet the controller contract: it does not "
-            f"subclass haic_mj.controllers.base.Controller (see docs/extending.md)"
-        )
-    if kind == "controllers" and not (
-        isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)
-    ):
-        raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
+        abstract = sorted(cls.__abstractmethods__)  # methods the base only declares
+        if abstract:
+            raise ComponentError(
+                _lacks(label, cls, noun, abstract[0], _REQUIRED[kind][abstract[0]])
+            )
+        if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
+            raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
     for attr in ("signal_specs", "diagnostic_specs"):
         if attr in _REQUIRED[kind] and not all(
             isinstance(s, SignalSpec) for s in getattr(cls, attr)
@@ -250,6 +251,13 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
             raise ComponentError(f"{label}: {attr} must be a frozenset of names")
     if kind == "disturbances" and cls.stage not in ("world", "sensor"):
         raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {cls.stage!r}")
+
+
+def _lacks(label: str, cls: type, noun: str, attr: str, what: str) -> str:
+    return (
+        f"{label}: {_target(cls)} does not meet the {noun} contract: it has no "
+        f"{attr!r} ({what}; see docs/extending.md)"
+    )
 
 
 # --------------------------------------------------------------------------- built-ins

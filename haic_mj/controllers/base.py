@@ -25,6 +25,7 @@ their defaults: a viewer reads them from the class, never from a built controlle
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -61,7 +62,7 @@ class Observation:
         return cls(pose=pose, goal_changed=np.zeros(pose.shape[0], dtype=bool))
 
 
-class Controller:
+class Controller(ABC):
     """Base class of every controller (see module docstring).
 
     ``Params``, ``batched`` and ``signal_specs`` are required (the registry checks them),
@@ -91,14 +92,14 @@ class Controller:
         """Constants drawn beside its signals for these ``params`` (HAIC's ε beside n)."""
         return ()
 
-    def reset(self, obs: Observation) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def reset(self, obs: Observation) -> None: ...
 
-    def step(self, obs: Observation) -> np.ndarray:
-        raise NotImplementedError
+    @abstractmethod
+    def step(self, obs: Observation) -> np.ndarray: ...
 
-    def signals(self) -> dict[str, np.ndarray]:
-        raise NotImplementedError
+    @abstractmethod
+    def signals(self) -> dict[str, np.ndarray]: ...
 
 
 def checked_pose(obs: Observation, batch: int | None = None) -> np.ndarray:
