@@ -201,6 +201,9 @@ class ParamError(ValueError):
         super().__init__(f"{key}: {msg}" if key else msg)
         self.key, self.msg = key, msg
 
+    def __reduce__(self) -> tuple[type[ParamError], tuple[str | None, str]]:
+        return ParamError, (self.key, self.msg)  # it may come back from a worker process
+
     @classmethod
     def first(cls, err: ValidationError, model: type[BaseModel]) -> ParamError:
         """The first problem pydantic found (an unknown key before a bad value), worded as
