@@ -9,7 +9,11 @@
   y offset that grows with ε (section 3-4);
 * optionally ``|y| < conv_y_tol`` as well (``metrics.conv_y_tol``; off by default);
 * reached: the attempt's stop rule (not its timeout) ended it (:class:`StopRule`, the
-  scenario's ``stop`` section);
+  scenario's ``stop`` section); with ``stop.rho_tol`` the rule judges the whole pose;
+* reached by the thesis rule: the same test with |x| < ``x_tol`` for the position and y
+  left out, as the thesis judged (``reached_thesis_rule``; tolerance and duration rules).
+  It shows beside ``reached`` what a y offset does to a verdict: HAIC at ε = 0.05 parks
+  ~13 cm beside the goal and passes the thesis rule;
 * settled: ``|θ| < settle_theta`` at every period of the final ``settle_window`` seconds of
   the attempt — the report's reading of "θ settles" in section 4-2 (Figures 4-14 to 4-17).
 
@@ -40,7 +44,8 @@ Q_THETA = 1.0 / np.pi**2
 #: runs.csv's own columns, in order, before the columns the components declare.
 CORE_COLUMNS = (
     "variant", "controller", "disturbance", "level", "run", "lap", "goal",
-    "start_x", "start_y", "start_theta", "reached", "t_reached", "converged", "t_conv",
+    "start_x", "start_y", "start_theta", "reached", "t_reached", "reached_thesis_rule",
+    "converged", "t_conv",
     "J", "J_xy", "J_theta", "J_u", "c_N", "x_N", "y_N", "theta_N",
     "x_end", "y_end", "theta_end", "settled",
 )  # fmt: skip
@@ -80,15 +85,24 @@ def is_converged(
 
 def within_tolerance(z: np.ndarray, u: np.ndarray, stop) -> np.ndarray:
     """The ``tolerance`` stop rule's test (the scenario's ``stop`` section), per run."""
-    ok = (
-        (np.abs(z[:, 0]) < stop.x_tol)
-        & (np.abs(z[:, 2]) < stop.theta_tol)
+    if stop.rho_tol is None:
+        ok = within_thesis_rule(z, u, stop)
+        return ok & (np.abs(z[:, 1]) < stop.y_tol) if stop.y_tol is not None else ok
+    return _at_rest(z, u, stop) & (np.hypot(z[:, 0], z[:, 1]) < stop.rho_tol)
+
+
+def within_thesis_rule(z: np.ndarray, u: np.ndarray, stop) -> np.ndarray:
+    """The tolerance test with y left out, as the thesis judged convergence (4-3)."""
+    return _at_rest(z, u, stop) & (np.abs(z[:, 0]) < stop.x_tol)
+
+
+def _at_rest(z: np.ndarray, u: np.ndarray, stop) -> np.ndarray:
+    """Heading, speed and turn rate within the stop rule's bounds."""
+    return (
+        (np.abs(z[:, 2]) < stop.theta_tol)
         & (np.abs(u[:, 0]) < stop.v_tol)
         & (np.abs(u[:, 1]) < stop.omega_tol)
     )
-    if stop.y_tol is not None:
-        ok &= np.abs(z[:, 1]) < stop.y_tol
-    return ok
 
 
 def periods(seconds: float, dt: float) -> int:
@@ -131,6 +145,7 @@ class AttemptMetrics:
         self.z_end = np.full((B, 3), np.nan)  # latest pose of the attempt
         self.theta_streak = np.zeros(B, dtype=np.int64)  # periods in a row with |θ| small
         self.tol_streak = np.zeros(B, dtype=np.int64)  # periods in a row within the stop rule
+        self.thesis_streak = np.zeros(B, dtype=np.int64)  # ... within it with y left out
 
     def begin(self, mask: np.ndarray, pose: np.ndarray) -> None:
         """Note the global pose the attempts in ``mask`` start from (runs.csv ``start_*``)."""
@@ -147,11 +162,15 @@ class AttemptMetrics:
         self.z_end[mask] = np.nan
         self.theta_streak[mask] = 0
         self.tol_streak[mask] = 0
+        self.thesis_streak[mask] = 0
 
-    def update_tolerance(self, active: np.ndarray, within: np.ndarray) -> np.ndarray:
-        """Count periods in a row within the stop rule; returns the streak lengths."""
-        self.tol_streak = np.where(active, np.where(within, self.tol_streak + 1, 0),
-                                   self.tol_streak)  # fmt: skip
+    def update_tolerance(
+        self, active: np.ndarray, within: np.ndarray, within_thesis: np.ndarray
+    ) -> np.ndarray:
+        """Count periods in a row within the stop rule (and the thesis rule); returns the
+        stop rule's streak lengths."""
+        self.thesis_streak = _streak(active, within_thesis, self.thesis_streak)
+        self.tol_streak = _streak(active, within, self.tol_streak)
         return self.tol_streak
 
     def update(self, active: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -181,6 +200,11 @@ class AttemptMetrics:
     @property
     def J(self) -> np.ndarray:
         return self.J_xy + self.J_theta + self.J_u
+
+
+def _streak(active: np.ndarray, within: np.ndarray, streak: np.ndarray) -> np.ndarray:
+    """Periods in a row with ``within``, counted for the active runs only."""
+    return np.where(active, np.where(within, streak + 1, 0), streak)
 
 
 @dataclass(frozen=True)
@@ -215,7 +239,8 @@ class StopRule:
             ``(reached, ended)``, each a ``(B,)`` bool mask.
         """
         converged_now = metrics.update(active, z, u)
-        streak = metrics.update_tolerance(active, within_tolerance(z, u, self.stop))
+        within, thesis = within_tolerance(z, u, self.stop), within_thesis_rule(z, u, self.stop)
+        streak = metrics.update_tolerance(active, within, thesis)
         held = active & (streak >= max(self.hold, 1))
         timed_out = metrics.steps >= self.timeout
         if self.stop.rule == "converged":
@@ -395,7 +420,15 @@ class AttemptRows:
         self.n_goals = n_goals
         self.dt = dt
         self.settle_n = rule.settle_n
+        # The thesis rule is a verdict of the tolerance and duration rules only.
+        self.thesis_hold = max(rule.hold, 1) if rule.stop.rule != "converged" else 0
         self.declared = tuple(declared)
+
+    def _thesis(self, m: AttemptMetrics, i: int, status: str) -> bool | None:
+        """Whether the y-free rule held over the attempt's final ``hold`` periods."""
+        if not self.thesis_hold:
+            return None
+        return bool(m.thesis_streak[i] >= self.thesis_hold) and status == "ok"
 
     def row(
         self, m: AttemptMetrics, i: int, *, run: int, attempt: int, reached: bool,
@@ -420,6 +453,7 @@ class AttemptRows:
             "reached": reached,
             # When the tolerance streak that counted began (s into the attempt).
             "t_reached": round(float((m.steps[i] - m.tol_streak[i]) * dt), 9) if reached else None,
+            "reached_thesis_rule": self._thesis(m, i, status),
             "converged": bool(conv),
             "t_conv": round(float(m.N[i] * dt), 9) if conv else None,
             "J": m.J[i],

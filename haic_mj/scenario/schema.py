@@ -126,7 +126,10 @@ class Stop(_Strict):
     |ω| < ``omega_tol`` (and |y| < ``y_tol`` if set) have held for ``hold`` seconds, or
     at ``timeout``. That is how a robot is sent on to its next goal: the thesis' 1e-3
     rule is far below motion-capture noise and the drivetrain's deadband. y is left out
-    by default for the thesis' reason: HAIC keeps a y offset that grows with ε.
+    by default for the thesis' reason: HAIC keeps a y offset that grows with ε. With
+    ``rho_tol`` set, the position error √(x² + y²) < ``rho_tol`` takes the place of the x
+    and y bounds, so the rule judges the whole pose; runs.csv's ``reached_thesis_rule``
+    keeps the y-free verdict beside it.
 
     The attempt *reached* its goal when the rule (not the timeout) ended it; under
     ``duration``, when the tolerance held over the attempt's final ``hold`` seconds (so a
@@ -139,6 +142,10 @@ class Stop(_Strict):
     y_tol: Num | None = Field(
         None, gt=0, le=MAX_TOLERANCE, description="m, tolerance rule (off by default)"
     )
+    rho_tol: Num | None = Field(
+        None, gt=0, le=MAX_TOLERANCE,
+        description="m, position error bound: replaces x_tol and y_tol when set",
+    )  # fmt: skip
     theta_tol: Num = Field(0.05, gt=0, le=MAX_TOLERANCE, description="rad, tolerance rule")
     v_tol: Num = Field(0.01, gt=0, le=MAX_TOLERANCE, description="m/s, tolerance rule")
     omega_tol: Num = Field(0.05, gt=0, le=MAX_TOLERANCE, description="rad/s, tolerance rule")
