@@ -92,13 +92,13 @@ def cmd_run(args) -> int:
     observer = None
     if args.rerun == "save":
         # Import the Rerun SDK (about 0.3 s) while the workers simulate.
-        threading.Thread(target=importlib.import_module, args=("haic_mj.viz.rerun_log",),
+        threading.Thread(target=importlib.import_module, args=("haic_mj.viz.saved",),
                          daemon=True).start()  # fmt: skip
     if args.rerun in ("spawn", "connect"):
-        from haic_mj.viz import rerun_log
+        from haic_mj.viz.live import close_live, open_live
 
         try:
-            observer, notes = rerun_log.open_live(scenario, picked, args.rerun, args.rerun_url)
+            observer, notes = open_live(scenario, picked, args.rerun, args.rerun_url)
         except ConnectionError as err:
             if writer is not None:
                 writer.close(keep=True)
@@ -132,7 +132,7 @@ def cmd_run(args) -> int:
         if progress is not None:
             progress.close()
         if observer is not None:
-            rerun_log.close_live(observer)
+            close_live(observer)
         executor.close()  # a local Dask cluster stops with its workers
     if args.rerun == "save":
         try:
@@ -215,12 +215,12 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     so a crash leaves either no recording or a whole one, never a truncated file.
     """
     from haic_mj.ownership import private_to_umask
-    from haic_mj.viz import rerun_log
+    from haic_mj.viz.saved import SaveJob
 
     fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
     os.close(fd)
     try:
-        notes = rerun_log.SaveJob(tmp, results, picked).finish()
+        notes = SaveJob(tmp, results, picked).finish()
         private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
         os.replace(tmp, out / "recording.rrd")
     except BaseException:
@@ -343,17 +343,16 @@ def cmd_view(args) -> int:
         return _fail(problem)
     rrd = args.dir / "recording.rrd"
     if args.screenshot is not None:
-        from haic_mj.viz import rerun_log
-        from haic_mj.viz.screenshot import ScreenshotError
+        from haic_mj.viz.screenshot import ScreenshotError, screenshot
 
         try:
-            print(f"screenshot: {rerun_log.screenshot(rrd, args.screenshot, at=args.time)}")
+            print(f"screenshot: {screenshot(rrd, args.screenshot, at=args.time)}")
         except ScreenshotError as err:
             return _fail(str(err))
         except Exception as err:  # the viewer process: crashed, timed out
             return _fail(f"--screenshot: the headless Rerun viewer failed ({err})")
         return 0
-    from haic_mj.viz.live import has_display
+    from haic_mj.viz.viewer import has_display
 
     if not has_display():
         return _fail(

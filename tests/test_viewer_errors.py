@@ -142,7 +142,7 @@ def test_connect_unresolvable_host(tmp_path):
 
 def test_connect_to_a_silent_listener_gives_up(tmp_path, silent_listener):
     """Rerun's own client waits for ever here; the probe gives up after its timeout."""
-    from haic_mj.viz.live import PROBE_TIMEOUT_S
+    from haic_mj.viz.viewer import PROBE_TIMEOUT_S
 
     proc, before, took = _connect(tmp_path, silent_listener)
     assert_refused(proc, "did not answer within", before, tmp_path)
@@ -160,7 +160,7 @@ def _no_display(monkeypatch):
 
 
 def test_spawn_without_a_display(tmp_path, monkeypatch):
-    from haic_mj.viz.live import SPAWN_PORT, probe
+    from haic_mj.viz.viewer import SPAWN_PORT, probe
 
     if probe(f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy", timeout=1.0) is None:
         pytest.skip("a viewer listens on the spawn port: spawn would reuse it")
@@ -175,7 +175,7 @@ def test_spawn_with_a_display_that_does_not_open(tmp_path, monkeypatch):
     """A DISPLAY that names no X server: the viewer fails; its error, not its log, shows."""
     import shutil
 
-    from haic_mj.viz.live import SPAWN_PORT, probe
+    from haic_mj.viz.viewer import SPAWN_PORT, probe
 
     if shutil.which("rerun") is None or Path("/tmp/.X11-unix/X97").exists():
         pytest.skip("no rerun executable, or an X server on :97")
@@ -322,7 +322,7 @@ def test_spawned_viewers_listen_on_localhost_only(tmp_path, monkeypatch):
     """The viewer haic-mj starts (spawn, screenshot) is given ``--bind 127.0.0.1``."""
     import shutil
 
-    from haic_mj.viz.live import LOCAL_BIND, spawn_local
+    from haic_mj.viz.viewer import LOCAL_BIND, spawn_local
 
     if shutil.which("rerun") is None:
         pytest.skip("no rerun executable")

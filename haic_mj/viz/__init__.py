@@ -13,10 +13,10 @@ Modules, by concern, and what each imports from haic-mj and beyond numpy:
 * ``blueprint``: the viewer's views and tabs; **rerun**;
 * ``saved``: the ``.rrd`` of finished results (``send_columns``), replaying unrecorded
   runs with ``runner.replay``; **rerun**, ``runner``;
+* ``viewer``: a local ``rerun`` viewer process, started and probed; **rerun**;
 * ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``, ``close_live``;
-  **rerun**;
-* ``screenshot``: a PNG of a recording from a headless viewer; **rerun**;
-* ``rerun_log``: the public names of the Rerun modules in one place, for the CLI.
+  **rerun**, ``viewer``;
+* ``screenshot``: a PNG of a recording from a headless viewer; **rerun**, ``viewer``.
 
 ``geometry``, ``layout`` and ``events`` never import ``rerun``; the Rerun modules import
 them, never the other way round. This package itself imports neither ``rerun`` nor

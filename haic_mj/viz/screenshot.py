@@ -8,14 +8,20 @@ blueprint, and paints one frame into the PNG.
 
 from __future__ import annotations
 
+import os
 import re
+import signal
 import socket
+import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import cast
 
+from rerun.experimental import ViewerClient
+
 from haic_mj.viz.layout import SIM_TIME
+from haic_mj.viz.viewer import SPAWN_WAIT_S, last_error, spawn_local, wait_for
 
 #: What to install when the headless viewer finds no graphics adapter.
 VULKAN_PACKAGE = "mesa-vulkan-drivers"
@@ -26,9 +32,6 @@ _NO_ADAPTER = re.compile(r"graphics adapter|render context|vulkan|no suitable", 
 
 def has_vulkan() -> bool:
     """Whether a Vulkan driver is installed (its loader's ICD files; not Linux: assumed)."""
-    import os
-    import sys
-
     if not sys.platform.startswith("linux"):
         return True
     if os.environ.get("VK_ICD_FILENAMES") or os.environ.get("VK_DRIVER_FILES"):
@@ -55,7 +58,7 @@ def screenshot(
 ) -> Path:
     """Render a saved recording in a headless viewer and write a PNG of the whole window.
 
-    The viewer listens on 127.0.0.1 only (:data:`haic_mj.viz.live.LOCAL_BIND`) and its
+    The viewer listens on 127.0.0.1 only (:data:`haic_mj.viz.viewer.LOCAL_BIND`) and its
     stderr goes to a temporary log, so a viewer that cannot start prints no Rust panic.
 
     Args:
@@ -68,10 +71,6 @@ def screenshot(
         ScreenshotError: no graphics adapter (naming the package to install), or the
             viewer failed otherwise; one line.
     """
-    from rerun.experimental import ViewerClient
-
-    from haic_mj.viz.live import SPAWN_WAIT_S, _last_line, _wait_for, spawn_local
-
     if port is None:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
@@ -81,7 +80,7 @@ def screenshot(
         log = str(Path(tmp) / "viewer.log")
 
         def failure(err: object) -> ScreenshotError:
-            text = _last_line(log) or str(err)
+            text = last_error(log) or str(err)
             try:
                 full = Path(log).read_text(errors="replace")
             except OSError:
@@ -96,7 +95,7 @@ def screenshot(
             raise ScreenshotError(f"--screenshot: could not start `rerun` ({err})") from None
         viewer = None
         try:
-            why = _wait_for(url, SPAWN_WAIT_S, log)
+            why = wait_for(url, SPAWN_WAIT_S, log)
             if why is not None:
                 raise failure(why)
             try:
@@ -113,9 +112,6 @@ def screenshot(
 
 def _stop(viewer, pid: int | None) -> None:
     """End the headless viewer (through its client, else by its pid)."""
-    import os
-    import signal
-
     try:
         if viewer is not None:
             viewer.quit(timeout=5.0)

@@ -1,0 +1,163 @@
+"""A Rerun viewer process on this machine: start one, and ask whether one answers.
+
+The live stream (:mod:`haic_mj.viz.live`) and the headless screenshot
+(:mod:`haic_mj.viz.screenshot`) both start a ``rerun`` viewer that listens on this
+machine only (:data:`LOCAL_BIND`), with its stderr in a log of its own, and wait for it
+to answer at its address, each wait bounded.
+"""
+
+from __future__ import annotations
+
+import http.client
+import os
+import re
+import sys
+import time
+from urllib.parse import urlsplit
+
+import rerun_bindings
+
+#: How long (s) one probe of a viewer's address may take (``--rerun connect``).
+PROBE_TIMEOUT_S = 5.0
+#: How long (s) ``--rerun spawn`` waits for the spawned viewer to answer.
+SPAWN_WAIT_S = 10.0
+#: The address every viewer haic-mj starts listens on (``--bind`` of ``rerun``): this
+#: machine only. A viewer for other machines is one you start yourself (``rerun --bind
+#: 0.0.0.0``) and reach with ``--rerun connect --rerun-url``.
+LOCAL_BIND = "127.0.0.1"
+#: The port of the viewer ``--rerun spawn`` starts (or reuses, when one listens there).
+SPAWN_PORT = 9876
+#: The longest ``--rerun-url`` accepted.
+MAX_URL_CHARS = 2000
+_SCHEMES = {"rerun://": "https", "rerun+http://": "http", "rerun+https://": "https"}
+
+
+class LiveError(ConnectionError):
+    """No live stream: ``str(err)`` is the one-line message, saying what to do instead.
+
+    ``stuck`` is true when a Rerun call is still blocked in a thread of this process: the
+    caller should end the process (``os._exit``) rather than wait for it at exit.
+    """
+
+    def __init__(self, message: str, stuck: bool = False):
+        super().__init__(message)
+        self.stuck = stuck
+
+
+def check_url(url: str) -> tuple[str, str, int, str]:
+    """``(http scheme, host, port, path)`` of a ``--rerun-url``, or :class:`LiveError`.
+
+    The form Rerun accepts, with the port spelled out (1..65535) and at most
+    :data:`MAX_URL_CHARS` characters, no spaces or control characters.
+    """
+    allowed = "rerun+http://HOST:PORT/proxy (or rerun+https://, rerun://)"
+    scheme = next((v for k, v in _SCHEMES.items() if url.startswith(k)), None)
+    if scheme is None or any(c.isspace() or ord(c) < 32 for c in url) or len(url) > MAX_URL_CHARS:
+        raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
+    parts = urlsplit("http://" + url.split("://", 1)[1])
+    try:
+        port = parts.port if parts.port is not None else 0
+    except ValueError:
+        raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}") from None
+    if not 1 <= port <= 65535:
+        raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}")
+    if not parts.hostname:
+        raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
+    if parts.path != "/proxy" or parts.query or parts.fragment:
+        raise LiveError(f"--rerun-url: the path must be /proxy ({allowed}), got {url[:80]!r}")
+    return scheme, parts.hostname, port, parts.path
+
+
+def probe(url: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
+    """Why no Rerun viewer answers at ``url`` (``None``: one does), within ``timeout`` s.
+
+    A Rerun viewer's gRPC server also speaks gRPC-web over HTTP/1.1: a POST to ``/proxy``
+    is answered with a ``grpc-status`` header. Anything else (no listener, a listener that
+    never answers, another kind of server) is not a viewer, and the Rerun SDK would wait
+    for it for ever.
+    """
+    scheme, host, port, path = check_url(url)
+    cls = http.client.HTTPSConnection if scheme == "https" else http.client.HTTPConnection
+    conn = cls(host, port, timeout=timeout)
+    try:
+        conn.request("POST", path, body=b"", headers={"content-type": "application/grpc-web"})
+        resp = conn.getresponse()
+        resp.read()
+        kind = resp.getheader("content-type") or ""
+        if resp.getheader("grpc-status") is None and not kind.startswith("application/grpc"):
+            return f"{host}:{port} answers, but it is not a Rerun viewer (HTTP {resp.status})"
+        return None
+    except TimeoutError:
+        return f"{host}:{port} did not answer within {timeout:g} s"
+    except (OSError, http.client.HTTPException) as err:
+        reason = getattr(err, "strerror", None) or str(err) or type(err).__name__
+        return f"{host}:{port}: {reason}"
+    finally:
+        conn.close()
+
+
+def has_display() -> bool:
+    """Whether a viewer window can open here (on Linux: X11 or Wayland is set)."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"))
+
+
+def spawn_local(
+    port: int, *, headless: bool = False, log: str | None = None, extra: list[str] | None = None
+) -> int | None:
+    """Start a ``rerun`` viewer listening on :data:`LOCAL_BIND`:``port``; its pid.
+
+    ``rr.spawn`` and ``ViewerClient.spawn`` start one that listens on every interface
+    (``rerun``'s ``--bind`` defaults to 0.0.0.0); this passes ``--bind``. The viewer's
+    stderr (and the SDK's while it waits) goes to the file ``log`` (default: discarded),
+    so a viewer that cannot start prints no Rust panic into the user's terminal.
+    """
+    fd = os.open(log or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+    saved = os.dup(2)
+    os.dup2(fd, 2)
+    try:
+        return rerun_bindings.spawn(
+            port=port,
+            memory_limit="75%",
+            server_memory_limit="1GiB",
+            hide_welcome_screen=headless,
+            detach_process=not headless,
+            executable_name="rerun",
+            executable_path=None,
+            extra_args=["--bind", LOCAL_BIND, *(extra or [])],
+            extra_env=[("RERUN_APP_ONLY", "true")],
+            headless=headless,
+        )
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(fd)
+
+
+def wait_for(url: str, seconds: float, log: str | None = None) -> str | None:
+    """Probe ``url`` until a viewer answers (``None``), the viewer's ``log`` reports an
+    error, or ``seconds`` pass; the reason it did not answer."""
+    deadline = time.monotonic() + seconds
+    while True:
+        failed = last_error(log) if log else ""
+        if failed:
+            return failed
+        why = probe(url, timeout=min(PROBE_TIMEOUT_S, max(0.5, deadline - time.monotonic())))
+        if why is None or time.monotonic() >= deadline:
+            return why
+        time.sleep(0.25)
+
+
+def last_error(path: str) -> str:
+    """The last line of a viewer's log that reports an error, shortened; "" if none."""
+    try:
+        with open(path, errors="replace") as f:
+            lines = [re.sub(r"\x1b\[[0-9;]*m", "", line).strip() for line in f]
+    except OSError:
+        return ""
+    errors = [line for line in lines if line.startswith("Error") or "panicked" in line]
+    if not errors:
+        return ""
+    line = re.sub(r"^.*\.rs:\d+(:\d+)?:\s*", "", errors[-1])  # drop the Rust source place
+    return line[:200]
