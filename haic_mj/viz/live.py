@@ -26,8 +26,16 @@ from haic_mj.viz.events import (
     goal_text,
 )
 from haic_mj.viz.geometry import Z_LINE
-from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
-from haic_mj.viz.scene import log_run_static, log_scene, new_stream, send_events, yaw_quats
+from haic_mj.viz.layout import SIM_TIME, STEP, Layout, RunRef
+from haic_mj.viz.scene import (
+    log_run_static,
+    log_scene,
+    log_sweep_names,
+    new_stream,
+    send_events,
+    send_sweep,
+    yaw_quats,
+)
 from haic_mj.viz.viewer import (
     SPAWN_PORT,
     SPAWN_WAIT_S,
@@ -60,12 +68,9 @@ class LiveObserver:
         self._prev: dict[int, dict[str, np.ndarray]] = {}
         self._attempt_start: dict[int, int] = {}
         self._sweep_rows: dict[tuple[int, int], list[dict]] = {}
-        self._sweep_timeline, self._sweep_index = layout.sweep_index()
         if layout.n_runs > 1:
-            for vi, s in enumerate(layout.slugs):
-                for m in SWEEP_METRICS:
-                    names = layout.sweep_labels(m, vi)
-                    rec.log(f"sweep/{s}/{m}", rr.SeriesLines(names=names), static=True)
+            for vi in range(len(layout.slugs)):
+                log_sweep_names(rec, layout, vi)
 
     def on_batch(self, scenario: Scenario, vi: int, runs: np.ndarray) -> None:
         """Start a batch: remember which of its rows are picked runs."""
@@ -146,21 +151,13 @@ class LiveObserver:
                 events = [converged_event(row, k0, dt)] if row["converged"] else []
                 events.append(end_event(row, self._k))
                 send_events(self.rec, f"{ref.path}/events", events, dt)
-            key = (self._vi, run)
-            self._sweep_rows.setdefault(key, []).append(row)
-            if len(self._sweep_rows[key]) == self.layout.n_attempts or row["status"] != "ok":
-                self._log_sweep_run(run, self._sweep_rows.pop(key))
-
-    def _log_sweep_run(self, run: int, rows: list[dict]) -> None:
-        if self.layout.n_runs < 2:
-            return
-        for m in SWEEP_METRICS:
-            v = self.layout.attempt_values(rows, m)
-            self.rec.send_columns(
-                f"sweep/{self.layout.slugs[self._vi]}/{m}",
-                indexes=[rr.TimeColumn(self._sweep_timeline, sequence=[self._sweep_index[run]])],
-                columns=rr.Scalars.columns(scalars=v).partition([len(v)]),
-            )
+            if self.layout.n_runs < 2:
+                continue
+            mine = self._sweep_rows.setdefault((self._vi, run), [])
+            mine.append(row)
+            if len(mine) == self.layout.n_attempts or row["status"] != "ok":
+                send_sweep(self.rec, self.layout, self._vi, {run: mine})
+                del self._sweep_rows[(self._vi, run)]
 
 
 def _bounded(call, seconds: float) -> BaseException | None:

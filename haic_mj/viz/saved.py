@@ -18,32 +18,27 @@ from haic_mj.runner import Results, replay
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import attempt_events, change_events, disturbance_events
 from haic_mj.viz.geometry import Z_LINE
-from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
-from haic_mj.viz.scene import log_run_static, log_scene, new_stream, send_events, yaw_quats
+from haic_mj.viz.layout import Layout, RunRef
+from haic_mj.viz.scene import (
+    log_run_static,
+    log_scene,
+    log_sweep_names,
+    new_stream,
+    scalar_rows,
+    send_events,
+    send_sweep,
+    time_columns,
+    yaw_quats,
+)
 
 Fired = dict[int, list[tuple[int, str]]]
 
 
-def _results_events(results: Results, vi: int) -> Fired | None:
-    """Disturbance events of variant ``vi`` that ``results`` carry, by run; None if unknown.
-
-    ``results.events`` holds the rows of events.csv (``variant, run, t, event``); items
-    shaped like ``runner.Event`` (``k, run, text`` and a ``variant``) are read too. Results
-    without an ``events`` attribute give None, and the caller simulates the runs again.
-    """
-    found = getattr(results, "events", None)
-    if found is None:
-        return None
-    dt = results.scenario.model.dt
-    name = results.scenario.variants[vi].name
+def _by_run(fired: Iterable[tuple[int, int, str]]) -> Fired:
+    """``(run, k, text)`` triples as run -> ``[(k, text)]``."""
     out: Fired = {}
-    for e in found:
-        if isinstance(e, dict):
-            variant, run, k, text = e["variant"], e["run"], round(e["t"] / dt), e["event"]
-        else:
-            variant, run, k, text = getattr(e, "variant", name), e.run, e.k, e.text
-        if variant in (vi, name):
-            out.setdefault(int(run), []).append((int(k), str(text)))
+    for run, k, text in fired:
+        out.setdefault(int(run), []).append((int(k), str(text)))
     return out
 
 
@@ -62,47 +57,42 @@ def series_for(
         What the results do not hold is simulated again (:func:`haic_mj.runner.replay`).
     """
     runs = np.asarray(runs, dtype=np.int64)
-    variant = results.scenario.variants[vi]
-    series = results.series[vi] if vi < len(results.series) else {}
-    events = _results_events(results, vi)
+    variant, dt = results.scenario.variants[vi], results.scenario.model.dt
+    series = results.series[vi]
     if len(runs) == 0:
         return {}, {}
-    if series and (events is not None or not variant.disturbances):
+    if series:
         have = np.array(sorted({r["run"] for r in results.rows if r["variant"] == variant.name}))
         rows = np.searchsorted(have, runs)
         n_rows = len(next(iter(series.values())))
         if len(have) != n_rows or np.any(have[np.minimum(rows, len(have) - 1)] != runs):
             raise ValueError(f"variant {variant.name!r}: record.npz rows and runs.csv disagree")
-        return {key: value[rows] for key, value in series.items()}, events or {}
+        mine = [e for e in results.events if e["variant"] == variant.name]
+        fired = _by_run((e["run"], round(e["t"] / dt), e["event"]) for e in mine)
+        return {key: value[rows] for key, value in series.items()}, fired
     batch = replay(results.scenario, vi, runs)
     k_used = int(batch.lengths.max()) if len(batch.lengths) else 0
-    fired: Fired = {}
-    for e in batch.events:
-        fired.setdefault(int(e.run), []).append((int(e.k), str(e.text)))
+    fired = _by_run((e.run, e.k, e.text) for e in batch.events)
     return {key: value[:, :k_used] for key, value in batch.series.items()}, fired
-
-
-def _time(k: np.ndarray, dt: float) -> list[rr.TimeColumn]:
-    return [rr.TimeColumn(SIM_TIME, duration=k * dt), rr.TimeColumn(STEP, sequence=k)]
 
 
 def _send_motion(rec: rr.RecordingStream, ref: RunRef, k: np.ndarray, d: dict, dt: float):
     """The robot's pose, the segment driven in each period, and the goal when it changes."""
     pose = d["pose"]
     flat = np.c_[pose[:, :2], np.zeros(len(k))]
-    rec.send_columns(f"{ref.path}/robot", indexes=_time(k, dt),
+    rec.send_columns(f"{ref.path}/robot", indexes=time_columns(k, dt),
                      columns=rr.Transform3D.columns(translation=flat,
                                                     quaternion=yaw_quats(pose[:, 2])))  # fmt: skip
     if len(k) > 1:
         lifted = flat + np.array([0.0, 0.0, Z_LINE])
         segments = np.stack([lifted[:-1], lifted[1:]], axis=1)
-        rec.send_columns(f"{ref.path}/trajectory", indexes=_time(k[1:], dt),
+        rec.send_columns(f"{ref.path}/trajectory", indexes=time_columns(k[1:], dt),
                          columns=rr.LineStrips3D.columns(strips=segments))  # fmt: skip
     goal = d["goal"]
     change = np.r_[True, np.any(goal[1:] != goal[:-1], axis=1)]
     rec.send_columns(
         f"{ref.path}/goal",
-        indexes=_time(k[change], dt),
+        indexes=time_columns(k[change], dt),
         columns=rr.Transform3D.columns(
             translation=np.c_[goal[change, :2], np.zeros(int(change.sum()))],
             quaternion=yaw_quats(goal[change, 2]),
@@ -142,10 +132,8 @@ def log_run_series(
         values = p.values(d, n)
         rec.send_columns(
             f"{ref.path}/plots/{p.group}",
-            indexes=_time(k, dt),
-            columns=rr.Scalars.columns(scalars=values.reshape(-1)).partition(
-                np.full(n, values.shape[1])
-            ),
+            indexes=time_columns(k, dt),
+            columns=scalar_rows(values),
         )
     events = (
         attempt_events(rows, sc.goal_sequence(), len(sc.model.goals), dt)
@@ -163,26 +151,14 @@ def log_sweep(rec: rr.RecordingStream, layout: Layout, rows: list[dict]) -> None
     """
     if layout.n_runs < 2:
         return
-    timeline, index = layout.sweep_index()
     for vi, variant in enumerate(layout.scenario.variants):
         by_run: dict[int, list[dict]] = {}
         for r in rows:
             if r["variant"] == variant.name:
                 by_run.setdefault(r["run"], []).append(r)
-        runs = np.array(sorted(by_run), dtype=np.int64)
-        if len(runs) == 0:
-            continue
-        for m in SWEEP_METRICS:
-            arr = np.stack([layout.attempt_values(by_run[int(r)], m) for r in runs])
-            path = f"sweep/{layout.slugs[vi]}/{m}"
-            rec.log(path, rr.SeriesLines(names=layout.sweep_labels(m, vi)), static=True)
-            rec.send_columns(
-                path,
-                indexes=[rr.TimeColumn(timeline, sequence=index[runs])],
-                columns=rr.Scalars.columns(scalars=arr.reshape(-1)).partition(
-                    np.full(len(runs), arr.shape[1])
-                ),
-            )
+        if by_run:
+            log_sweep_names(rec, layout, vi)
+            send_sweep(rec, layout, vi, {run: by_run[run] for run in sorted(by_run)})
 
 
 def save_recording(path: str | Path, results: Results, picked: np.ndarray) -> list[str]:

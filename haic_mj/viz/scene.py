@@ -19,7 +19,7 @@ import yaml
 from haic_mj.frames import xyzw, yaw_quat
 from haic_mj.viz.events import Event
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
-from haic_mj.viz.layout import SIM_TIME, STEP, Layout, PlotPanel, RunRef
+from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, PlotPanel, RunRef
 
 APP_ID = "haic_mj"
 _GOAL_COLOUR = (40, 110, 255)
@@ -40,6 +40,18 @@ def new_stream() -> rr.RecordingStream:
 def yaw_quats(theta: np.ndarray | float) -> np.ndarray:
     """Quaternions in Rerun's order (x, y, z, w) of rotations by θ about z."""
     return xyzw(yaw_quat(theta))
+
+
+def time_columns(k: np.ndarray, dt: float) -> list[rr.TimeColumn]:
+    """The ``sim_time`` and ``step`` columns of the samples at periods ``k``."""
+    return [rr.TimeColumn(SIM_TIME, duration=k * dt), rr.TimeColumn(STEP, sequence=k)]
+
+
+def scalar_rows(values: np.ndarray) -> Any:
+    """``Scalars`` columns with one row per entry of ``values``' first axis."""
+    return rr.Scalars.columns(scalars=values.reshape(-1)).partition(
+        np.full(len(values), values.shape[1])
+    )
 
 
 def archetype(s: Shape) -> rr.AsComponents:
@@ -159,6 +171,27 @@ def send_events(rec: rr.RecordingStream, path: str, events: list[Event], dt: flo
     ks = np.array([e[0] for e in events], dtype=np.int64)
     rec.send_columns(
         path,
-        indexes=[rr.TimeColumn(SIM_TIME, duration=ks * dt), rr.TimeColumn(STEP, sequence=ks)],
+        indexes=time_columns(ks, dt),
         columns=rr.TextLog.columns(text=[e[2] for e in events], level=[e[1] for e in events]),
     )
+
+
+def log_sweep_names(rec: rr.RecordingStream, layout: Layout, vi: int) -> None:
+    """The legend names of variant ``vi``'s sweep entities (one per goal attempt)."""
+    for m in SWEEP_METRICS:
+        names = layout.sweep_labels(m, vi)
+        rec.log(f"sweep/{layout.slugs[vi]}/{m}", rr.SeriesLines(names=names), static=True)
+
+
+def send_sweep(rec: rr.RecordingStream, layout: Layout, vi: int, rows: dict[int, list]) -> None:
+    """J, t_conv and c_N of variant ``vi``'s runs (run -> its runs.csv rows), one row per run
+    on the sweep timeline, one value per goal attempt."""
+    timeline, index = layout.sweep_index()
+    runs = np.fromiter(rows, dtype=np.int64)
+    for m in SWEEP_METRICS:
+        values = np.stack([layout.attempt_values(r, m) for r in rows.values()])
+        rec.send_columns(
+            f"sweep/{layout.slugs[vi]}/{m}",
+            indexes=[rr.TimeColumn(timeline, sequence=index[runs])],
+            columns=scalar_rows(values),
+        )
