@@ -18,23 +18,16 @@ import rerun as rr
 from haic_mj.scenario import Scenario
 from haic_mj.viz import DEFAULT_URL
 from haic_mj.viz.blueprint import make_blueprint
-from haic_mj.viz.events import (
-    change_events,
-    converged_event,
-    disturbance_events,
-    end_event,
-    goal_text,
-)
-from haic_mj.viz.geometry import Z_LINE
-from haic_mj.viz.layout import SIM_TIME, STEP, Layout, RunRef
+from haic_mj.viz.events import INFO, converged_event, disturbance_events, end_event, goal_text
+from haic_mj.viz.layout import Layout, RunRef
 from haic_mj.viz.scene import (
     log_run_static,
     log_scene,
     log_sweep_names,
     new_stream,
     send_events,
+    send_samples,
     send_sweep,
-    yaw_quats,
 )
 from haic_mj.viz.viewer import (
     SPAWN_PORT,
@@ -62,7 +55,6 @@ class LiveObserver:
         self.rec, self.layout = rec, layout
         self._refs = {(ref.vi, ref.run): ref for ref in layout.refs}
         self._sel: list[tuple[int, RunRef]] = []  # (row in the batch, run) of picked runs
-        self._runs = np.zeros(0, dtype=np.int64)
         self._vi = 0
         self._k = 0
         self._prev: dict[int, dict[str, np.ndarray]] = {}
@@ -80,57 +72,27 @@ class LiveObserver:
         ]
         self._prev = {}
         self._attempt_start = {}
-        self._runs = np.asarray(runs)
 
     def on_period(self, k: int, frame: dict[str, np.ndarray], active: np.ndarray) -> None:
-        """Log period ``k`` of every active picked run."""
+        """Log period ``k`` of every active picked run: one sample of :func:`send_samples`."""
         self._k = k
-        live = [(i, ref) for i, ref in self._sel if active[i]]
-        if not live:
-            return
-        dt = self.layout.scenario.model.dt
-        self.rec.set_time(SIM_TIME, duration=k * dt)
-        self.rec.set_time(STEP, sequence=k)
-        rows = np.array([i for i, _ in live])
-        sub = {key: np.asarray(v)[rows] for key, v in frame.items()}
-        plots = self.layout.plots[self._vi]
-        values = {p.group: p.values(sub, len(rows)) for p in plots.panels}
-        for j, (i, ref) in enumerate(live):
-            now = {key: v[j] for key, v in sub.items()}
-            self._log_run(k, i, ref, now)
-            for group, v in values.items():
-                self.rec.log(f"{ref.path}/plots/{group}", rr.Scalars(v[j]))
+        n_goals = len(self.layout.scenario.model.goals)
+        for i, ref in self._sel:
+            if not active[i]:
+                continue
+            now = {key: np.asarray(v)[i] for key, v in frame.items()}
+            prev = self._prev.get(i)
+            if prev is None:
+                log_run_static(
+                    self.rec, ref, self.layout.geoms[self._vi], self.layout.plots[self._vi].panels
+                )
+            one = {key: v[None] for key, v in now.items()}
+            events = send_samples(self.rec, self.layout, ref, np.array([k]), one, prev)
+            if prev is None or prev["attempt"] != now["attempt"]:
+                self._attempt_start[ref.run] = k
+                events.insert(0, (k, INFO, goal_text(int(now["attempt"]), n_goals, now["goal"])))
+            send_events(self.rec, f"{ref.path}/events", events, self.layout.scenario.model.dt)
             self._prev[i] = now
-
-    def _log_run(self, k: int, i: int, ref: RunRef, now: dict[str, np.ndarray]) -> None:
-        """The robot, trajectory, goal and events of one run in period ``k``."""
-        rec, prev = self.rec, self._prev.get(i)
-        plots = self.layout.plots[self._vi]
-        if prev is None:
-            log_run_static(rec, ref, self.layout.geoms[self._vi], plots.panels)
-        x, y, th = now["pose"]
-        quat = rr.Quaternion(xyzw=yaw_quats(th))
-        rec.log(f"{ref.path}/robot", rr.Transform3D(translation=[x, y, 0.0], quaternion=quat))
-        if prev is not None:
-            px, py, _ = prev["pose"]
-            segment = [[[px, py, Z_LINE], [x, y, Z_LINE]]]
-            rec.log(f"{ref.path}/trajectory", rr.LineStrips3D(segment))
-        goal = now["goal"]
-        if prev is None or np.any(prev["goal"] != goal):
-            quat = rr.Quaternion(xyzw=yaw_quats(goal[2]))
-            goal_tf = rr.Transform3D(translation=[goal[0], goal[1], 0.0], quaternion=quat)
-            rec.log(f"{ref.path}/goal", goal_tf)
-        if prev is None or prev["attempt"] != now["attempt"]:
-            self._attempt_start[i] = k
-            n_goals = len(self.layout.scenario.model.goals)
-            text = goal_text(int(now["attempt"]), n_goals, goal)
-            rec.log(f"{ref.path}/events", rr.TextLog(text, level="INFO"))
-        if prev is not None:
-            pair = {s.key: np.stack([prev[s.key], now[s.key]]) for s in plots.events
-                    if s.key in now}  # fmt: skip
-            for _, level, text in change_events(np.array([k - 1, k]), pair, plots.events,
-                                                plots.event_group):  # fmt: skip
-                rec.log(f"{ref.path}/events", rr.TextLog(text, level=level))
 
     def on_event(self, k: int, run: int, text: str) -> None:
         """Log a disturbance that fired at period ``k`` in ``run`` (the runner's hook)."""
@@ -146,8 +108,7 @@ class LiveObserver:
             run = row["run"]
             ref = self._refs.get((self._vi, run))
             if ref is not None:
-                i = int(np.flatnonzero(self._runs == run)[0])
-                k0 = self._attempt_start.get(i, self._k - row["steps"] + 1)
+                k0 = self._attempt_start.get(run, self._k - row["steps"] + 1)
                 events = [converged_event(row, k0, dt)] if row["converged"] else []
                 events.append(end_event(row, self._k))
                 send_events(self.rec, f"{ref.path}/events", events, dt)

@@ -16,19 +16,16 @@ import rerun as rr
 
 from haic_mj.runner import Results, replay
 from haic_mj.viz.blueprint import make_blueprint
-from haic_mj.viz.events import attempt_events, change_events, disturbance_events
-from haic_mj.viz.geometry import Z_LINE
+from haic_mj.viz.events import attempt_events, disturbance_events
 from haic_mj.viz.layout import Layout, RunRef
 from haic_mj.viz.scene import (
     log_run_static,
     log_scene,
     log_sweep_names,
     new_stream,
-    scalar_rows,
     send_events,
+    send_samples,
     send_sweep,
-    time_columns,
-    yaw_quats,
 )
 
 Fired = dict[int, list[tuple[int, str]]]
@@ -76,30 +73,6 @@ def series_for(
     return {key: value[:, :k_used] for key, value in batch.series.items()}, fired
 
 
-def _send_motion(rec: rr.RecordingStream, ref: RunRef, k: np.ndarray, d: dict, dt: float):
-    """The robot's pose, the segment driven in each period, and the goal when it changes."""
-    pose = d["pose"]
-    flat = np.c_[pose[:, :2], np.zeros(len(k))]
-    rec.send_columns(f"{ref.path}/robot", indexes=time_columns(k, dt),
-                     columns=rr.Transform3D.columns(translation=flat,
-                                                    quaternion=yaw_quats(pose[:, 2])))  # fmt: skip
-    if len(k) > 1:
-        lifted = flat + np.array([0.0, 0.0, Z_LINE])
-        segments = np.stack([lifted[:-1], lifted[1:]], axis=1)
-        rec.send_columns(f"{ref.path}/trajectory", indexes=time_columns(k[1:], dt),
-                         columns=rr.LineStrips3D.columns(strips=segments))  # fmt: skip
-    goal = d["goal"]
-    change = np.r_[True, np.any(goal[1:] != goal[:-1], axis=1)]
-    rec.send_columns(
-        f"{ref.path}/goal",
-        indexes=time_columns(k[change], dt),
-        columns=rr.Transform3D.columns(
-            translation=np.c_[goal[change, :2], np.zeros(int(change.sum()))],
-            quaternion=yaw_quats(goal[change, 2]),
-        ),
-    )
-
-
 def log_run_series(
     rec: rr.RecordingStream,
     layout: Layout,
@@ -126,21 +99,10 @@ def log_run_series(
     if n == 0:
         return
     k = np.rint(d["t"] / dt).astype(np.int64)
-    _send_motion(rec, ref, k, d, dt)
-    plots = layout.plots[ref.vi]
-    for p in plots.panels:
-        values = p.values(d, n)
-        rec.send_columns(
-            f"{ref.path}/plots/{p.group}",
-            indexes=time_columns(k, dt),
-            columns=scalar_rows(values),
-        )
-    events = (
-        attempt_events(rows, sc.goal_sequence(), len(sc.model.goals), dt)
-        + change_events(k, d, plots.events, plots.event_group)
-        + disturbance_events(fired)
-    )
-    send_events(rec, f"{ref.path}/events", events, dt)
+    changes = send_samples(rec, layout, ref, k, d)
+    goals = sc.goal_sequence()
+    events = attempt_events(rows, goals, len(sc.model.goals), dt) + changes
+    send_events(rec, f"{ref.path}/events", events + disturbance_events(fired), dt)
 
 
 def log_sweep(rec: rr.RecordingStream, layout: Layout, rows: list[dict]) -> None:

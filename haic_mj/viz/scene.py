@@ -17,7 +17,7 @@ import rerun as rr
 import yaml
 
 from haic_mj.frames import xyzw, yaw_quat
-from haic_mj.viz.events import Event
+from haic_mj.viz.events import Event, change_events
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
 from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, PlotPanel, RunRef
 
@@ -195,3 +195,54 @@ def send_sweep(rec: rr.RecordingStream, layout: Layout, vi: int, rows: dict[int,
             indexes=[rr.TimeColumn(timeline, sequence=index[runs])],
             columns=scalar_rows(values),
         )
+
+
+def send_samples(
+    rec: rr.RecordingStream,
+    layout: Layout,
+    ref: RunRef,
+    k: np.ndarray,
+    d: dict[str, np.ndarray],
+    before: dict[str, np.ndarray] | None = None,
+) -> list[Event]:
+    """Send samples ``k`` of one run in columns: the robot, the segment driven into each
+    sample, the goal where it changes and every panel; return the declared signals' changes.
+
+    Args:
+        rec: the stream.
+        layout: the recording's layout.
+        ref: the run.
+        k: the samples' periods.
+        d: the run's series at ``k`` (samples on the first axis).
+        before: the sample before ``k[0]`` (the live stream's previous period), or None
+            from the run's start; segments, goal changes and signal changes start there.
+    """
+    dt, plots = layout.scenario.model.dt, layout.plots[ref.vi]
+    pose, at = d["pose"], time_columns(k, dt)
+    flat = np.c_[pose[:, :2], np.zeros(len(k))]
+    quats = yaw_quats(pose[:, 2])
+    robot = rr.Transform3D.columns(translation=flat, quaternion=quats)
+    rec.send_columns(f"{ref.path}/robot", indexes=at, columns=robot)
+    for p in plots.panels:
+        values = scalar_rows(p.values(d, len(k)))
+        rec.send_columns(f"{ref.path}/plots/{p.group}", indexes=at, columns=values)
+    if before is not None:
+        k = np.r_[k[0] - 1, k]
+        d = {key: np.r_[before[key][None], v] for key, v in d.items()}
+    if len(k) > 1:
+        lifted = np.c_[d["pose"][:, :2], np.full(len(k), Z_LINE)]
+        segments = np.stack([lifted[:-1], lifted[1:]], axis=1)
+        rec.send_columns(f"{ref.path}/trajectory", indexes=time_columns(k[1:], dt),
+                         columns=rr.LineStrips3D.columns(strips=segments))  # fmt: skip
+    goal = d["goal"]
+    change = np.r_[before is None, np.any(goal[1:] != goal[:-1], axis=1)]
+    if change.any():
+        rec.send_columns(
+            f"{ref.path}/goal",
+            indexes=time_columns(k[change], dt),
+            columns=rr.Transform3D.columns(
+                translation=np.c_[goal[change, :2], np.zeros(int(change.sum()))],
+                quaternion=yaw_quats(goal[change, 2]),
+            ),
+        )
+    return change_events(k, d, plots.events, plots.event_group)
