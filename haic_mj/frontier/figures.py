@@ -10,6 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from haic_mj.frontier.tables import read_frontier_csv
+from haic_mj.record import read_runs, read_summary
+from haic_mj.stats import wilson
 
 
 def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
@@ -18,9 +20,6 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from haic_mj.record import read_runs, read_summary
-    from haic_mj.stats import wilson
 
     path = Path(path)
     table = read_frontier_csv(path / "frontier.csv")

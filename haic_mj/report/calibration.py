@@ -14,6 +14,7 @@ Imports only :mod:`haic_mj.report.data` (and matplotlib when drawing).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,19 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from haic_mj.report.data import fmt, scenario_variants
-
-__all__ = [
-    "FAIL_SHARE_MIN",
-    "SMALL_EPS_REACHED",
-    "TARGET_TRAJS",
-    "GridPoint",
-    "calibration_figures",
-    "calibration_table",
-    "consistent",
-    "grid_points",
-    "verdict",
-]
+from haic_mj.report.data import fmt, param, scenario_variants
 
 #: The thesis' two ε (5-2): the large one reached every goal, the small one about 60 %.
 LARGE_EPS, SMALL_EPS = 0.05, 0.005
@@ -78,10 +67,10 @@ def grid_points(rows: list[dict], summary: dict, path: Path | None = None) -> li
     points: dict[tuple, GridPoint] = {}
     for row in rows:
         v = variants.get(row["variant"])
-        eps = getattr(getattr(v, "params", None), "eps", None)
+        eps = param(v, "eps")
         if v is None or eps is None or float(eps) not in (LARGE_EPS, SMALL_EPS):
             continue
-        values = tuple((k, _value(getattr(v.plant, k, None))) for k in keys)
+        values = tuple((k, _value(getattr(v.plant, k))) for k in keys)
         point = points.setdefault(values, GridPoint(values))
         cell = point.counts.setdefault(float(eps), {}).setdefault(int(row["goal"]), [0, 0])
         cell[0] += bool(row["reached"])
@@ -196,13 +185,7 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
     The first plant key runs along x, the second along y, any further keys make one panel
     column per combination (an ε per row of panels).
     """
-    import itertools
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     keys, levels = _axes_of(points)
     x_key, xs = keys[0], levels[0]
     y_key, ys = (keys[1], levels[1]) if len(keys) > 1 else ("", [None])
@@ -330,7 +313,7 @@ def signature_table(rec: Any, rows: list[dict], variants: dict[str, Any]) -> str
     lines = [f"failure signatures (last {TAIL_S:g} s of each failed attempt; thesis 5-2, "
              "Figs. 5-9..5-11): failed attempts, then how many show each flag"]  # fmt: skip
     for name, v in variants.items():
-        eps = getattr(v.params, "eps", None)
+        eps = param(v, "eps")
         if eps is None:
             continue
         for traj in TARGET_TRAJS:
@@ -344,11 +327,7 @@ def signature_table(rec: Any, rows: list[dict], variants: dict[str, Any]) -> str
 def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_dir: Path):
     """Figure 5-9 (traj-3: θ, μ_r, n against ε) and 5-10/5-11 (traj-4: x, μ_r vs o_T, μ'_r)
     for every ε variant with a failed attempt of that trajectory; reached attempts thick."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     written = []
     panels = {3: (("θ [rad]", lambda s: s["pose_goal_frame"][:, 2]),
                   ("μ_r [rad]", lambda s: s["ctrl.mu_r"]), ("n [m/s]", lambda s: s["ctrl.n"])),
@@ -357,7 +336,7 @@ def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_
                    lambda s: np.angle(np.exp(1j * (s["ctrl.o_T"] - s["ctrl.mu_r"])))),
                   ("μ'_r [rad/s]", lambda s: s["ctrl.mu_r_p"]))}  # fmt: skip
     for name, v in variants.items():
-        eps = getattr(v.params, "eps", None)
+        eps = param(v, "eps")
         for traj, spec in panels.items():
             atts = attempts_of(rec, name, rows, traj)
             if eps is None or all(a.reached for a in atts):
@@ -383,10 +362,18 @@ def _slug(name: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in name)
 
 
-def _save(fig: Any, out: Path) -> Path:
+def _pyplot() -> Any:
+    """matplotlib's pyplot with the Agg backend, imported on the first figure only."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _save(fig: Any, out: Path) -> Path:
     fig.tight_layout()
     fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _pyplot().close(fig)
     return out

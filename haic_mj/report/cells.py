@@ -13,17 +13,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from haic_mj.report.data import fmt
 from haic_mj.stats import bootstrap_median, wilson
-
-__all__ = [
-    "INTERVAL_LEGEND",
-    "markdown_table",
-    "median_cell",
-    "median_of",
-    "number_format",
-    "rate_cell",
-]
 
 #: What the brackets mean, said once under every table that has them.
 INTERVAL_LEGEND = (
@@ -71,8 +64,6 @@ def number_format(value: float) -> str:
 
 def median_of(values: Sequence[float | None]) -> tuple[float | None, tuple[float, float] | None]:
     """The median of the finite ``values`` and its bootstrap interval; ``(None, None)`` if none."""
-    import numpy as np
-
     x = np.asarray([v for v in values if v is not None], dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:

@@ -14,7 +14,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-__all__ = ["by_variant", "counter_columns", "fmt", "read_timing", "scenario_variants"]
+from haic_mj.controllers.base import controller_class
+from haic_mj.metrics import component_columns
+from haic_mj.registry import ComponentError
+from haic_mj.scenario import ScenarioError, from_mapping
 
 
 def fmt(v: Any, spec: str = ".3g") -> str:
@@ -49,8 +52,6 @@ def scenario_variants(summary: dict, path: Path | None = None) -> dict[str, Any]
     directory written by an older haic-mj whose scenario no longer validates gives an
     empty mapping: the report then leaves out only the lines that need parameters.
     """
-    from haic_mj.scenario import ScenarioError, from_mapping
-
     resolved = copy.deepcopy(summary.get("resolved"))
     if not resolved:
         return {}
@@ -68,6 +69,15 @@ def scenario_variants(summary: dict, path: Path | None = None) -> dict[str, Any]
     return {v.name: v for v in scenario.variants}
 
 
+def param(variant: Any, name: str, default: Any = None) -> Any:
+    """The controller parameter ``name`` of ``variant``; ``default`` where it has none.
+
+    Read from the parameters' fields as data, so a line about HAIC's ε is left out for a
+    controller without one; ``variant`` None (a scenario that no longer validates) has none.
+    """
+    return vars(variant.params).get(name, default) if variant is not None else default
+
+
 def counter_columns(controller: str) -> tuple[str, ...]:
     """The per-attempt counter columns (runs.csv) that controller type ``controller`` declares.
 
@@ -75,10 +85,6 @@ def counter_columns(controller: str) -> tuple[str, ...]:
     becomes a runs.csv column of the same name. An unresolvable type (a plugin that is
     not installed here) declares none.
     """
-    from haic_mj.controllers.base import controller_class
-    from haic_mj.metrics import component_columns
-    from haic_mj.registry import ComponentError
-
     try:
         cls = controller_class(controller)
     except ComponentError:

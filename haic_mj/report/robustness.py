@@ -19,15 +19,6 @@ import numpy as np
 from haic_mj.report.cells import markdown_table, median_cell, median_of, rate_cell
 from haic_mj.stats import fisher_exact, holm
 
-__all__ = [
-    "ALPHA",
-    "LEVELS",
-    "RobustnessCell",
-    "robustness_matrix",
-    "robustness_table",
-    "row_marks",
-]
-
 #: The robustness suite's levels, in the order its table lists them.
 LEVELS = ("none", "mild", "medium", "hard")
 

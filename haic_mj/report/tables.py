@@ -1,4 +1,5 @@
-"""Text tables from a results directory: the summary, and each figure set's own table.
+"""Text tables from a results directory: the summary, and each figure set's own table
+(the frontier's from frontier.csv).
 
 The robustness tables, with their significance marks, live in ``report.robustness``.
 """
@@ -7,14 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from haic_mj.frontier.tables import read_frontier_csv
 from haic_mj.record import read_runs, read_summary
 from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, rate_cell
 from haic_mj.report.data import by_variant, counter_columns, fmt, read_timing, scenario_variants
 from haic_mj.report.robustness import robustness_table
 from haic_mj.report.thesis import arena_table
 from haic_mj.stats import sign_test
-
-__all__ = ["compare_table", "extra_tables", "table"]
 
 
 def table(summary: dict) -> str:
@@ -60,8 +60,6 @@ def extra_tables(path: Path) -> str:
         counters = {name: counter_columns(s.get("controller", "")) for name, s in variants}
         out.append(compare_table(rows, read_timing(path), counters))
     if "frontier" in figs and (path / "frontier.csv").exists():
-        from haic_mj.frontier.tables import frontier_markdown, read_frontier_csv
-
         out.append(frontier_markdown(read_frontier_csv(path / "frontier.csv")))
     if "noise" in figs:
         m = summary["resolved"]["metrics"]
@@ -123,3 +121,34 @@ def _shared_starts(groups: dict[str, list[dict]]) -> list[tuple[str, ...]]:
             out.append((f"{a} < {b}", f"{lower}/{len(shared)}", rate_cell(lower, len(shared)),
                         f"{sign_test(lower, higher):.2g}"))  # fmt: skip
     return out
+
+
+def _frontier_cell(r: dict) -> str:
+    """One level's frontier in a few characters: ``0.31 [0.25, 0.38]``, or beyond the range."""
+    st = r["status"]
+    if st == "above":
+        return f"beyond range (passes at {fmt(r['m_pass'])})"
+    if st == "below":
+        return f"fails at the mild end ({fmt(r['m_fail'])})"
+    text = f"{fmt(r['estimate'])} [{fmt(r['m_pass'])}, {fmt(r['m_fail'])}]"
+    return text + (" (probe budget)" if st == "max_probes" else "")
+
+
+def frontier_markdown(rows: list[dict]) -> str:
+    """frontier.csv's table: per class and controller, each level's frontier and bracket."""
+    levels = sorted({r["level"] for r in rows}, reverse=True)
+    head = ["class", "controller", *[f"success < {100 * lv:g} %" for lv in levels], "probes"]
+    body = []
+    keys: list[tuple[str, str]] = []
+    for r in rows:
+        if (r["class"], r["controller"]) not in keys:
+            keys.append((r["class"], r["controller"]))
+    for cls, ctrl in keys:
+        mine = {r["level"]: r for r in rows if r["class"] == cls and r["controller"] == ctrl}
+        cells = [_frontier_cell(mine[lv]) for lv in levels]
+        probes = int(next(iter(mine.values()))["probes"] or 0)
+        body.append([cls, ctrl, *cells, str(probes)])
+    note = ("magnitude at which the success rate falls below each level: the interpolated "
+            "estimate [last probe that passed, first that failed]; the rates and their "
+            "Wilson intervals at both ends are in frontier.csv")  # fmt: skip
+    return note + "\n\n" + markdown_table(head, body, left=2)
