@@ -215,12 +215,12 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     so a crash leaves either no recording or a whole one, never a truncated file.
     """
     from haic_mj.ownership import private_to_umask
-    from haic_mj.viz.saved import SaveJob
+    from haic_mj.viz.saved import save_recording
 
     fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
     os.close(fd)
     try:
-        notes = SaveJob(tmp, results, picked).finish()
+        notes = save_recording(tmp, results, picked)
         private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
         os.replace(tmp, out / "recording.rrd")
     except BaseException:
@@ -325,11 +325,11 @@ def _component_lines(cls: ComponentClass) -> list[str]:
 
 
 def cmd_report(args) -> int:
-    from haic_mj import report
+    from haic_mj import record, report
 
     if not (args.dir / "runs.csv").exists():
         return _fail(f"{args.dir}: not a results directory (no runs.csv)")
-    print(report.table(report.read_summary(args.dir)))
+    print(report.table(record.read_summary(args.dir)))
     print(report.extra_tables(args.dir))
     if not args.no_figures:
         for fig in report.figures(args.dir):

@@ -30,7 +30,6 @@ only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures`` also
 
 from __future__ import annotations
 
-from haic_mj.record import read_summary
 from haic_mj.report.figures import figures
 from haic_mj.report.robustness import LEVELS, robustness_matrix, robustness_table
 from haic_mj.report.tables import compare_table, extra_tables, table
@@ -43,7 +42,6 @@ __all__ = [
     "compare_table",
     "extra_tables",
     "figures",
-    "read_summary",
     "robustness_matrix",
     "robustness_table",
     "table",

@@ -7,7 +7,6 @@ simulated again with :func:`haic_mj.runner.replay`, which is bitwise the run of 
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -160,38 +159,3 @@ def save_recording(path: str | Path, results: Results, picked: np.ndarray) -> li
     finally:
         rec.disconnect()
     return layout.notes
-
-
-class SaveJob:
-    """:func:`save_recording` on a background thread, so it overlaps other work.
-
-    The results directory is written (numpy's zlib releases the GIL) while the recording is
-    encoded (Rerun's encoder and file writer are native threads too); :meth:`finish`
-    waits for it and re-raises anything that went wrong.
-
-    Args:
-        path: the ``.rrd`` file to write.
-        results: finished results.
-        picked: run indices that get their own subtree.
-    """
-
-    def __init__(self, path: str | Path, results: Results, picked: np.ndarray):
-        self._notes: list[str] = []
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(
-            target=self._run, args=(path, results, picked), name="rerun-save", daemon=True
-        )
-        self._thread.start()
-
-    def _run(self, path, results, picked) -> None:
-        try:
-            self._notes = save_recording(path, results, picked)
-        except BaseException as err:  # handed to the caller by finish()
-            self._error = err
-
-    def finish(self) -> list[str]:
-        """Wait for the recording; returns its notes, or raises what the thread raised."""
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._notes

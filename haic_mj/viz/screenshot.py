@@ -45,14 +45,6 @@ class ScreenshotError(RuntimeError):
     """The headless viewer could not make the picture; ``str(err)`` is one line."""
 
 
-def _no_driver() -> ScreenshotError:
-    return ScreenshotError(
-        "--screenshot: the headless Rerun viewer found no graphics adapter (no Vulkan "
-        f"driver); install one, e.g. `apt-get install {VULKAN_PACKAGE}` (Mesa's lavapipe), "
-        "or copy the .rrd to a machine with a display and open it with `haic-mj view DIR`"
-    )
-
-
 def screenshot(
     rrd: str | Path, png: str | Path, *, at: float | None = None, port: int | None = None
 ) -> Path:
@@ -86,7 +78,12 @@ def screenshot(
             except OSError:
                 full = ""
             if _NO_ADAPTER.search(text) or _NO_ADAPTER.search(full) or not has_vulkan():
-                return _no_driver()
+                return ScreenshotError(
+                    "--screenshot: the headless Rerun viewer found no graphics adapter (no "
+                    f"Vulkan driver); install one, e.g. `apt-get install {VULKAN_PACKAGE}` "
+                    "(Mesa's lavapipe), or copy the .rrd to a machine with a display and open "
+                    "it with `haic-mj view DIR`"
+                )
             return ScreenshotError(f"--screenshot: the headless Rerun viewer failed ({text})")
 
         try:

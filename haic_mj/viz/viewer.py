@@ -51,18 +51,19 @@ def check_url(url: str) -> tuple[str, str, int, str]:
     :data:`MAX_URL_CHARS` characters, no spaces or control characters.
     """
     allowed = "rerun+http://HOST:PORT/proxy (or rerun+https://, rerun://)"
+    malformed = LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
     scheme = next((v for k, v in _SCHEMES.items() if url.startswith(k)), None)
     if scheme is None or any(c.isspace() or ord(c) < 32 for c in url) or len(url) > MAX_URL_CHARS:
-        raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
+        raise malformed
     parts = urlsplit("http://" + url.split("://", 1)[1])
     try:
-        port = parts.port if parts.port is not None else 0
-    except ValueError:
-        raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}") from None
+        port = parts.port or 0
+    except ValueError:  # not a number, or out of range
+        port = 0
     if not 1 <= port <= 65535:
         raise LiveError(f"--rerun-url: the port must be 1..65535, got {url[:80]!r}")
     if not parts.hostname:
-        raise LiveError(f"--rerun-url: must look like {allowed}, got {url[:80]!r}")
+        raise malformed
     if parts.path != "/proxy" or parts.query or parts.fragment:
         raise LiveError(f"--rerun-url: the path must be /proxy ({allowed}), got {url[:80]!r}")
     return scheme, parts.hostname, port, parts.path
