@@ -33,6 +33,12 @@ def _rows(panels: tuple[PlotPanel, ...]) -> list[list[PlotPanel]]:
     return rows
 
 
+def _axis(start: dict, end: dict) -> rrb.TimeAxis:
+    """A time axis that shows ``start`` to ``end`` (``TimeRangeBoundary.absolute``'s keys)."""
+    bound = rr.TimeRangeBoundary.absolute
+    return rrb.TimeAxis(view_range=rr.TimeRange(start=bound(**start), end=bound(**end)))
+
+
 def _run_tab(layout: Layout, ref: RunRef, whole: rrb.TimeAxis) -> rrb.Vertical:
     rows = [
         rrb.Horizontal(
@@ -51,12 +57,7 @@ def _run_tab(layout: Layout, ref: RunRef, whole: rrb.TimeAxis) -> rrb.Vertical:
 def _sweep_tab(layout: Layout) -> rrb.Horizontal:
     timeline, index = layout.sweep_index()
     unit = " (timeline 'phi', 0.01°)" if timeline == PHI else " (timeline 'run')"
-    span = rrb.TimeAxis(
-        view_range=rr.TimeRange(
-            start=rr.TimeRangeBoundary.absolute(seq=int(index.min())),
-            end=rr.TimeRangeBoundary.absolute(seq=int(index.max())),
-        )
-    )
+    span = _axis({"seq": int(index.min())}, {"seq": int(index.max())})
     return rrb.Horizontal(
         *[
             rrb.TimeSeriesView(
@@ -100,12 +101,7 @@ def make_blueprint(layout: Layout, t_end: float | None = None) -> rrb.Blueprint:
     # Every time axis shows the whole run (Rerun's default is a window around the cursor).
     if t_end is None:
         t_end = max(layout.n_attempts * v.stop.timeout for v in layout.scenario.variants)
-    whole = rrb.TimeAxis(
-        view_range=rr.TimeRange(
-            start=rr.TimeRangeBoundary.absolute(seconds=0.0),
-            end=rr.TimeRangeBoundary.absolute(seconds=float(t_end)),
-        )
-    )
+    whole = _axis({"seconds": 0.0}, {"seconds": float(t_end)})
     refs, active = layout.tabs(MAX_RUN_TABS)
     tabs: list[rrb.Container | rrb.View] = [_run_tab(layout, ref, whole) for ref in refs]
     if layout.n_runs > 1:

@@ -80,6 +80,18 @@ def archetype(s: Shape) -> rr.AsComponents:
     )
 
 
+def _arrow(origin: list, vector: list, colour: Any, label: str, show: bool) -> rr.Arrows3D:
+    """One labelled arrow (a goal, a robot's heading)."""
+    return rr.Arrows3D(
+        origins=[origin],
+        vectors=[vector],
+        colors=[colour],
+        radii=[0.008],
+        labels=[label],
+        show_labels=show,
+    )
+
+
 def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
     """Log what never moves, once: arena, goals, starts, and the scenario as text."""
     sc = layout.scenario
@@ -97,18 +109,9 @@ def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
             static=True,
         )  # fmt: skip
     for i, (x, y, th) in enumerate(sc.model.goals, start=1):
-        rec.log(
-            f"world/goals/{i}",
-            rr.Arrows3D(
-                origins=[[x, y, 2 * Z_LINE]],
-                vectors=[[0.15 * math.cos(th), 0.15 * math.sin(th), 0.0]],
-                colors=[_GOAL_COLOUR],
-                radii=[0.008],
-                labels=[f"z{i}"],
-                show_labels=True,
-            ),
-            static=True,
-        )
+        arrow = [0.15 * math.cos(th), 0.15 * math.sin(th), 0.0]
+        goal = _arrow([x, y, 2 * Z_LINE], arrow, _GOAL_COLOUR, f"z{i}", show=True)
+        rec.log(f"world/goals/{i}", goal, static=True)
     starts = np.unique(sc.start_poses()[:, :2], axis=0)
     points = np.c_[starts, np.full(len(starts), Z_LINE)]
     rec.log("world/starts", rr.Points3D(points, colors=[(160, 160, 160)], radii=[-2.0]),
@@ -141,18 +144,10 @@ def log_run_static(
                        colors=[ref.colour], fill_mode=rr.components.FillMode.Solid),
             static=True,
         )  # fmt: skip
-    rec.log(
-        f"{base}/robot/heading",
-        rr.Arrows3D(
-            origins=[[0, 0, 0.16 if body else 0.045]],  # above a described robot's markers
-            vectors=[[0.16, 0, 0]],
-            colors=[ref.colour],
-            radii=[0.008],
-            labels=[f"{ref.variant} · run {ref.run}"],
-            show_labels=False,
-        ),
-        static=True,
-    )
+    z = 0.16 if body else 0.045  # above a described robot's markers
+    label = f"{ref.variant} · run {ref.run}"
+    heading = _arrow([0, 0, z], [0.16, 0, 0], ref.colour, label, show=False)
+    rec.log(f"{base}/robot/heading", heading, static=True)
     rec.log(
         f"{base}/trajectory",
         rr.LineStrips3D.from_fields(colors=[ref.colour], radii=[-1.5]),
