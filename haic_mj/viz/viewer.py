@@ -91,7 +91,8 @@ def probe(url: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
     except TimeoutError:
         return f"{host}:{port} did not answer within {timeout:g} s"
     except (OSError, http.client.HTTPException) as err:
-        reason = getattr(err, "strerror", None) or str(err) or type(err).__name__
+        strerror = err.strerror if isinstance(err, OSError) else None
+        reason = strerror or str(err) or type(err).__name__
         return f"{host}:{port}: {reason}"
     finally:
         conn.close()
