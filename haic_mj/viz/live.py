@@ -83,9 +83,7 @@ class LiveObserver:
             now = {key: np.asarray(v)[i] for key, v in frame.items()}
             prev = self._prev.get(i)
             if prev is None:
-                log_run_static(
-                    self.rec, ref, self.layout.geoms[self._vi], self.layout.plots[self._vi].panels
-                )
+                log_run_static(self.rec, self.layout, ref)
             one = {key: v[None] for key, v in now.items()}
             events = send_samples(self.rec, self.layout, ref, np.array([k]), one, prev)
             if prev is None or prev["attempt"] != now["attempt"]:

@@ -94,8 +94,7 @@ def log_run_series(
     sc, dt = layout.scenario, layout.scenario.model.dt
     valid = np.isfinite(d["t"])
     d = {key: np.asarray(v)[valid] for key, v in d.items()}
-    n = int(valid.sum())
-    if n == 0:
+    if not valid.any():
         return
     k = np.rint(d["t"] / dt).astype(np.int64)
     changes = send_samples(rec, layout, ref, k, d)
@@ -104,22 +103,22 @@ def log_run_series(
     send_events(rec, f"{ref.path}/events", events + disturbance_events(fired), dt)
 
 
-def log_sweep(rec: rr.RecordingStream, layout: Layout, rows: list[dict]) -> None:
+def log_sweep(
+    rec: rr.RecordingStream, layout: Layout, rows: dict[tuple[str, int], list[dict]]
+) -> None:
     """J, t_conv and c_N of every run (not only the picked ones) against φ or the run index.
 
-    One row per run that the variant ran (``runs_every`` thins some variants out), one
-    value per goal attempt; t_conv is NaN (a gap) where an attempt did not converge.
+    ``rows`` are runs.csv's rows by (variant, run). One row per run that the variant ran
+    (``runs_every`` thins some variants out), one value per goal attempt; t_conv is NaN (a
+    gap) where an attempt did not converge.
     """
     if layout.n_runs < 2:
         return
     for vi, variant in enumerate(layout.scenario.variants):
-        by_run: dict[int, list[dict]] = {}
-        for r in rows:
-            if r["variant"] == variant.name:
-                by_run.setdefault(r["run"], []).append(r)
-        if by_run:
+        runs = sorted(run for name, run in rows if name == variant.name)
+        if runs:
             log_sweep_names(rec, layout, vi)
-            send_sweep(rec, layout, vi, {run: by_run[run] for run in sorted(by_run)})
+            send_sweep(rec, layout, vi, {run: rows[(variant.name, run)] for run in runs})
 
 
 def save_recording(path: str | Path, results: Results, picked: np.ndarray) -> list[str]:
@@ -149,12 +148,12 @@ def save_recording(path: str | Path, results: Results, picked: np.ndarray) -> li
         log_scene(rec, layout)
         for vi, refs in mine.items():
             for j, ref in enumerate(refs):
-                log_run_static(rec, ref, layout.geoms[vi], layout.plots[vi].panels)
+                log_run_static(rec, layout, ref)
                 if series[vi]:
                     run_d = {key: v[j] for key, v in series[vi].items()}
                     log_run_series(rec, layout, ref, run_d, rows.get((ref.variant, ref.run), []),
                                    fired[vi].get(ref.run, ()))  # fmt: skip
-        log_sweep(rec, layout, results.rows)
+        log_sweep(rec, layout, rows)
         rec.flush()
     finally:
         rec.disconnect()

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -19,7 +18,7 @@ import yaml
 from haic_mj.frames import xyzw, yaw_quat
 from haic_mj.viz.events import Event, change_events
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
-from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, PlotPanel, RunRef
+from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
 
 APP_ID = "haic_mj"
 _GOAL_COLOUR = (40, 110, 255)
@@ -126,15 +125,10 @@ def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
     rec.log("scenario", rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def log_run_static(
-    rec: rr.RecordingStream,
-    ref: RunRef,
-    geoms: list[dict] | None,
-    panels: Sequence[PlotPanel],
-) -> None:
+def log_run_static(rec: rr.RecordingStream, layout: Layout, ref: RunRef) -> None:
     """Log one run's unchanging parts: the robot's body, goal axes, the series' names."""
     base = ref.path
-    body = shapes(geoms, "robot")
+    body = shapes(layout.geoms[ref.vi], "robot")
     for s in body:
         rec.log(f"{base}/robot/{s.name}", archetype(s), static=True)
     if not body:  # the ideal unicycle is a point: a box with a heading arrow
@@ -154,7 +148,7 @@ def log_run_static(
         static=True,
     )
     rec.log(f"{base}/goal", rr.TransformAxes3D(0.12), static=True)
-    for p in panels:
+    for p in layout.plots[ref.vi].panels:
         rec.log(f"{base}/plots/{p.group}", rr.SeriesLines(names=p.names), static=True)
 
 
