@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -17,9 +16,9 @@ import rerun as rr
 import yaml
 
 from haic_mj.frames import xyzw, yaw_quat
-from haic_mj.viz.events import Event
+from haic_mj.viz.events import Event, change_events
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
-from haic_mj.viz.layout import SIM_TIME, STEP, Layout, PlotPanel, RunRef
+from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
 
 APP_ID = "haic_mj"
 _GOAL_COLOUR = (40, 110, 255)
@@ -40,6 +39,18 @@ def new_stream() -> rr.RecordingStream:
 def yaw_quats(theta: np.ndarray | float) -> np.ndarray:
     """Quaternions in Rerun's order (x, y, z, w) of rotations by θ about z."""
     return xyzw(yaw_quat(theta))
+
+
+def time_columns(k: np.ndarray, dt: float) -> list[rr.TimeColumn]:
+    """The ``sim_time`` and ``step`` columns of the samples at periods ``k``."""
+    return [rr.TimeColumn(SIM_TIME, duration=k * dt), rr.TimeColumn(STEP, sequence=k)]
+
+
+def scalar_rows(values: np.ndarray) -> Any:
+    """``Scalars`` columns with one row per entry of ``values``' first axis."""
+    return rr.Scalars.columns(scalars=values.reshape(-1)).partition(
+        np.full(len(values), values.shape[1])
+    )
 
 
 def archetype(s: Shape) -> rr.AsComponents:
@@ -68,6 +79,18 @@ def archetype(s: Shape) -> rr.AsComponents:
     )
 
 
+def _arrow(origin: list, vector: list, colour: Any, label: str, show: bool) -> rr.Arrows3D:
+    """One labelled arrow (a goal, a robot's heading)."""
+    return rr.Arrows3D(
+        origins=[origin],
+        vectors=[vector],
+        colors=[colour],
+        radii=[0.008],
+        labels=[label],
+        show_labels=show,
+    )
+
+
 def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
     """Log what never moves, once: arena, goals, starts, and the scenario as text."""
     sc = layout.scenario
@@ -85,18 +108,9 @@ def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
             static=True,
         )  # fmt: skip
     for i, (x, y, th) in enumerate(sc.model.goals, start=1):
-        rec.log(
-            f"world/goals/{i}",
-            rr.Arrows3D(
-                origins=[[x, y, 2 * Z_LINE]],
-                vectors=[[0.15 * math.cos(th), 0.15 * math.sin(th), 0.0]],
-                colors=[_GOAL_COLOUR],
-                radii=[0.008],
-                labels=[f"z{i}"],
-                show_labels=True,
-            ),
-            static=True,
-        )
+        arrow = [0.15 * math.cos(th), 0.15 * math.sin(th), 0.0]
+        goal = _arrow([x, y, 2 * Z_LINE], arrow, _GOAL_COLOUR, f"z{i}", show=True)
+        rec.log(f"world/goals/{i}", goal, static=True)
     starts = np.unique(sc.start_poses()[:, :2], axis=0)
     points = np.c_[starts, np.full(len(starts), Z_LINE)]
     rec.log("world/starts", rr.Points3D(points, colors=[(160, 160, 160)], radii=[-2.0]),
@@ -111,15 +125,10 @@ def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
     rec.log("scenario", rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def log_run_static(
-    rec: rr.RecordingStream,
-    ref: RunRef,
-    geoms: list[dict] | None,
-    panels: Sequence[PlotPanel],
-) -> None:
+def log_run_static(rec: rr.RecordingStream, layout: Layout, ref: RunRef) -> None:
     """Log one run's unchanging parts: the robot's body, goal axes, the series' names."""
     base = ref.path
-    body = shapes(geoms, "robot")
+    body = shapes(layout.geoms[ref.vi], "robot")
     for s in body:
         rec.log(f"{base}/robot/{s.name}", archetype(s), static=True)
     if not body:  # the ideal unicycle is a point: a box with a heading arrow
@@ -129,25 +138,17 @@ def log_run_static(
                        colors=[ref.colour], fill_mode=rr.components.FillMode.Solid),
             static=True,
         )  # fmt: skip
-    rec.log(
-        f"{base}/robot/heading",
-        rr.Arrows3D(
-            origins=[[0, 0, 0.16 if body else 0.045]],  # above a described robot's markers
-            vectors=[[0.16, 0, 0]],
-            colors=[ref.colour],
-            radii=[0.008],
-            labels=[f"{ref.variant} · run {ref.run}"],
-            show_labels=False,
-        ),
-        static=True,
-    )
+    z = 0.16 if body else 0.045  # above a described robot's markers
+    label = f"{ref.variant} · run {ref.run}"
+    heading = _arrow([0, 0, z], [0.16, 0, 0], ref.colour, label, show=False)
+    rec.log(f"{base}/robot/heading", heading, static=True)
     rec.log(
         f"{base}/trajectory",
         rr.LineStrips3D.from_fields(colors=[ref.colour], radii=[-1.5]),
         static=True,
     )
     rec.log(f"{base}/goal", rr.TransformAxes3D(0.12), static=True)
-    for p in panels:
+    for p in layout.plots[ref.vi].panels:
         rec.log(f"{base}/plots/{p.group}", rr.SeriesLines(names=p.names), static=True)
 
 
@@ -159,6 +160,78 @@ def send_events(rec: rr.RecordingStream, path: str, events: list[Event], dt: flo
     ks = np.array([e[0] for e in events], dtype=np.int64)
     rec.send_columns(
         path,
-        indexes=[rr.TimeColumn(SIM_TIME, duration=ks * dt), rr.TimeColumn(STEP, sequence=ks)],
+        indexes=time_columns(ks, dt),
         columns=rr.TextLog.columns(text=[e[2] for e in events], level=[e[1] for e in events]),
     )
+
+
+def log_sweep_names(rec: rr.RecordingStream, layout: Layout, vi: int) -> None:
+    """The legend names of variant ``vi``'s sweep entities (one per goal attempt)."""
+    for m in SWEEP_METRICS:
+        names = layout.sweep_labels(m, vi)
+        rec.log(f"sweep/{layout.slugs[vi]}/{m}", rr.SeriesLines(names=names), static=True)
+
+
+def send_sweep(rec: rr.RecordingStream, layout: Layout, vi: int, rows: dict[int, list]) -> None:
+    """J, t_conv and c_N of variant ``vi``'s runs (run -> its runs.csv rows), one row per run
+    on the sweep timeline, one value per goal attempt."""
+    timeline, index = layout.sweep_index()
+    runs = np.fromiter(rows, dtype=np.int64)
+    for m in SWEEP_METRICS:
+        values = np.stack([layout.attempt_values(r, m) for r in rows.values()])
+        rec.send_columns(
+            f"sweep/{layout.slugs[vi]}/{m}",
+            indexes=[rr.TimeColumn(timeline, sequence=index[runs])],
+            columns=scalar_rows(values),
+        )
+
+
+def send_samples(
+    rec: rr.RecordingStream,
+    layout: Layout,
+    ref: RunRef,
+    k: np.ndarray,
+    d: dict[str, np.ndarray],
+    before: dict[str, np.ndarray] | None = None,
+) -> list[Event]:
+    """Send samples ``k`` of one run in columns: the robot, the segment driven into each
+    sample, the goal where it changes and every panel; return the declared signals' changes.
+
+    Args:
+        rec: the stream.
+        layout: the recording's layout.
+        ref: the run.
+        k: the samples' periods.
+        d: the run's series at ``k`` (samples on the first axis).
+        before: the sample before ``k[0]`` (the live stream's previous period), or None
+            from the run's start; segments, goal changes and signal changes start there.
+    """
+    dt, plots = layout.scenario.model.dt, layout.plots[ref.vi]
+    pose, at = d["pose"], time_columns(k, dt)
+    flat = np.c_[pose[:, :2], np.zeros(len(k))]
+    quats = yaw_quats(pose[:, 2])
+    robot = rr.Transform3D.columns(translation=flat, quaternion=quats)
+    rec.send_columns(f"{ref.path}/robot", indexes=at, columns=robot)
+    for p in plots.panels:
+        values = scalar_rows(p.values(d, len(k)))
+        rec.send_columns(f"{ref.path}/plots/{p.group}", indexes=at, columns=values)
+    if before is not None:
+        k = np.r_[k[0] - 1, k]
+        d = {key: np.r_[before[key][None], v] for key, v in d.items()}
+    if len(k) > 1:
+        lifted = np.c_[d["pose"][:, :2], np.full(len(k), Z_LINE)]
+        segments = np.stack([lifted[:-1], lifted[1:]], axis=1)
+        rec.send_columns(f"{ref.path}/trajectory", indexes=time_columns(k[1:], dt),
+                         columns=rr.LineStrips3D.columns(strips=segments))  # fmt: skip
+    goal = d["goal"]
+    change = np.r_[before is None, np.any(goal[1:] != goal[:-1], axis=1)]
+    if change.any():
+        rec.send_columns(
+            f"{ref.path}/goal",
+            indexes=time_columns(k[change], dt),
+            columns=rr.Transform3D.columns(
+                translation=np.c_[goal[change, :2], np.zeros(int(change.sum()))],
+                quaternion=yaw_quats(goal[change, 2]),
+            ),
+        )
+    return change_events(k, d, plots.events, plots.event_group)
