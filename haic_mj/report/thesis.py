@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, median_of, rate_cell
-from haic_mj.report.data import by_variant
+from haic_mj.report.data import by_variant, param
 
 __all__ = [
     "THESIS_ARENA_PER_TRAJECTORY",
@@ -133,12 +133,12 @@ def _arena_against_thesis(rows: list[dict], variants: dict[str, Any]) -> str:
     head = ("variant", *(f"traj-{i}" for i in range(1, 6)))
     table = []
     for name, rs in by_variant(rows).items():
-        params = getattr(variants.get(name), "params", None)
-        eps = getattr(params, "eps", None)
+        variant = variants.get(name)
+        eps = param(variant, "eps")
         counts = per_trajectory(rs, eps) if eps is not None else None
         if counts is None:
             continue
-        if getattr(params, "reset_on_goal", False):
+        if param(variant, "reset_on_goal", False):
             lines.append(f"  {name}: Algorithm 3 was not run on the robot in the thesis")
             continue
         ours, theirs = sum(c.ours for c in counts), sum(c.theirs for c in counts)
