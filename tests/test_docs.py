@@ -27,7 +27,7 @@ import yaml
 
 import haic_mj
 from haic_mj.cli_parser import parser
-from haic_mj.scenario import frontier, schema
+from haic_mj.scenario import frontier, schema, tasks
 from tests.conftest import REPO, run_cli
 
 README = REPO / "scenarios" / "README.md"
@@ -36,6 +36,9 @@ SECTIONS = {
     "controllers[i]": schema.ControllerEntry,
     "arc": schema.ArcStarts,
     "poses": schema.PoseStarts,
+    "random": tasks.RandomStarts,
+    "random.around_goal": tasks.AroundGoal,
+    "random.box": tasks.Box,
     "sensor": schema.Sensor,
     "stop": schema.Stop,
     "metrics": schema.Metrics,

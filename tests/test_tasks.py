@@ -140,3 +140,45 @@ def test_an_entry_is_drawn_in_its_own_order_from_its_own_generator():
     assert a["type"] == "push" and a["duration"] == 0.2 and a["impulse"][0] == 0
     assert drawn(ENTRY, task_rng(0, 6, 1)) != a
     assert ENTRY["at"] == {"uniform": [20, 40]}  # the raw entry is not changed
+
+
+# ------------------------------------------------------------- in a scenario, end to end
+
+RANDOM_SCENARIO = {
+    "description": "random starts around the goal",
+    "plant": {"type": "unicycle"},
+    "dt": 0.1,
+    "controllers": [{"type": "polar"}, {"type": "haic", "grid": {"eps": [0.01, 0.05]}}],
+    "starts": {"type": "random",
+               "around_goal": {"distance": {"uniform": [0.7, 1.45]},
+                               "bearing": {"uniform": ["-pi", "pi"]},
+                               "heading": {"uniform": ["-pi", "pi"]}}},
+    "goals": [[0.5, 0.5, 0]],
+    "repeats": 6,
+    "seed": 4,
+    "stop": {"rule": "duration", "timeout": 3, "hold": 0.5, "rho_tol": 0.02},
+}  # fmt: skip
+
+
+def test_random_starts_are_run_by_run_the_same_in_every_variant_and_worker_count(tmp_path):
+    import haic_mj
+
+    scenario = haic_mj.load(RANDOM_SCENARIO)
+    starts = scenario.start_poses()
+    assert starts.shape == (6, 3) and scenario.run_count() == 3 * 6
+    d = np.hypot(*(starts[:, :2] - [0.5, 0.5]).T)
+    assert ((0.7 <= d) & (d <= 1.45)).all()
+    one = haic_mj.run(scenario, tmp_path / "one", workers=1)
+    haic_mj.run(scenario, tmp_path / "two", workers=2)
+    assert (tmp_path / "one" / "runs.csv").read_bytes() == (
+        tmp_path / "two" / "runs.csv"
+    ).read_bytes()
+    by_run: dict[int, set] = {}
+    for row in one.runs:
+        by_run.setdefault(int(row["run"]), set()).add(
+            (row["start_x"], row["start_y"], row["start_theta"])
+        )
+    assert sorted(by_run) == list(range(6))
+    assert all(len(poses) == 1 for poses in by_run.values())  # every variant, the same start
+    for r, (pose,) in by_run.items():
+        np.testing.assert_allclose(pose, starts[r], rtol=0, atol=1e-12)

@@ -341,16 +341,9 @@ def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
     from haic_mj import registry
     from haic_mj.controllers.base import controller_class
     from haic_mj.metrics import periods
-    from haic_mj.scenario.schema import ArcStarts
 
     m = scenario.model
-    s = m.starts
-    if isinstance(s, ArcStarts):
-        span = (s.phi_to_deg - s.phi_from_deg) / s.phi_step_deg
-        n = round(span) + 1 if math.isfinite(span) and span < 1e30 else 10**30
-        starts = -(-n // s.every)
-    else:
-        starts = len(s.poses)
+    starts = m.starts.count()
     goals = len(m.goals) * m.laps
     work = record = timing = rows = 0
     fr = m.frontier  # a search runs each variant up to max_probes x seeds per class

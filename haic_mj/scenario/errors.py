@@ -226,8 +226,12 @@ def _bounds(model: type[BaseModel], name: str) -> str | None:
 
 def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
     """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
-    model: type[BaseModel] | None = schema.model
-    for part in loc[:-1]:
+    return _descend(schema.model, loc[:-1])
+
+
+def _descend(model: type[BaseModel] | None, parts: tuple) -> type[BaseModel] | None:
+    """The model that ``parts`` (keys, list indices) lead to from ``model``."""
+    for part in parts:
         if isinstance(part, int):
             continue
         field = model.model_fields.get(part) if isinstance(model, type) else None
@@ -262,7 +266,7 @@ def _tagged_model(raw_loc: tuple, schema: Schema) -> type[BaseModel] | None:
         if not (isinstance(part, str) and part in schema.tagged):
             continue
         if raw_loc[i - 1] in schema.union_fields or _is_dist_tag(raw_loc, i, schema):
-            return schema.tagged[part]
+            return _descend(schema.tagged[part], raw_loc[i + 1 : -1])
     return None
 
 

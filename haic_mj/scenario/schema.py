@@ -18,6 +18,7 @@ Imports from the package: the registry, :mod:`haic_mj.params` and
 from __future__ import annotations
 
 import functools
+import math
 import typing
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
@@ -53,6 +54,7 @@ from haic_mj.scenario.limits import (
     MAX_VARIANCE,
     MIN_PHI_STEP_DEG,
 )
+from haic_mj.scenario.tasks import RandomStarts
 
 # ---------------------------------------------------------------------------- sections
 
@@ -75,6 +77,12 @@ class ArcStarts(_Strict):
             raise ValueError("phi_to_deg must be >= phi_from_deg")
         return self
 
+    def count(self) -> int:
+        """How many starts, without making them (a typo of phi_step_deg may ask for 1e30)."""
+        span = (self.phi_to_deg - self.phi_from_deg) / self.phi_step_deg
+        n = round(span) + 1 if math.isfinite(span) and span < 1e30 else 10**30
+        return -(-n // self.every)
+
     def poses(self) -> np.ndarray:
         # Integer grid so that 0.0, 0.1, ..., 180.0 are exactly the thesis' values.
         n = round((self.phi_to_deg - self.phi_from_deg) / self.phi_step_deg)
@@ -90,11 +98,14 @@ class PoseStarts(_Strict):
     type: Literal["poses"]
     poses: list[Pose] = Field(min_length=1, max_length=MAX_POSES)
 
+    def count(self) -> int:
+        return len(self.poses)
+
     def poses_array(self) -> np.ndarray:
         return np.asarray(self.poses, dtype=float)
 
 
-Starts = Annotated[ArcStarts | PoseStarts, Field(discriminator="type")]
+Starts = Annotated[ArcStarts | PoseStarts | RandomStarts, Field(discriminator="type")]
 
 
 class Sensor(_Strict):

@@ -33,10 +33,10 @@ executor it lands in, and adding a disturbance entry changes no start.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, PlainValidator, TypeAdapter, ValidationError, model_validator
 
 from haic_mj.params import Num, StrictModel
 
@@ -102,8 +102,26 @@ class Normal(StrictModel):
 
 
 Distribution = Uniform | Normal
+_NUMBER: TypeAdapter[float] = TypeAdapter(Num)
+
+
+def _random(value: Any) -> float | Distribution:
+    """A number, or a distribution spelt as one; one error line for either form."""
+    try:
+        if not isinstance(value, dict):
+            return _NUMBER.validate_python(value)
+        dist = as_distribution(value)
+    except ValidationError as err:
+        raise ValueError(err.errors()[0]["msg"].removeprefix("Value error, ")) from None
+    if dist is None:
+        raise ValueError(
+            f"a distribution is {{uniform: [low, high]}} or {{normal: [mean, std]}}, got {value!r}"
+        )
+    return dist
+
+
 #: A number, or a distribution a run draws it from.
-Random = Num | Distribution
+Random = Annotated[Any, PlainValidator(_random)]
 
 
 def _value(x: float | Distribution, rng: np.random.Generator) -> float:
@@ -155,6 +173,10 @@ class RandomStarts(StrictModel):
         if (self.around_goal is None) == (self.box is None):
             raise ValueError("a random start needs exactly one of 'around_goal' or 'box'")
         return self
+
+    def count(self) -> int:
+        """One start, which each run (seed) draws anew."""
+        return 1
 
     def draw(self, seed: int, runs: range | np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The ``(len(runs), 3)`` start poses of ``runs``, each from its own generator."""

@@ -14,6 +14,7 @@ The loader is imported only when a scenario is unpickled (it imports this module
 
 from __future__ import annotations
 
+import functools
 import itertools
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ from haic_mj.params import ParamError
 from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
+from haic_mj.scenario.tasks import RandomStarts
 
 #: A grid point: ``((key, value), ...)`` in the grid's key order.
 Point = tuple[tuple[str, Any], ...]
@@ -73,11 +75,19 @@ class Scenario(BaseModel):
     def name(self) -> str:
         return self.model.name or (self.path.stem if self.path else "scenario")
 
-    def start_poses(self) -> np.ndarray:
-        """Global start pose of every run ``(R, 3)``: each start repeated ``repeats`` times."""
-        s = self.model.starts
+    @functools.cached_property
+    def _starts(self) -> np.ndarray:
+        s, repeats = self.model.starts, self.model.repeats
+        if isinstance(s, RandomStarts):  # each run (seed) draws its own task
+            return s.draw(self.model.seed, range(repeats), self.goal_sequence()[0])
         poses = s.poses() if isinstance(s, ArcStarts) else s.poses_array()
-        return np.repeat(poses, self.model.repeats, axis=0)
+        return np.repeat(poses, repeats, axis=0)
+
+    def start_poses(self) -> np.ndarray:
+        """Global start pose of every run ``(R, 3)``: each start repeated ``repeats`` times,
+        or with random starts each run's own draw around the first goal (scenario/tasks.py),
+        which depends on the seed and the run alone: every variant starts run r alike."""
+        return self._starts.copy()
 
     def variant_runs(self, variant: Variant) -> range:
         """The run indices a variant simulates (every ``runs_every``-th start × repeat)."""
