@@ -15,40 +15,18 @@ The Python API (:mod:`haic_mj.api`) is re-exported here::
 
 The names are imported on first use, so ``import haic_mj`` stays cheap and no module of
 the package depends on the API. At import time this module imports only the standard
-library; every module of the package may import it (for :data:`__version__` and the
-shipped data folders :data:`SCENARIO_DIR`, :data:`MODEL_DIR`).
+library and the leaf :mod:`haic_mj.data`, whose data paths (:data:`SCENARIO_DIR`,
+:data:`MODEL_DIR`, :data:`DATA_DIR`) it re-exports; modules of the package import those
+from :mod:`haic_mj.data` itself.
 """
 
 from __future__ import annotations
 
-import atexit
-import contextlib
-from importlib.resources import as_file, files
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from haic_mj.data import DATA_DIR, MODEL_DIR, SCENARIO_DIR
+
 __version__ = "0.1.0"
-
-
-def _shipped_folder(name: str) -> Path:
-    """A data folder shipped inside the package, as a real path for its whole lifetime.
-
-    MuJoCo and ``glob`` need a real path; ``as_file`` gives one (the folder itself for an
-    ordinary install), kept open until the interpreter exits.
-    """
-    return _DATA_FILES.enter_context(as_file(files("haic_mj.data") / name))
-
-
-_DATA_FILES = contextlib.ExitStack()
-atexit.register(_DATA_FILES.close)
-
-#: The shipped scenario files (``scenarios/`` of the repository), one YAML each.
-SCENARIO_DIR: Path = _shipped_folder("scenarios")
-#: The shipped MuJoCo models (``models/`` of the repository), one folder per robot.
-MODEL_DIR: Path = _shipped_folder("models")
-#: The folder that holds ``models/`` and ``scenarios/`` (a path relative to the
-#: repository root, such as ``models/cody/scene.xml``, resolves against it).
-DATA_DIR: Path = MODEL_DIR.parent
 
 _API = ("load", "run", "read", "Results")
 

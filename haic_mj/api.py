@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from haic_mj import SCENARIO_DIR
+from haic_mj.data import SCENARIO_DIR
 
 if TYPE_CHECKING:  # pragma: no cover
     from haic_mj.scenario import Scenario

@@ -4,7 +4,7 @@ Code reads every MuJoCo object by these names, never by index, so the model can 
 reorder bodies, geoms and sensors without breaking the plant, the viewer or the tests.
 The model lives in ``models/cody`` (``cody.xml``: the robot; ``scene.xml``: the arena,
 floor and goal markers), which ships inside the package: the paths below are resource
-paths under :data:`haic_mj.MODEL_DIR`, real files in a checkout and in a wheel alike. Its
+paths under :data:`haic_mj.data.MODEL_DIR`, real files in a checkout and in a wheel alike. Its
 ``README.md`` says where every number comes from.
 
 This module imports no ``mujoco``: only :mod:`haic_mj.plants.mujoco_robot` and
@@ -13,7 +13,7 @@ This module imports no ``mujoco``: only :mod:`haic_mj.plants.mujoco_robot` and
 
 from __future__ import annotations
 
-from haic_mj import MODEL_DIR
+from haic_mj.data import MODEL_DIR
 
 # --- files -------------------------------------------------------------------------------
 CODY_DIR = MODEL_DIR / "cody"

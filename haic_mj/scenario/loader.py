@@ -161,7 +161,7 @@ def _base_path(path: Path, base_name: str) -> Path:
     beside = (path.parent / base_name).resolve()
     if beside.exists() or "/" in base_name or os.sep in base_name:
         return beside
-    from haic_mj import SCENARIO_DIR
+    from haic_mj.data import SCENARIO_DIR
 
     stem = base_name[: -len(".yaml")] if base_name.endswith(".yaml") else base_name
     shipped = SCENARIO_DIR / f"{stem}.yaml"
