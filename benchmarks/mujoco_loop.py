@@ -77,8 +77,8 @@ class Replay:
         self.periods = res.lengths - 1  # the pose after the last one is not recorded
         self.poses = res.series["pose"][self.runs, self.periods]
         plant = self._plant()
-        lo, hi = plant.wheel_speed_limit
-        self.cmds = np.clip(plant.wheel_speeds(res.series["u"]), lo, hi)
+        lo, hi = plant.facts.wheel_speed_limit
+        self.cmds = np.clip(plant.facts.wheel_speeds(res.series["u"]), lo, hi)
 
     def _plant(self):
         plant = make_plant(self.scenario.variants[0].plant)

@@ -4,11 +4,10 @@ Code reads every MuJoCo object by these names, never by index, so the model can 
 reorder bodies, geoms and sensors without breaking the plant, the viewer or the tests.
 The model lives in ``models/cody`` (``cody.xml``: the robot; ``scene.xml``: the arena,
 floor and goal markers), which ships inside the package: the paths below are resource
-paths under :data:`haic_mj.data.MODEL_DIR`, real files in a checkout and in a wheel alike. Its
-``README.md`` says where every number comes from.
+paths under :data:`haic_mj.data.MODEL_DIR`, real files in a checkout and in a wheel
+alike. Its ``README.md`` says where every number comes from.
 
-This module imports no ``mujoco``: only :mod:`haic_mj.plants.mujoco_robot` and
-:mod:`haic_mj.plants.mujoco_geoms` do.
+This module imports no ``mujoco``: only the MuJoCo plant (:mod:`haic_mj.plants.mujoco`) does.
 """
 
 from __future__ import annotations

@@ -249,7 +249,7 @@ for _name, _target_path in (
     register("controllers", _name, _target_path)
 for _name, _target_path in (
     ("unicycle", "haic_mj.plants.unicycle:Unicycle"),
-    ("mujoco", "haic_mj.plants.mujoco_robot:MujocoRobot"),
+    ("mujoco", "haic_mj.plants.mujoco:MujocoRobot"),
 ):
     register("plants", _name, _target_path)
 for _name, _target_path in (

@@ -3,11 +3,13 @@ simulated robot, the map's scoring and drawing, and the shipped scenarios."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.plants.mujoco_robot import MujocoParams, MujocoRobot
+from haic_mj import constants as C
+from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.report.calibration import (
     Attempt,
     GridPoint,
@@ -36,16 +38,17 @@ def _ids(m, *names):
 
 def test_default_keys_leave_the_model_bitwise_unchanged():
     default, plain = _model(), MujocoRobot()
+    compiled = mujoco.MjModel.from_xml_path(str(C.CODY_SCENE_XML))
     for name in (*TOUCHED, "body_mass", "actuator_gainprm", "actuator_biasprm"):
         a, b = getattr(default.model, name), getattr(plain.model, name)
-        assert a.tobytes() == b.tobytes(), name
-    assert default._rest_z == plain._rest_z
-    assert default._rest_tilt.tobytes() == plain._rest_tilt.tobytes()
-    # The old scalar key writes the same numbers as the constructor's keyword did.
-    old = MujocoRobot(wheel_frictionloss=0.2)
+        assert a.tobytes() == b.tobytes() == getattr(compiled, name).tobytes(), name
+    assert default.facts.rest_z == plain.facts.rest_z
+    assert default.facts.rest_tilt.tobytes() == plain.facts.rest_tilt.tobytes()
+    # The scalar key writes the one number into both wheels and nothing else.
     new = _model(wheel_frictionloss=0.2)
-    assert old.model.dof_frictionloss.tobytes() == new.model.dof_frictionloss.tobytes()
-    assert old._rest_z == new._rest_z
+    expected = plain.model.dof_frictionloss.copy()
+    expected[plain.facts.wheel_dofs] = 0.2
+    assert new.model.dof_frictionloss.tobytes() == expected.tobytes()
 
 
 def test_physical_keys_reach_the_compiled_model():
@@ -56,7 +59,7 @@ def test_physical_keys_reach_the_compiled_model():
         tire_friction=[0.4, 0.8],
         caster_friction=[0.3, 0.0],
     )
-    m, dofs = r.model, r._wheel_dofs
+    m, dofs = r.model, r.facts.wheel_dofs
     assert np.allclose(m.dof_frictionloss[dofs], [0.05, 0.3])  # [0.1, 0.2] x (0.5, 1.5)
     assert np.allclose(m.dof_damping[dofs], [0.005, 0.015])
     floor = m.geom("floor").id
@@ -67,7 +70,7 @@ def test_physical_keys_reach_the_compiled_model():
     assert m.geom_condim[rear] == 1  # 0: the roller stays frictionless
     # An ideal drive leaves out the wheel keys but keeps the tyre and caster ones.
     ideal = _model(drivetrain_resistance=False, wheel_frictionloss=0.3, caster_friction=0.2)
-    assert (ideal.model.dof_frictionloss[ideal._wheel_dofs] == 0).all()
+    assert (ideal.model.dof_frictionloss[ideal.facts.wheel_dofs] == 0).all()
     assert ideal.model.geom_condim[ideal.model.geom("front_caster").id] == 3
 
 

@@ -10,7 +10,7 @@ import pytest
 from haic_mj import SCENARIO_DIR
 from haic_mj.disturbances import DisturbanceSchedule
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.plants.mujoco_robot import MujocoRobot
+from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_rng, run_scenario
 from haic_mj.scenario import ScenarioError, from_mapping, load_scenario, typed_params
@@ -42,13 +42,13 @@ def drive(plant, sched, u, periods):
 
 def test_push_moves_the_robot_by_impulse_over_mass():
     # A nearly frictionless floor, so the floor takes back almost none of the momentum.
-    plant = MujocoRobot(floor_friction=1e-3, drivetrain_resistance=False)
+    plant = MujocoRobot(MujocoParams(floor_friction=1e-3, drivetrain_resistance=False))
     plant.reset(np.zeros((1, 3)))
     J = 1.0  # N·s sideways (the robot's y axis) in one period
     sched = schedule(Push(type="push", at=0.0, impulse=(0.0, J), duration=0.1, frame="robot"))
     poses = drive(plant, sched, np.zeros((1, 2)), 3)
     v = (poses[2, 0, 1] - poses[1, 0, 1]) / DT  # coasting speed right after the push
-    assert v == pytest.approx(J / plant.mass, rel=0.05)
+    assert v == pytest.approx(J / plant.facts.mass, rel=0.05)
     assert abs(poses[-1, 0, 0]) < 0.005
 
 

@@ -359,7 +359,7 @@ def test_wind_pushes_the_robot(examples_on_path):
     from haic_mj_examples.wind import Wind, WindParams
 
     from haic_mj.disturbances.base import WorldContext
-    from haic_mj.plants.mujoco_robot import MujocoRobot
+    from haic_mj.plants.mujoco import MujocoRobot
 
     plant = MujocoRobot()
     # Facing +x: a wind along +y is across the wheels; facing +y it is along them.

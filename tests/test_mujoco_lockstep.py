@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from haic_mj import constants as C
-from haic_mj.plants.mujoco_stepping import Lockstep
+from haic_mj.plants.mujoco.stepping import Lockstep
 from haic_mj.runner import simulate_batch
 from haic_mj.scenario import from_mapping
 
@@ -145,7 +145,7 @@ def test_one_worker_two_workers_and_a_dask_cluster_give_the_same_runs_csv(tmp_pa
 
 
 def test_a_run_with_a_warning_is_flagged_and_the_others_go_on():
-    from haic_mj.plants.mujoco_robot import MujocoRobot
+    from haic_mj.plants.mujoco import MujocoRobot
 
     poses = np.array([[0, 0, 0], [0.3, 0, 1.0], [0, 0.3, -1.0]], dtype=float)
     sick, well = MujocoRobot(), MujocoRobot()
@@ -161,7 +161,7 @@ def test_a_run_with_a_warning_is_flagged_and_the_others_go_on():
 
 
 def test_runs_not_active_stand_still():
-    from haic_mj.plants.mujoco_robot import MujocoRobot
+    from haic_mj.plants.mujoco import MujocoRobot
 
     plant = MujocoRobot()
     plant.reset(np.zeros((2, 3)))

@@ -16,7 +16,7 @@ import pytest
 
 from haic_mj import MODEL_DIR
 from haic_mj import constants as C
-from haic_mj.plants.mujoco_robot import MujocoRobot
+from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 
 #: Thesis (5-1) goal poses, global (x, y, θ).
 GOALS = np.array(
@@ -105,9 +105,9 @@ def test_shipped_models_are_found_from_anywhere(tmp_path, monkeypatch):
     """A relative scene resolves from the working directory, else from the shipped models."""
     monkeypatch.chdir(tmp_path)
     for scene in ("models/cody/scene.xml", "cody/scene.xml"):
-        assert MujocoRobot(scene=scene).model.nbody == 4
+        assert MujocoRobot(MujocoParams(scene=scene)).model.nbody == 4
     with pytest.raises(FileNotFoundError, match="not found"):
-        MujocoRobot(scene="models/cody/nothing.xml")
+        MujocoRobot(MujocoParams(scene="models/cody/nothing.xml"))
 
 
 def test_scenes_exist():
@@ -124,9 +124,9 @@ def test_counts_are_pinned(robot):
 
 def test_geometry_read_from_model(robot):
     """r and b come from the MJCF (README table); the period is 50 physics steps."""
-    assert robot.wheel_radius == pytest.approx(0.05)
-    assert robot.track_width == pytest.approx(0.27)
-    assert robot.substeps(0.1) == 50
+    assert robot.facts.wheel_radius == pytest.approx(0.05)
+    assert robot.facts.track_width == pytest.approx(0.27)
+    assert robot.facts.substeps(0.1) == 50
 
 
 def test_random_control_raises_no_warning(robot):
@@ -144,7 +144,7 @@ def test_random_control_raises_no_warning(robot):
 
 
 def test_equal_wheel_speeds_drive_straight(robot):
-    r = robot.wheel_radius
+    r = robot.facts.wheel_radius
     out = _drive_wheels(robot, WHEEL_SPEED, WHEEL_SPEED)
     w_meas = 0.5 * (out["w_left"] + out["w_right"])
     assert out["speed"] == pytest.approx(r * w_meas, rel=0.02)  # kinematics
@@ -154,7 +154,7 @@ def test_equal_wheel_speeds_drive_straight(robot):
 
 
 def test_opposite_wheel_speeds_spin_in_place(robot):
-    r, b = robot.wheel_radius, robot.track_width
+    r, b = robot.facts.wheel_radius, robot.facts.track_width
     out = _drive_wheels(robot, -WHEEL_SPEED, WHEEL_SPEED)
     w_meas = 0.5 * (out["w_right"] - out["w_left"])
     assert out["yaw_rate"] == pytest.approx(2 * r * w_meas / b, rel=0.02)
@@ -165,9 +165,9 @@ def test_opposite_wheel_speeds_spin_in_place(robot):
 
 def _full_throttle_slip(floor_friction: float | None) -> np.ndarray:
     """Longitudinal slip (mean of both wheels) per period over 1 s of full command from rest."""
-    plant = MujocoRobot(floor_friction=floor_friction)
+    plant = MujocoRobot(MujocoParams(floor_friction=floor_friction))
     plant.reset(np.zeros((1, 3)))
-    u = np.array([[plant.wheel_radius * plant.wheel_speed_limit[1], 0.0]])
+    u = np.array([[plant.facts.wheel_radius * plant.facts.wheel_speed_limit[1], 0.0]])
     slips = []
     for _ in range(10):
         plant.apply(u, 0.1)
@@ -212,7 +212,7 @@ def test_diagnostics_cover_every_substep():
     ``mj_step`` loop on a copy of the run (a subsample would differ from rest)."""
     plant = MujocoRobot()
     plant.reset(np.zeros((1, 3)))
-    u = np.array([[plant.wheel_radius * plant.wheel_speed_limit[1], 0.0]])  # from rest
+    u = np.array([[plant.facts.wheel_radius * plant.facts.wheel_speed_limit[1], 0.0]])  # from rest
     m, d = plant.model, plant.data[0]
     twin = mujoco.MjData(m)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION  # state, inputs and warm start
@@ -223,7 +223,7 @@ def test_diagnostics_cover_every_substep():
     twin.ctrl[:] = d.ctrl  # the wheel commands apply set
     left = m.joint(C.LEFT_WHEEL_JOINT).dofadr[0]
     speeds = []
-    for _ in range(plant.substeps(0.1)):
+    for _ in range(plant.facts.substeps(0.1)):
         mujoco.mj_step(m, twin)
         speeds.append(twin.qvel[left])
     assert np.array_equal(twin.qpos, d.qpos)  # the copy took the same steps
@@ -235,7 +235,9 @@ def test_drivetrain_resistance_is_a_deadband():
     """A 2 cm/s command lags by more than 10 % with the gearbox resistance, 1 % without."""
     speeds = {}
     for resist in (True, False):
-        plant = MujocoRobot(scene="models/cody/scene.xml", drivetrain_resistance=resist)
+        plant = MujocoRobot(
+            MujocoParams(scene="models/cody/scene.xml", drivetrain_resistance=resist)
+        )
         plant.reset(np.zeros((1, 3)))
         for _ in range(10):
             plant.apply(np.array([[0.02, 0.0]]), 0.1)

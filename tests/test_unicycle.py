@@ -1,6 +1,6 @@
 import numpy as np
 
-from haic_mj.plants.unicycle import Unicycle
+from haic_mj.plants.unicycle import Unicycle, UnicycleParams
 
 
 def _fine_rk4(pose, u, T, n=2000):
@@ -44,7 +44,7 @@ def test_straight_and_spin():
 def test_substeps_do_not_change_the_arc():
     pose0 = np.array([[0.2, -0.3, 1.0]])
     u = np.array([[0.7, -2.0]])
-    a, b = Unicycle(), Unicycle(substeps=7)
+    a, b = Unicycle(), Unicycle(UnicycleParams(substeps=7))
     for p in (a, b):
         p.reset(pose0)
         p.apply(u, 0.1)

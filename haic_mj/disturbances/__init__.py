@@ -21,8 +21,9 @@ sensor      both    extra noise, bias, outliers, dropouts (hold last), latency
 
 What lives where:
 
-* :mod:`~haic_mj.disturbances.base` — the contract: :class:`DisturbanceParams`,
-  :class:`WorldDisturbance` and its :class:`WorldContext`, :class:`Event`. It imports only
+* :mod:`~haic_mj.disturbances.base` — the contract: :class:`DisturbanceParams`, the base
+  classes :class:`Disturbance` and :class:`WorldDisturbance`, the latter's
+  :class:`WorldContext`, :class:`Event`. It imports only
   :mod:`haic_mj.params`; a plugin imports it and nothing else from here.
 * one module per world disturbance (``kidnap``, ``push``, ``goal_change``, ``friction``,
   ``drivetrain``, ``caster``): its ``Params`` model and its component class. They import
@@ -44,6 +45,7 @@ from typing import Any
 
 from haic_mj.disturbances.base import (
     AT_TOL,
+    Disturbance,
     DisturbanceParams,
     Event,
     WorldContext,
@@ -64,6 +66,7 @@ __all__ = [
     "AT_TOL",
     "Caster",
     "CasterParams",
+    "Disturbance",
     "DisturbanceParams",
     "DisturbanceSchedule",
     "Drivetrain",

@@ -1,13 +1,14 @@
 """The contract of a disturbance: its parameters, its hook, and what the hook may touch.
 
-A disturbance is a component class (registered by name, entry point or dotted path) with
+A disturbance is a component class (registered by name, entry point or dotted path),
+derived from :class:`Disturbance`, which gives each declaration its default:
 
 * ``Params`` — a pydantic model derived from :class:`DisturbanceParams`, so it has ``at``,
   the run time in seconds when it fires;
-* ``requires`` — the plant capabilities it needs (``"push"``, ``"friction"``, ...); the
-  scenario loader rejects it on a plant that lacks one;
-* ``stage`` — ``"world"`` (acts on the plant or the goal before a control period) or
-  ``"sensor"`` (acts on the observation; the sensor model owns those, see
+* ``requires`` — the plant capabilities it needs (``"push"``, ``"friction"``, ...; none by
+  default); the scenario loader rejects it on a plant that lacks one;
+* ``stage`` — ``"world"`` (the default: acts on the plant or the goal before a control
+  period) or ``"sensor"`` (acts on the observation; the sensor model owns those, see
   :mod:`haic_mj.sensors.faults`).
 
 A world disturbance derives from :class:`WorldDisturbance`: the schedule builds one
@@ -24,7 +25,7 @@ This module imports only :mod:`haic_mj.params`; every disturbance module imports
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -43,12 +44,12 @@ class DisturbanceParams(StrictModel):
     )
 
 
-class Disturbance(Protocol):
-    """Structural type of every disturbance class: what the registry checks (module docstring)."""
+class Disturbance:
+    """Base class of every disturbance: its declarations, with defaults (module docstring)."""
 
-    Params: ClassVar[type[DisturbanceParams]]
-    requires: ClassVar[frozenset[str]]
-    stage: ClassVar[str]
+    Params: ClassVar[type[DisturbanceParams]] = DisturbanceParams
+    requires: ClassVar[frozenset[str]] = frozenset()
+    stage: ClassVar[str] = "world"
 
 
 @dataclass
@@ -90,17 +91,13 @@ class WorldContext:
         self.events.append((int(i), text))
 
 
-class WorldDisturbance:
+class WorldDisturbance(Disturbance):
     """Base class of the world-stage disturbances: subclass it and write :meth:`fire`.
 
     Args:
         params: this entry's validated ``Params``.
         dt: the control period in seconds.
     """
-
-    Params: ClassVar[type[DisturbanceParams]] = DisturbanceParams
-    requires: ClassVar[frozenset[str]] = frozenset()
-    stage: ClassVar[str] = "world"
 
     def __init__(self, params: DisturbanceParams, dt: float) -> None:
         self.params = params

@@ -12,8 +12,6 @@ This module imports :mod:`haic_mj.registry` and :mod:`haic_mj.disturbances.base`
 
 from __future__ import annotations
 
-from typing import cast
-
 import numpy as np
 
 from haic_mj import registry
@@ -40,13 +38,12 @@ class DisturbanceSchedule:
             cls = registry.get("disturbances", s.type)
             if cls.stage != "world":
                 continue
-            if not callable(getattr(cls, "fire", None)):
+            if not issubclass(cls, WorldDisturbance):
                 raise registry.ComponentError(
                     f"disturbance {s.type!r}: a world disturbance needs a method "
                     f"fire(ctx, idx); derive it from haic_mj.disturbances.base.WorldDisturbance"
                 )
-            world = cast(type[WorldDisturbance], cls)  # a world stage with fire(): its contract
-            self._pending.append((s.at, world(s, dt)))
+            self._pending.append((s.at, cls(s, dt)))
         self._fired: list[WorldDisturbance] = []
 
     def before_period(self, k: int, plant, goal: np.ndarray, active: np.ndarray):
@@ -63,8 +60,7 @@ class DisturbanceSchedule:
             return None, []
         ctx = WorldContext(k, t, self.dt, plant, np.array(goal, dtype=float), self.rngs)
         for c in self._fired:
-            if hasattr(c, "tick"):
-                c.tick(ctx)
+            c.tick(ctx)
         idx = np.flatnonzero(active)
         for _, c in due:
             c.fire(ctx, idx)

@@ -23,7 +23,7 @@ from pydantic import Field
 
 from haic_mj.frames import wrap_angle
 from haic_mj.params import StrictModel
-from haic_mj.signals import SignalSpec
+from haic_mj.plants.base import Plant
 
 
 class UnicycleParams(StrictModel):
@@ -32,26 +32,20 @@ class UnicycleParams(StrictModel):
     substeps: int = Field(1, ge=1, description="equal arcs per control period")
 
 
-class Unicycle:
-    """Exact-arc unicycle, ``B`` runs at once (the Plant contract of ``plants/base.py``)."""
+class Unicycle(Plant):
+    """Exact-arc unicycle, ``B`` runs at once (the Plant contract of ``plants/base.py``).
+
+    Any control period works (the arc is exact); it has only what every plant can do
+    (place the robot: a kidnap), no physics to disturb and nothing to report, and only a
+    non-finite pose (a diverging controller) makes a run untrustworthy: the defaults of
+    :class:`~haic_mj.plants.base.Plant`.
+    """
 
     Params: ClassVar[type] = UnicycleParams
     batched: ClassVar[bool] = True
-    #: Only what every plant can do (place the robot: a kidnap); no physics to disturb.
-    capabilities: ClassVar[frozenset[str]] = frozenset()
-    diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = ()
 
-    @classmethod
-    def from_params(cls, params: UnicycleParams) -> Unicycle:
-        return cls(substeps=params.substeps)
-
-    def check_period(self, T: float) -> None:
-        """Any control period works: the arc is exact."""
-
-    def __init__(self, substeps: int = 1):
-        if substeps < 1:
-            raise ValueError(f"substeps: must be >= 1, got {substeps}")
-        self.substeps = int(substeps)
+    def __init__(self, params: UnicycleParams | None = None):
+        self.substeps = (params or UnicycleParams()).substeps
         self._pose = np.zeros((0, 3))
         self._u = np.zeros((0, 2))
 
@@ -81,19 +75,6 @@ class Unicycle:
     @property
     def pose(self) -> np.ndarray:
         return self._pose.copy()
-
-    @property
-    def diagnostics(self) -> dict[str, np.ndarray]:
-        """An ideal plant has nothing to report: no slip, no warnings."""
-        return {}
-
-    @property
-    def ok(self) -> np.ndarray:
-        """Only a non-finite pose (a diverging controller) makes an ideal run untrustworthy."""
-        return np.all(np.isfinite(self._pose), axis=1)
-
-    def warnings(self, i: int) -> list[str]:
-        return [] if self.ok[i] else ["non-finite pose"]
 
     def set_pose(self, mask: np.ndarray, pose: np.ndarray) -> None:
         """Teleport the runs in ``mask`` to the matching rows of ``pose`` ``(B, 3)``."""

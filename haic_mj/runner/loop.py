@@ -16,7 +16,6 @@ disturbance acts comes from its registered class's ``stage``.
 
 from __future__ import annotations
 
-import inspect
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
@@ -141,9 +140,6 @@ class ClosedLoop:
         B = len(runs)
         self.plant = make_plant(v.plant)
         self.plant.reset(scenario.start_poses()[runs])
-        # apply(u, T, active) may leave finished runs standing; a plugin's apply(u, T)
-        # steps them all, as plants did before lockstep.
-        self.plant_skips = "active" in inspect.signature(self.plant.apply).parameters
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances)
         self.schedule = DisturbanceSchedule(world, runs, run_rngs(m.seed, runs, WORLD), m.dt)
@@ -290,7 +286,7 @@ class ClosedLoop:
 
     def drive(self, u: np.ndarray, active: np.ndarray) -> None:
         """Hold ``u`` over the period; what the plant reports of it joins the attempt."""
-        if self.plant_skips:
+        if self.plant.skips_inactive:  # declared: it leaves the finished runs standing
             self.plant.apply(u, self.dt, active)
         else:
             self.plant.apply(u, self.dt)

@@ -10,7 +10,7 @@ Each fault draws :data:`WIDTH` uniforms per run and period from the run's own se
 stream (a :class:`~haic_mj.sensors.stream.BlockStream`), for every run, active or not, so
 a run's faults depend neither on its batch nor on when the other runs finish.
 
-This module imports :mod:`haic_mj.disturbances.base` (the parameter base class),
+This module imports :mod:`haic_mj.disturbances.base` (the base classes),
 :mod:`haic_mj.params`, :mod:`haic_mj.frames` and :mod:`haic_mj.sensors.stream`.
 """
 
@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from haic_mj.disturbances.base import DisturbanceParams
+from haic_mj.disturbances.base import Disturbance, DisturbanceParams
 from haic_mj.frames import wrap_angle
 from haic_mj.params import NOISE_MAX, Num, Pose
 from haic_mj.sensors.stream import BlockStream
@@ -77,11 +77,10 @@ class SensorFaultParams(DisturbanceParams):
         return self
 
 
-class SensorFault:
+class SensorFault(Disturbance):
     """The ``sensor`` disturbance component: its faults are applied by :class:`SensorFaults`."""
 
     Params: ClassVar[type[DisturbanceParams]] = SensorFaultParams
-    requires: ClassVar[frozenset[str]] = frozenset()
     stage: ClassVar[str] = "sensor"
 
 

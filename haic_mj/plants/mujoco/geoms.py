@@ -2,8 +2,7 @@
 
 :func:`geom_description` compiles a scene and reports each geom's shape, pose (in the
 world or relative to the robot's ground frame), colour and mesh; :data:`GEOM_TYPE_NAMES`
-names the geom types viewers get. One of the two modules that import ``mujoco`` (the
-other is :mod:`haic_mj.plants.mujoco_robot`, the plant).
+names the geom types viewers get.
 """
 
 from __future__ import annotations
@@ -15,15 +14,8 @@ import numpy as np
 
 from haic_mj import constants as C
 from haic_mj.frames import quat_yaw, yaw_quat
-from haic_mj.plants.mujoco_spec import resolve_scene
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The quaternion product ``a ⊗ b`` (w, x, y, z), by MuJoCo's ``mju_mulQuat``."""
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
+from haic_mj.plants.mujoco.model import quat_mul
+from haic_mj.plants.mujoco.params import resolve_scene
 
 #: MuJoCo geom type -> the name viewers get (anything else is reported as its enum name).
 GEOM_TYPE_NAMES = {
@@ -52,7 +44,7 @@ def geom_description(scene_path: str | PathLike[str] | None = None) -> list[dict
 
     Args:
         scene_path: MJCF file; default ``models/cody/scene.xml`` (resolved like
-            :class:`~haic_mj.plants.mujoco_robot.MujocoRobot`'s ``scene``).
+            :func:`~haic_mj.plants.mujoco.params.resolve_scene`).
 
     Returns:
         One dict per geom, in model order: ``name`` (``""`` if unnamed), ``frame``

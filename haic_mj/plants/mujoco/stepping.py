@@ -1,6 +1,6 @@
 """Lockstep physics for the MuJoCo plant: one control period of many runs, stepped in C.
 
-:meth:`MujocoRobot.apply <haic_mj.plants.mujoco_robot.MujocoRobot.apply>` hands every
+:meth:`MujocoRobot.apply <haic_mj.plants.mujoco.robot.MujocoRobot.apply>` hands every
 active run's ``MjModel``/``MjData`` to :class:`Lockstep`, which steps each run through the
 period with ``mujoco.rollout`` and returns the state after every substep, so the slip
 diagnostics are read from one array of the whole batch instead of being sampled between
