@@ -21,9 +21,9 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from haic_mj.data import DATA_DIR
 from haic_mj.api import scenario_path, shipped_scenarios
 from haic_mj.cli_parser import EXIT_BAD_INPUT, EXIT_FAILED, parser
+from haic_mj.data import DATA_DIR
 
 if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass

@@ -73,16 +73,21 @@ def quat_yaw(q: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``[..., 3, 3]`` of unit quaternions ``[..., (w, x, y, z)]``."""
+def quat_rows(q: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
+    """The rotation matrix entries ``R[row][col]`` of unit quaternions ``[..., (w, x, y, z)]``,
+    each an array over the leading axes (elementwise, so no batch changes the rounding)."""
     q = np.asarray(q, dtype=float)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    rows = (
+    return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``[..., 3, 3]`` of unit quaternions ``[..., (w, x, y, z)]``."""
+    return np.stack([np.stack(row, axis=-1) for row in quat_rows(q)], axis=-2)
 
 
 def xyzw(q: np.ndarray) -> np.ndarray:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.disturbances import DisturbanceSchedule
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.schedule import DisturbanceSchedule
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_rng, run_scenario
@@ -26,7 +26,7 @@ ALL = np.array([True])
 
 
 def schedule(*specs, B=1):
-    return DisturbanceSchedule(list(specs), np.arange(B), [run_rng(0, r, 1) for r in range(B)], DT)
+    return DisturbanceSchedule(list(specs), [run_rng(0, r, 1) for r in range(B)], DT)
 
 
 def drive(plant, sched, u, periods):

@@ -21,18 +21,20 @@ sensor      both    extra noise, bias, outliers, dropouts (hold last), latency
 
 What lives where:
 
-* :mod:`~haic_mj.disturbances.base` — the contract: :class:`DisturbanceParams`, the base
-  classes :class:`Disturbance` and :class:`WorldDisturbance`, the latter's
-  :class:`WorldContext`, :class:`Event`. It imports only
-  :mod:`haic_mj.params`; a plugin imports it and nothing else from here.
+* :mod:`~haic_mj.disturbances.base` — the contract: ``DisturbanceParams``, the base
+  classes ``Disturbance`` and ``WorldDisturbance``, the latter's ``WorldContext``,
+  ``Event``. It imports only :mod:`haic_mj.params`; a plugin imports it and nothing
+  else from here.
 * one module per world disturbance (``kidnap``, ``push``, ``goal_change``, ``friction``,
   ``drivetrain``, ``caster``): its ``Params`` model and its component class. They import
   ``base``, :mod:`haic_mj.params` and :mod:`haic_mj.frames`, never each other, a plant
   or a controller: a plant is reached only through ``ctx.plant``'s methods.
-* :mod:`~haic_mj.disturbances.schedule` — :class:`DisturbanceSchedule`, which fires them
+* :mod:`~haic_mj.disturbances.schedule` — ``DisturbanceSchedule``, which fires them
   through the registry, knowing none by name.
 * The ``sensor`` disturbance belongs to the sensor: :mod:`haic_mj.sensors.faults`. Its
-  names are re-exported here too, imported on first use (the sensors import ``base``).
+  names are importable from here too, imported on first use (the sensors import ``base``).
+
+Import each name from its module; this front module holds no other name.
 
 Randomness (kidnap spread, sensor outliers, dropouts) comes from each run's own
 generator, so a run's disturbances do not depend on its batch or worker. Every
@@ -43,50 +45,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from haic_mj.disturbances.base import (
-    AT_TOL,
-    Disturbance,
-    DisturbanceParams,
-    Event,
-    WorldContext,
-    WorldDisturbance,
-)
-from haic_mj.disturbances.caster import Caster, CasterParams
-from haic_mj.disturbances.drivetrain import Drivetrain, DrivetrainParams
-from haic_mj.disturbances.friction import Friction, FrictionParams, Patch
-from haic_mj.disturbances.goal_change import GoalChange, GoalChangeParams
-from haic_mj.disturbances.kidnap import Kidnap, KidnapParams
-from haic_mj.disturbances.push import Push, PushParams
-from haic_mj.disturbances.schedule import DisturbanceSchedule
-
 #: Names that live in :mod:`haic_mj.sensors.faults`, kept importable from here.
 _SENSOR_NAMES = ("SensorFault", "SensorFaultParams", "SensorFaults")
-
-__all__ = [
-    "AT_TOL",
-    "Caster",
-    "CasterParams",
-    "Disturbance",
-    "DisturbanceParams",
-    "DisturbanceSchedule",
-    "Drivetrain",
-    "DrivetrainParams",
-    "Event",
-    "Friction",
-    "FrictionParams",
-    "GoalChange",
-    "GoalChangeParams",
-    "Kidnap",
-    "KidnapParams",
-    "Patch",
-    "Push",
-    "PushParams",
-    "SensorFault",
-    "SensorFaultParams",
-    "SensorFaults",
-    "WorldContext",
-    "WorldDisturbance",
-]
 
 
 def __getattr__(name: str) -> Any:

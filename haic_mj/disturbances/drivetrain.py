@@ -34,12 +34,12 @@ class DrivetrainParams(DisturbanceParams):
     @model_validator(mode="after")
     def _bounded(self) -> DrivetrainParams:
         limits = (
-            ("frictionloss", 0.0, FORCE_MAX),
-            ("torque_limit", 0.0, FORCE_MAX),
-            ("gain", -GAIN_SCALE_MAX, GAIN_SCALE_MAX),
+            ("frictionloss", self.frictionloss, 0.0, FORCE_MAX),
+            ("torque_limit", self.torque_limit, 0.0, FORCE_MAX),
+            ("gain", self.gain, -GAIN_SCALE_MAX, GAIN_SCALE_MAX),
         )
-        for name, low, high in limits:
-            for x in getattr(self, name) or ():
+        for name, values, low, high in limits:
+            for x in values or ():
                 if not low <= x <= high:
                     raise ValueError(f"{name}: {x:g} is out of range; allowed: {low:g} to {high:g}")
         return self

@@ -38,8 +38,8 @@ class PushParams(DisturbanceParams):
     def _one(self) -> PushParams:
         if (self.force is None) == (self.impulse is None):
             raise ValueError("give exactly one of force [N] or impulse [N·s]")
-        for name in ("force", "impulse", "torque"):
-            value = getattr(self, name)
+        values = {"force": self.force, "impulse": self.impulse, "torque": self.torque}
+        for name, value in values.items():
             for x in (value,) if isinstance(value, float) else value or ():
                 if abs(x) > FORCE_MAX:
                     raise ValueError(

@@ -23,14 +23,11 @@ class DisturbanceSchedule:
 
     Args:
         specs: the variant's disturbance entries (validated ``Params`` with their ``type``).
-        runs: the run numbers of the batch's rows.
-        rngs: one generator per row: that run's world stream.
+        rngs: one generator per batch row: that run's world stream.
         dt: the control period in seconds.
     """
 
-    def __init__(self, specs: list, runs: np.ndarray, rngs: list[np.random.Generator], dt: float):
-        self.specs = specs
-        self.runs = runs
+    def __init__(self, specs: list, rngs: list[np.random.Generator], dt: float):
         self.rngs = rngs
         self.dt = dt
         self._pending: list[tuple[float, WorldDisturbance]] = []

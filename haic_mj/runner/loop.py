@@ -24,7 +24,8 @@ import numpy as np
 
 from haic_mj import registry
 from haic_mj.controllers.base import Observation, controller_class, make_controller
-from haic_mj.disturbances import DisturbanceSchedule, Event
+from haic_mj.disturbances.base import Event
+from haic_mj.disturbances.schedule import DisturbanceSchedule
 from haic_mj.frames import to_goal_frame
 from haic_mj.metrics import (
     AttemptMetrics,
@@ -36,6 +37,7 @@ from haic_mj.metrics import (
 from haic_mj.plants.base import Plant
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
+from haic_mj.scenario.errors import ScenarioError
 from haic_mj.sensors import PoseSensor, SensorFaults
 
 if TYPE_CHECKING:
@@ -68,10 +70,7 @@ def make_plant(cfg) -> Plant:
 
 def split_disturbances(specs) -> tuple[list, list]:
     """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order."""
-    stage: dict[str, str] = {}
-    for d in specs:
-        cls = registry.get("disturbances", d.type)
-        stage[d.type] = cls.stage
+    stage = {d.type: registry.get("disturbances", d.type).stage for d in specs}
     world = [d for d in specs if stage[d.type] == "world"]
     return world, [d for d in specs if stage[d.type] == "sensor"]
 
@@ -142,7 +141,7 @@ class ClosedLoop:
         self.plant.reset(scenario.start_poses()[runs])
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances)
-        self.schedule = DisturbanceSchedule(world, runs, run_rngs(m.seed, runs, WORLD), m.dt)
+        self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
         self.faults = SensorFaults(faults, B, run_rngs(m.seed, runs, SENSOR_FAULTS), m.dt)
         self.ctrl = make_controller(v.controller, v.params)
         ctrl_cls = controller_class(v.controller)
@@ -348,8 +347,6 @@ def preflight(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the scenario and the problem.
     """
-    from haic_mj.scenario import ScenarioError
-
     seen = []
     for v in scenario.variants:
         if v.plant in seen:

@@ -48,7 +48,7 @@
     <!--
       Floor. Priority 1 (above the tires' 0, below the casters' 2): the tire-floor contact
       takes the floor's friction, so this one number is the wheel-floor friction (rubber
-      bands on a lab floor, assumed 0.8) and MujocoRobot(floor_friction=...) can lower it.
+      bands on a lab floor, assumed 0.8) and the plant key floor_friction can lower it.
       Size 0 0 0.05: an infinite plane, grid spacing 0.05 m in the renderer.
     -->
     <geom name="floor" type="plane" size="0 0 0.05" material="groundplane" friction="0.8 0.005 0.0001"

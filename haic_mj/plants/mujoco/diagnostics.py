@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from haic_mj.frames import quat_rows
 from haic_mj.signals import Panel, Reduction, SignalSpec
 
 #: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
@@ -102,13 +103,7 @@ def summarise(
     numbers do not depend on which other runs share the call; means and peaks reduce
     each run's own contiguous samples.
     """
-    w, x, y, z = (np.ascontiguousarray(quat[..., j]) for j in range(4))
-    # Rotation matrix entries R[row][col] of the chassis orientation.
-    R = (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    R = quat_rows(quat)  # the chassis orientation's rotation matrix entries
     yaw = np.arctan2(R[1][0], R[0][0])
     hx, hy = np.cos(yaw), np.sin(yaw)  # heading on the floor
     wl = (w_local[..., 0], w_local[..., 1], w_local[..., 2])
