@@ -14,7 +14,7 @@ from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.runner import run_rng, run_scenario
 from haic_mj.scenario import ScenarioError, from_mapping, load_scenario, typed_params
-from haic_mj.sensors import SensorFaults
+from haic_mj.sensors.faults import SensorFaults
 
 Caster, Drivetrain, Friction, Kidnap, Push, SensorFault = (
     typed_params("disturbances", name)

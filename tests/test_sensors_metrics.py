@@ -3,7 +3,9 @@ import pytest
 
 from haic_mj.metrics import AttemptMetrics, is_converged, stage_cost
 from haic_mj.runner import run_rng
-from haic_mj.sensors import BLOCK, BlockStream, PoseSensor, SensorFaults
+from haic_mj.sensors.faults import SensorFaults
+from haic_mj.sensors.pose import PoseSensor
+from haic_mj.sensors.stream import BLOCK, BlockStream
 
 
 def test_noise_has_the_set_variance_and_zero_mean():

@@ -47,13 +47,11 @@ class Unicycle(Plant):
     def __init__(self, params: UnicycleParams | None = None):
         self.substeps = (params or UnicycleParams()).substeps
         self._pose = np.zeros((0, 3))
-        self._u = np.zeros((0, 2))
 
     def reset(self, pose0: np.ndarray) -> None:
         pose0 = np.array(pose0, dtype=float, ndmin=2)
         self._pose = pose0.copy()
         self._pose[:, 2] = wrap_angle(self._pose[:, 2])
-        self._u = np.zeros((pose0.shape[0], 2))
 
     def apply(self, u: np.ndarray, T: float, active: np.ndarray | None = None) -> None:
         # Every run is integrated (array operations: skipping the inactive buys nothing).
@@ -70,7 +68,6 @@ class Unicycle(Plant):
             y += chord * np.sin(mid)
             th = th + w * h
         self._pose = np.stack([x, y, wrap_angle(th)], axis=1)
-        self._u = u.copy()
 
     @property
     def pose(self) -> np.ndarray:

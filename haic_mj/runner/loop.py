@@ -38,7 +38,8 @@ from haic_mj.plants.base import Plant
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.scenario.errors import ScenarioError
-from haic_mj.sensors import PoseSensor, SensorFaults
+from haic_mj.sensors.faults import SensorFaults
+from haic_mj.sensors.pose import PoseSensor
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario
