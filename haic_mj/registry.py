@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, Literal, overload
 
 from haic_mj.controllers.base import Controller
 from haic_mj.params import ControllerParams
+from haic_mj.plants.base import Plant
 from haic_mj.signals import SignalSpec
 
 if TYPE_CHECKING:
@@ -220,8 +221,9 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
 
     A controller must also subclass :class:`~haic_mj.controllers.base.Controller` (the
     defaults of its optional attributes) with ``Params`` a
-    :class:`~haic_mj.params.ControllerParams`; that is checked after the attributes, so a
-    class that has none is told which one it lacks first.
+    :class:`~haic_mj.params.ControllerParams`, and a plant
+    :class:`~haic_mj.plants.base.Plant`; that is checked after the attributes, so a class
+    that has none is told which one it lacks first.
     """
     noun = NOUN[kind]
     label = f"{noun} {name or cls.__name__!r}"
@@ -241,6 +243,11 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
             )
         if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
             raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
+    if kind == "plants" and not issubclass(cls, Plant):
+        raise ComponentError(
+            f"{label}: {_target(cls)} does not meet the plant contract: it does not "
+            f"subclass haic_mj.plants.base.Plant (see docs/extending.md)"
+        )
     for attr in ("signal_specs", "diagnostic_specs"):
         if attr in _REQUIRED[kind] and not all(
             isinstance(s, SignalSpec) for s in getattr(cls, attr)

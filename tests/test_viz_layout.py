@@ -16,6 +16,7 @@ from haic_mj import registry
 from haic_mj.controllers.base import Controller, controller_class
 from haic_mj.frames import quat_matrix, quat_yaw, xyzw, yaw_quat
 from haic_mj.params import ControllerParams
+from haic_mj.plants.base import Plant
 from haic_mj.runner import replay
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import Panel, SignalSpec
@@ -216,7 +217,7 @@ def test_shapes_from_geom_descriptions():
     assert [s.name for s in shapes(geoms, "robot")] == ["geom_2"]
 
 
-class NoScene:
+class NoScene(Plant):
     """A plant class whose scene cannot be described."""
 
     Params = dict

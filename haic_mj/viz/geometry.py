@@ -65,15 +65,13 @@ def scene_geoms(plant: Any) -> tuple[list[dict] | None, str | None]:
         plant: a variant's plant section (typed params with a ``type`` tag).
 
     Returns:
-        ``(geoms, None)`` for a plant class with ``scene_geoms``, ``(None, None)`` for one
-        without, and ``(None, note)`` when describing the scene fails: the recording then
-        draws the robot as a box and an arrow, and says why.
+        ``(geoms, None)`` for a plant that describes its scene, ``(None, None)`` for one
+        whose ``scene_geoms`` is the base's (None), and ``(None, note)`` when describing
+        the scene fails: the recording then draws the robot as a box and an arrow, and
+        says why.
     """
     try:
-        describe = getattr(registry.get("plants", plant.type), "scene_geoms", None)
-        if describe is None:
-            return None, None
-        return describe(plant), None
+        return registry.get("plants", plant.type).scene_geoms(plant), None
     except (ImportError, OSError, ValueError) as err:
         return None, f"rerun: scene geoms left out, robots drawn as boxes ({err})"
 

@@ -40,6 +40,7 @@ import numpy as np
 from haic_mj import registry
 from haic_mj.controllers.base import Controller, controller_class
 from haic_mj.metrics import attempt_index
+from haic_mj.plants.base import Plant
 from haic_mj.scenario import ArcStarts, Scenario
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 from haic_mj.viz import slug
@@ -162,14 +163,14 @@ class _Groups:
 def build_panels(
     controller: type[Controller],
     params: Any = None,
-    plant: Any = None,
+    plant: type[Plant] | None = None,
 ) -> tuple[PlotPanel, ...]:
     """The panels of a run of ``controller`` on ``plant``, from their declarations.
 
     Args:
         controller: the controller class (``signal_specs``, ``panels``, ``plot_overlays``).
         params: the variant's controller params, for its ``reference_lines``; None for none.
-        plant: the plant class (``diagnostic_specs``, optional ``panels``); None for none.
+        plant: the plant class (``diagnostic_specs``, ``panels``); None for none.
 
     Returns:
         The panels in blueprint order (module docstring).
@@ -177,6 +178,7 @@ def build_panels(
     overlays = controller.plot_overlays
     covered = {o.name for o in overlays if all(p is not None for p in o.panels())}
     plant_specs = plant.diagnostic_specs if plant is not None else ()
+    plant_panels = plant.panels if plant is not None else ()
     sources = (
         ("loop", [(s, s.name) for s in LOOP_SIGNALS if s.name not in covered], LOOP_PANELS),
         (
@@ -185,7 +187,7 @@ def build_panels(
             + [(o, o.name) for o in overlays],
             controller.panels,
         ),
-        ("plant", [(s, f"plant.{s.name}") for s in plant_specs if s.record], _panels(plant)),
+        ("plant", [(s, f"plant.{s.name}") for s in plant_specs if s.record], plant_panels),
     )
     groups = _Groups()
     titles: dict[str, str] = {}
@@ -206,11 +208,6 @@ def build_panels(
         )
         for g in order
     )
-
-
-def _panels(plant: type | None) -> tuple[Panel, ...]:
-    """A plant's declared panels (optional until plants have a base class with defaults)."""
-    return tuple(getattr(plant, "panels", ())) if plant is not None else ()
 
 
 def event_series(controller: type[Controller]) -> tuple[Series, ...]:
