@@ -18,16 +18,26 @@ viewed with ``haic-mj``, and the other way round. Bad input raises
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from haic_mj import SCENARIO_DIR
-
-if TYPE_CHECKING:  # pragma: no cover
-    from haic_mj.scenario import Scenario
+from haic_mj.frontier.run import run_frontier
+from haic_mj.ownership import API_NAMES, CLI_NAMES, check_out
+from haic_mj.record import ResultsWriter, read_runs, read_summary, source
+from haic_mj.runner.batches import check_budget, default_workers, plan_batches
+from haic_mj.runner.dask_executor import open_executor
+from haic_mj.runner.executors import BatchLost, Executor, LocalExecutor
+from haic_mj.runner.loop import Observer, preflight
+from haic_mj.runner.results import ScenarioResults
+from haic_mj.scenario import Scenario, ScenarioError, apply_override, from_mapping, load_scenario
+from haic_mj.scenario.limits import MAX_YAML_DEPTH, MAX_YAML_NODES
 
 #: The scenario ``haic-mj run`` runs when none is named.
 DEFAULT_SCENARIO = "thesis_arena"
@@ -71,8 +81,6 @@ def load(
         ScenarioError: one line naming the file (``<mapping>`` for a dict), line, key and
             what is allowed.
     """
-    from haic_mj.scenario import Scenario, apply_override, from_mapping, load_scenario
-
     if isinstance(overrides, str):
         raise TypeError("overrides: a list of 'key=value' strings, not one string")
     if isinstance(source, Scenario):
@@ -96,9 +104,6 @@ class _Budget:
         self.nodes = 0
 
     def take(self, depth: int) -> None:
-        from haic_mj.scenario import ScenarioError
-        from haic_mj.scenario.limits import MAX_YAML_DEPTH, MAX_YAML_NODES
-
         self.nodes += 1
         if depth > MAX_YAML_DEPTH:
             raise ScenarioError(
@@ -131,21 +136,35 @@ def _plain(node: Any, budget: _Budget, depth: int = 0) -> Any:
     return node
 
 
-def unsafe_out(out: Path, overwrite: bool = False) -> str | None:
-    """Why ``out`` must not be written by a run, or None (:func:`haic_mj.ownership.check_out`).
-
-    A file, a non-empty folder that is not haic-mj results, the working directory or one
-    above it, a parent that is a file or not writable, and existing results without
-    ``overwrite`` are refused, so a mistyped output directory never loses a user's files.
+class RunObserver:
+    """What a caller of :func:`run` is told as the run goes (each step does nothing here;
+    ``haic-mj run`` prints through a subclass), and how its error lines name the options.
     """
-    from haic_mj.ownership import API_NAMES, check_out
-    from haic_mj.scenario import ScenarioError
 
-    try:
-        check_out(Path(out), overwrite, API_NAMES)
-    except ScenarioError as err:
-        return str(err)
-    return None
+    #: how error lines name the options (:data:`haic_mj.ownership.API_NAMES`)
+    names: dict[str, str] = API_NAMES
+    #: True: :meth:`period_observer` watches every period, so batches run in this process
+    periods: bool = False
+
+    def scenario(self, scenario: Scenario, out: Path) -> None:
+        """The scenario and its directory are known, before any check; raising
+        :class:`~haic_mj.scenario.ScenarioError` refuses the run."""
+
+    def complete(self, out: Path) -> None:
+        """``resume`` found ``out`` complete: nothing runs."""
+
+    def checked(self, scenario: Scenario) -> None:
+        """Every check passed, nothing is open or written yet; raising refuses the run."""
+
+    def period_observer(self, scenario: Scenario) -> Observer | None:
+        """The executor is open, nothing is written yet: the observer of every period."""
+        return None
+
+    def writing(self, writer: ResultsWriter) -> None:
+        """The results directory is open (new, or resumed) and the batches start."""
+
+    def finished(self, results: ScenarioResults, workers: int) -> None:
+        """Every batch is written: the results in memory, and the executor's workers."""
 
 
 def run(
@@ -158,8 +177,10 @@ def run(
     force: bool = False,
     executor: str = "local",
     scheduler: str | None = None,
+    observer: RunObserver | None = None,
 ) -> Results:
-    """Run a scenario into a results directory and return its results.
+    """Run a scenario into a results directory and return its results: the one path from
+    a scenario to a results directory (``haic-mj run`` calls it too).
 
     Args:
         scenario: a :class:`~haic_mj.scenario.Scenario`, or anything :func:`load` takes.
@@ -180,77 +201,127 @@ def run(
         scheduler: with ``executor="dask"``, a running scheduler, ``"tcp://host:port"``;
             ``workers`` then only sets how many batches are planned (default: the
             cluster's threads).
+        observer: told each step of the run (:class:`RunObserver`).
 
     Raises:
         ScenarioError: bad input, an ``out`` that must not be written, a scenario over the
-            limits (:func:`haic_mj.runner.executors.check_budget`), another run writing
+            limits (:func:`haic_mj.runner.batches.check_budget`), another run writing
             ``out``, (with ``resume``) a directory that holds another scenario or is
             damaged, or an executor that cannot be opened (Dask not installed, no
             scheduler at ``scheduler``).
         OSError: a failed write (a full disk, no permission); results that were in ``out``
             stay as they were.
-        haic_mj.runner.executors.BatchLost: a batch whose Dask worker died more often than
-            Dask allows; the runs finished before are kept in ``out``, and ``resume=True``
-            runs the rest.
+        haic_mj.runner.executors.BatchLost: a batch whose worker died (more often than
+            Dask allows); the runs finished before are kept in ``out``, and
+            ``resume=True`` runs the rest.
     """
-    from haic_mj.ownership import API_NAMES
-    from haic_mj.record import ResultsWriter
-    from haic_mj.runner import preflight, run_into
-    from haic_mj.runner.executors import check_budget, open_executor
-    from haic_mj.scenario import ScenarioError
-
+    obs = RunObserver() if observer is None else observer
+    names = obs.names
     scenario = load(scenario) if scenario is not None else None
     if out is None:
         if scenario is None:
             raise ScenarioError("run: give a scenario, or the results directory to resume")
         out = Path("results") / scenario.name
     out = Path(out)
-    workers = None if workers is None else int(workers)
-    if workers is not None and workers < 1:
-        raise ScenarioError(f"workers: must be >= 1, got {workers}")
-    writer = _resumable(out, scenario) if resume else None
-    if writer is None:
+    writer = _resumable(out, scenario, names) if resume else None
+    try:
+        scenario = writer.scenario if writer is not None else scenario
         if scenario is None:
             raise ScenarioError(f"resume: {out} holds no results to resume")
-        check_budget(scenario, force=force, flag="force=True")
-        problem = unsafe_out(out, overwrite)
-        if problem:
-            raise ScenarioError(problem)
-        preflight(scenario)
-    elif writer.complete:
-        writer.close(keep=True)
-        return Results(out)
-    try:
-        if writer is not None:
-            check_budget(writer.scenario, force=force, flag="force=True")
-        ex = open_executor(executor, workers, scheduler, flag="")  # before anything is written
+        obs.scenario(scenario, out)
+        if writer is not None and writer.complete:
+            writer.close(keep=True)
+            obs.complete(out)
+            return Results(out)
+        workers = None if workers is None else int(workers)
+        check_budget(scenario, workers or default_workers(), force, names["force"])
+        if workers is not None and workers < 1:
+            raise ScenarioError(f"{names['workers']}: must be >= 1, got {workers}")
+        if writer is None:
+            check_out(out, overwrite, names)
+            preflight(scenario)
+        obs.checked(scenario)
+        if obs.periods and executor != "local":
+            raise ScenarioError(f"{names['prefix']}executor {executor}: an observer of every "
+                                "period needs the local executor")  # fmt: skip
+        ex = open_executor(executor, 1 if obs.periods else workers, scheduler, names["prefix"])
     except BaseException:
         if writer is not None:
             writer.close(keep=True)
         raise
     try:
+        if isinstance(ex, LocalExecutor):
+            ex.observer = obs.period_observer(scenario)
         if writer is None:
-            writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=API_NAMES)
+            writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=names)
+        obs.writing(writer)
         bar = Progress(writer.scenario, len(writer.done())) if progress else None
         try:
-            run_into(writer, progress=bar, executor=ex)
+            results = run_into(writer, progress=bar, executor=ex)
         finally:
             if bar is not None:
                 bar.close()
+    except BaseException:
+        if writer is not None:  # resumed and not run (run_into closes what it ran)
+            writer.close(keep=True)
+        raise
     finally:
-        ex.close()
+        ex.close()  # a local Dask cluster stops with its workers
+    obs.finished(results, ex.workers)
     return Results(out)
 
 
-def _resumable(out: Path, scenario: Scenario | None):
-    """The writer of an interrupted run in ``out``, or None where there is nothing to resume."""
-    from haic_mj.ownership import API_NAMES
-    from haic_mj.record import ResultsWriter
-    from haic_mj.scenario import ScenarioError
+def run_into(
+    writer: ResultsWriter,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+    observer: Observer | None = None,
+    executor: Executor | None = None,
+) -> ScenarioResults:
+    """:func:`run`'s last step: run the batches missing from ``writer``'s directory (new,
+    or :func:`reopen`-ed) on ``executor`` (kept open; default a local one of ``workers``),
+    writing each as it finishes; a frontier search runs its rounds through here, on the
+    same executor. An interruption (Ctrl-C, a lost batch) leaves the directory
+    resumable; a failed write leaves what was there as it was. Returns the whole
+    scenario's results."""
+    ex = LocalExecutor(workers, observer) if executor is None else executor
+    t0 = time.perf_counter()
+    try:
+        if writer.scenario.model.frontier is not None:  # a search: rounds of runs
+            run_frontier(writer, lambda w, bar: run_into(w, progress=bar, executor=ex), progress)
+        else:
+            batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
+            ex.map(writer.scenario, batches, progress, writer.add)
+            writer.wall_s += time.perf_counter() - t0
+            writer.finish()
+    except (KeyboardInterrupt, BatchLost):
+        writer.close(keep=True)  # a resumable partial, in place of what was there
+        raise
+    except BaseException:
+        writer.close(keep=False)  # a failed write: results that were there stay as they were
+        raise
+    finally:
+        if executor is None:
+            ex.close()
+    return writer.results()
 
-    if not (out / "summary.json").exists():
+
+def reopen(out: str | Path, names: dict[str, str] = CLI_NAMES) -> ResultsWriter:
+    """The writer of the interrupted run in ``out``, on the scenario its scenario.yaml holds.
+
+    Raises:
+        ScenarioError: ``out`` is not a results directory to resume, or its scenario.yaml
+            does not load (:meth:`haic_mj.record.ResultsWriter.resume` for the rest).
+    """
+    return ResultsWriter.resume(Path(out), load_scenario(source(Path(out))), names)
+
+
+def _resumable(out: Path, scenario: Scenario | None, names: dict[str, str]):
+    """The writer of an interrupted run in ``out``, or None where a scenario is given and
+    ``out`` holds nothing to resume."""
+    if scenario is not None and not (out / "summary.json").exists():
         return None
-    writer = ResultsWriter.resume(out, names=API_NAMES)
+    writer = reopen(out, names)
     if scenario is not None and writer.scenario.resolved() != scenario.resolved():
         writer.close(keep=True)
         raise ScenarioError(
@@ -280,10 +351,6 @@ class Progress:
         self._open(total, f"round {index}")
 
     def _open(self, total: int, label: str | None = None) -> None:
-        import sys
-
-        from tqdm import tqdm
-
         # disable=None: no bar where stderr is not a terminal (CI logs, pipes), where its
         # carriage returns would only fill the log.
         self._bar = tqdm(total=total, desc=label, unit="goal", delay=2.0, file=sys.stderr,
@@ -330,8 +397,6 @@ class Results:
     def runs(self) -> list[dict]:
         """runs.csv: one dict per variant × run × goal attempt, typed (float, int, bool, None)."""
         if self._runs is None:
-            from haic_mj.record import read_runs
-
             self._runs = read_runs(self.dir)
         return self._runs
 
@@ -339,8 +404,6 @@ class Results:
     def summary(self) -> dict:
         """summary.json: per-variant aggregates, ``complete``, the scenario as resolved."""
         if self._summary is None:
-            from haic_mj.record import read_summary
-
             self._summary = read_summary(self.dir)
         return self._summary
 
@@ -357,8 +420,6 @@ class Results:
     @property
     def scenario(self) -> Scenario:
         """The scenario as run (``scenario.yaml`` of the directory)."""
-        from haic_mj.scenario import load_scenario
-
         return load_scenario(self.dir / "scenario.yaml")
 
     def signals(self, variant: str | int) -> list[str]:
@@ -416,4 +477,5 @@ class Results:
         return path
 
 
-__all__ = ["Results", "load", "read", "run", "scenario_path", "shipped_scenarios"]
+__all__ = ["Results", "RunObserver", "load", "read", "run", "run_into", "scenario_path",
+           "shipped_scenarios"]  # fmt: skip

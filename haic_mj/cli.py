@@ -3,7 +3,8 @@
 Also ``haic-mj init FILE`` (a commented starter scenario), ``haic-mj components`` (every
 controller, plant and disturbance the registry knows, with its parameters) and
 ``haic-mj --version``; ``python -m haic_mj`` is the same program. The scenario, run and
-results logic is :mod:`haic_mj.api`'s, shared with scripts and notebooks.
+results logic is :mod:`haic_mj.api`'s, shared with scripts and notebooks: ``haic-mj run``
+parses its flags, calls :func:`haic_mj.api.run` with a :class:`Printer` and prints.
 
 Bad input (a scenario that does not validate, a missing file, a bad flag) prints one
 line to stderr and exits with code 2, before anything is written.
@@ -11,7 +12,10 @@ line to stderr and exits with code 2, before anything is written.
 
 from __future__ import annotations
 
+import argparse
 import importlib
+import ipaddress
+import math
 import os
 import shutil
 import subprocess
@@ -19,11 +23,19 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from haic_mj import DATA_DIR
-from haic_mj.api import scenario_path, shipped_scenarios
+from haic_mj import DATA_DIR, registry, report
+from haic_mj.api import RunObserver, load, run, scenario_path, shipped_scenarios
 from haic_mj.cli_parser import EXIT_BAD_INPUT, EXIT_FAILED, parser
+from haic_mj.ownership import CLI_NAMES, private_to_umask
+from haic_mj.params import describe
+from haic_mj.record import ResultsWriter, read_summary
+from haic_mj.runner.executors import BatchLost
+from haic_mj.runner.results import ScenarioResults
+from haic_mj.scenario import ScenarioError, load_scenario
+from haic_mj.viz import RunSpecError, parse_run_spec
+from haic_mj.viz.screenshot import ScreenshotError
 
 if TYPE_CHECKING:
     from haic_mj.registry import ComponentClass
@@ -39,116 +51,132 @@ def _fail(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-def cmd_run(args) -> int:
-    from haic_mj import record, report
-    from haic_mj.runner import run_into
-    from haic_mj.runner.executors import BatchLost, check_budget, open_executor
-    from haic_mj.scenario import ScenarioError, load_scenario
+class Printer(RunObserver):
+    """What ``haic-mj run`` prints of a run (:func:`haic_mj.api.run`'s observer), and the
+    Rerun recording it streams or keeps; what it saw makes the lines after the run."""
 
-    writer = None
-    live = args.rerun in ("spawn", "connect")  # a live stream: the periods in this process
-    try:
-        if args.resume is not None:
-            if args.scenario or args.overrides or args.out or args.overwrite:
-                return _fail("--resume DIR takes its scenario and overrides from DIR: "
-                             "give no scenario, --set, --out or --overwrite")  # fmt: skip
-            writer = record.ResultsWriter.resume(args.resume)
-            scenario, out = writer.scenario, args.resume
-        else:
-            scenario = load_scenario(scenario_path(args.scenario), args.overrides)
-            out = args.out or (Path("results") / scenario.name)
-        if args.rerun is not None and scenario.model.frontier is not None:
-            raise ScenarioError(_rerun_frontier(args.rerun, out))
-        if writer is not None and writer.complete:
-            writer.close(keep=True)
-            print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
-            return 0
-        check_budget(scenario, force=args.force)
-        if args.workers is not None and args.workers < 1:
-            raise ScenarioError(f"--workers: must be >= 1, got {args.workers}")
-        if live and args.executor != "local":
+    names = CLI_NAMES
+
+    def __init__(self, args: argparse.Namespace):
+        self.args = args
+        self.periods = args.rerun in ("spawn", "connect")  # a live stream: periods here
+        self.out: Path | None = None
+        self.writer: ResultsWriter | None = None
+        self.picked = None  # the runs that get a Rerun subtree
+        self.live = None  # the live Rerun stream, closed by cmd_run
+        self.results: ScenarioResults | None = None
+        self.workers = 0
+        self.nothing_to_do = False
+
+    def scenario(self, scenario, out):
+        self.out = out
+        if self.args.rerun is not None and scenario.model.frontier is not None:
+            raise ScenarioError(_rerun_frontier(self.args.rerun, out))
+
+    def complete(self, out):
+        self.nothing_to_do = True
+        print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
+
+    def checked(self, scenario):
+        args = self.args
+        if self.periods and args.executor != "local":
             raise ScenarioError(f"--rerun {args.rerun}: streams the periods from this "
                                 "process, so it needs --executor local (--rerun save works "
                                 f"with --executor {args.executor})")  # fmt: skip
-        if writer is None:
-            from haic_mj.ownership import check_out
-            from haic_mj.runner import preflight
-
-            check_out(out, args.overwrite)
-            preflight(scenario)
-        picked, message = _rerun_runs(args, scenario)
+        self.picked, message = _rerun_runs(args, scenario)
         if message:
             raise ScenarioError(message)
-        executor = open_executor(args.executor, 1 if live else args.workers, args.scheduler)
-    except ScenarioError as err:
-        if writer is not None:
-            writer.close(keep=True)
-        return _fail(str(err))
-    except BaseException:
-        if writer is not None:
-            writer.close(keep=True)
-        raise
 
-    observer = None
-    if args.rerun == "save":
-        # Import the Rerun SDK (about 0.3 s) while the workers simulate.
-        threading.Thread(target=importlib.import_module, args=("haic_mj.viz.rerun_log",),
-                         daemon=True).start()  # fmt: skip
-    if args.rerun in ("spawn", "connect"):
-        from haic_mj.viz import rerun_log
-
+    def period_observer(self, scenario):
+        args = self.args
+        if args.rerun == "save":
+            # Import the Rerun SDK (about 0.3 s) while the workers simulate.
+            threading.Thread(target=importlib.import_module, args=("haic_mj.viz.rerun_log",),
+                             daemon=True).start()  # fmt: skip
+        if not self.periods:
+            return None
         try:
-            observer, notes = rerun_log.open_live(scenario, picked, args.rerun, args.rerun_url)
+            self.live, notes = _rerun_log().open_live(scenario, self.picked, args.rerun,
+                                                      args.rerun_url)  # fmt: skip
         except ConnectionError as err:
-            if writer is not None:
-                writer.close(keep=True)
-            executor.close()
-            code = _fail(str(err))
-            if getattr(err, "stuck", False):  # a Rerun call still blocks a thread: do not
-                sys.stderr.flush()  # wait for it (or for Rerun's flush at exit)
-                os._exit(code)
-            return code
+            raise _LiveFailed(err) from err
         _notes(notes, args.quiet)
-    progress = None
+        return self.live
+
+    def writing(self, writer):
+        self.writer = writer
+
+    def finished(self, results, workers):
+        self.results, self.workers = results, workers
+
+
+class _LiveFailed(Exception):
+    """The live Rerun stream could not be opened (its ``ConnectionError`` as the cause)."""
+
+
+def cmd_run(args) -> int:
+    if args.resume is not None and (args.scenario or args.overrides or args.out or args.overwrite):
+        return _fail("--resume DIR takes its scenario and overrides from DIR: "
+                     "give no scenario, --set, --out or --overwrite")  # fmt: skip
+    printer = Printer(args)
     try:
-        if writer is None:
-            writer = record.ResultsWriter.create(out, scenario, overwrite=args.overwrite)
-        progress = _progress(scenario, args.quiet, done=len(writer.done()))
-        results = run_into(writer, progress=progress, observer=observer, executor=executor)
-    except ScenarioError as err:  # the lock: another run writes the directory
-        return _fail(str(err))
-    except OSError as err:  # a full disk, no permission: name the path, keep what was there
-        return _fail(_write_failed(err, out, writer))
-    except BatchLost as err:  # a runtime failure: what finished is on disk, resumable
-        print(f"haic-mj: error: {err}; the results written so far are kept in {out}; "
-              f"continue with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
-        return EXIT_FAILED
-    except KeyboardInterrupt:
-        done = len(writer.done()) if writer is not None else 0
-        print(f"haic-mj: interrupted; the {done} finished run(s) are in {out}; "
-              f"finish with: haic-mj run --resume {out}", file=sys.stderr)  # fmt: skip
-        return 130
+        code = _run(args, printer)
     finally:
-        if progress is not None:
-            progress.close()
-        if observer is not None:
-            rerun_log.close_live(observer)
-        executor.close()  # a local Dask cluster stops with its workers
+        if printer.live is not None:
+            _rerun_log().close_live(printer.live)
+    if code is not None or printer.nothing_to_do:
+        return code or 0
+    out, results = printer.out, printer.results
+    assert out is not None and results is not None
     if args.rerun == "save":
         try:
-            _notes(_save_recording(out, results, picked), args.quiet)
+            _notes(_save_recording(out, results, printer.picked), args.quiet)
         except OSError as err:  # the results are complete; only the recording is missing
             return _fail(f"cannot write {err.filename or out}: {err.strerror}; the results "
                          f"in {out} are complete, without recording.rrd")  # fmt: skip
     if not args.quiet:
-        print(report.table(record.read_summary(out)))
+        print(report.table(read_summary(out)))
         where = "" if args.executor == "local" else f", dask {args.scheduler or 'local cluster'}"
-        print(f"results: {out}  ({results.wall_s:.2f} s, {executor.workers} worker(s){where})")
+        print(f"results: {out}  ({results.wall_s:.2f} s, {printer.workers} worker(s){where})")
     if args.report:
         for fig in report.figures(out):
             if not args.quiet:
                 print(wrote(fig))
     return 0
+
+
+def _run(args, printer: Printer) -> int | None:
+    """:func:`haic_mj.api.run` for ``haic-mj run``: None when it finished, else the exit
+    code of the one line printed for what stopped it."""
+    out = args.resume or args.out
+    try:
+        scenario = None if args.resume is not None else load(scenario_path(args.scenario),
+                                                             args.overrides)  # fmt: skip
+        run(scenario, out, args.workers, resume=args.resume is not None, progress=not args.quiet,
+            overwrite=args.overwrite, force=args.force, executor=args.executor,
+            scheduler=args.scheduler, observer=printer)  # fmt: skip
+    except ScenarioError as err:  # bad input, or the lock: another run writes the directory
+        return _fail(str(err))
+    except _LiveFailed as failed:
+        code = _fail(str(failed.__cause__))
+        if getattr(failed.__cause__, "stuck", False):  # a Rerun call still blocks a thread:
+            sys.stderr.flush()  # do not wait for it (or for Rerun's flush at exit)
+            os._exit(code)
+        return code
+    except OSError as err:  # a full disk, no permission: name the path, keep what was there
+        return _fail(_write_failed(err, printer.out or Path(out or "."), printer.writer))
+    except BatchLost as err:  # a runtime failure: what finished is on disk, resumable
+        print(f"haic-mj: error: {err}; the results written so far are kept in {printer.out}; "
+              f"continue with: haic-mj run --resume {printer.out}", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        if printer.writer is None:  # nothing written yet: main's one line
+            raise
+        print(f"haic-mj: interrupted; the {len(printer.writer.done())} finished run(s) are in "
+              f"{printer.out}; finish with: haic-mj run --resume {printer.out}",
+              file=sys.stderr)  # fmt: skip
+        return 130
+    return None
 
 
 #: What a file the report writes is, by its suffix: the figure sets write images, and some
@@ -197,8 +225,6 @@ def _rerun_runs(args, scenario):
         return None, None
     if args.rerun_url is not None and args.rerun != "connect":
         return None, "--rerun-url needs --rerun connect"
-    from haic_mj.viz import RunSpecError, parse_run_spec
-
     try:
         picked, note = parse_run_spec(args.rerun_runs, len(scenario.start_poses()))
     except RunSpecError as err:
@@ -214,13 +240,10 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     The recording goes to a hidden temporary file in ``out`` and is renamed into place,
     so a crash leaves either no recording or a whole one, never a truncated file.
     """
-    from haic_mj.ownership import private_to_umask
-    from haic_mj.viz import rerun_log
-
     fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
     os.close(fd)
     try:
-        notes = rerun_log.SaveJob(tmp, results, picked).finish()
+        notes = _rerun_log().SaveJob(tmp, results, picked).finish()
         private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
         os.replace(tmp, out / "recording.rrd")
     except BaseException:
@@ -235,15 +258,15 @@ def _notes(notes: list[str], quiet: bool) -> None:
             print(note, file=sys.stderr)
 
 
-def _progress(scenario, quiet: bool, done: int = 0):
-    from haic_mj.api import Progress
+def _rerun_log() -> Any:
+    """:mod:`haic_mj.viz.rerun_log`, imported only when a recording is asked for: it
+    imports the Rerun SDK, which ``import haic_mj.cli`` never does."""
+    from haic_mj.viz import rerun_log
 
-    return None if quiet else Progress(scenario, done)
+    return rerun_log
 
 
 def cmd_list(_args) -> int:
-    from haic_mj.scenario import ScenarioError, load_scenario
-
     for path in shipped_scenarios():
         try:
             desc = load_scenario(path).model.description.strip().splitlines()[0]
@@ -283,8 +306,6 @@ def components_text(kind: str | None = None) -> str:
     type, default, unit and description (:func:`haic_mj.params.describe`). A component
     that fails to import is listed with the reason instead of ending the listing.
     """
-    from haic_mj import registry
-
     lines: list[str] = []
     for k in registry.KINDS:
         if kind is not None and k != kind:
@@ -305,8 +326,6 @@ def components_text(kind: str | None = None) -> str:
 
 def _component_lines(cls: ComponentClass) -> list[str]:
     """What ``haic-mj components`` prints under a component's name."""
-    from haic_mj.params import describe
-
     lines = []
     doc = (cls.__doc__ or "").strip().splitlines()
     if doc:
@@ -325,8 +344,6 @@ def _component_lines(cls: ComponentClass) -> list[str]:
 
 
 def cmd_report(args) -> int:
-    from haic_mj import report
-
     if not (args.dir / "runs.csv").exists():
         return _fail(f"{args.dir}: not a results directory (no runs.csv)")
     print(report.table(report.read_summary(args.dir)))
@@ -343,17 +360,14 @@ def cmd_view(args) -> int:
         return _fail(problem)
     rrd = args.dir / "recording.rrd"
     if args.screenshot is not None:
-        from haic_mj.viz import rerun_log
-        from haic_mj.viz.screenshot import ScreenshotError
-
         try:
-            print(f"screenshot: {rerun_log.screenshot(rrd, args.screenshot, at=args.time)}")
+            print(f"screenshot: {_rerun_log().screenshot(rrd, args.screenshot, at=args.time)}")
         except ScreenshotError as err:
             return _fail(str(err))
         except Exception as err:  # the viewer process: crashed, timed out
             return _fail(f"--screenshot: the headless Rerun viewer failed ({err})")
         return 0
-    from haic_mj.viz.live import has_display
+    from haic_mj.viz.live import has_display  # imports the Rerun SDK
 
     if not has_display():
         return _fail(
@@ -368,9 +382,6 @@ def cmd_view(args) -> int:
 
 def _view_problem(args) -> str | None:
     """What is wrong with ``haic-mj view``'s arguments (one line), before a viewer starts."""
-    import ipaddress
-    import math
-
     d: Path = args.dir
     rrd = d / "recording.rrd"
     make = f"make one with haic-mj run SCENARIO --out {d} --rerun save"

@@ -12,6 +12,7 @@ from typing import NoReturn
 
 from haic_mj import __version__
 from haic_mj.api import DEFAULT_SCENARIO
+from haic_mj.runner.dask_executor import EXECUTORS
 from haic_mj.viz import ALL_RUNS_UP_TO, DEFAULT_URL, FIRST_RUNS
 
 EXIT_BAD_INPUT = 2
@@ -19,9 +20,6 @@ EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
-#: ``--executor``'s choices (:data:`haic_mj.runner.executors.EXECUTORS`, spelled here so
-#: that parsing arguments does not import the runner).
-EXECUTORS = ("local", "dask")
 #: What ``haic-mj --help`` says the program is (the first line of :mod:`haic_mj.cli`'s docstring).
 DESCRIPTION = (
     "``haic-mj`` command line: run scenarios, list them, report on results, view recordings."

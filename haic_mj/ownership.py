@@ -13,7 +13,7 @@
 * :func:`private_to_umask` — ``mkstemp``/``mkdtemp`` create 0600/0700; results follow
   the umask like every other file.
 
-File-system work only; imports nothing of haic_mj but :class:`ScenarioError` (lazily).
+File-system work only; imports nothing of haic_mj but :class:`ScenarioError`.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+
+from haic_mj.scenario.errors import ScenarioError
 
 #: The entries a run writes into its results directory; everything else is the user's.
 OWNED = (
@@ -36,15 +38,12 @@ OWNED = (
     "recording.rrd",
 )
 
-#: How the command line names the options; the Python API passes its own names.
-CLI_NAMES = {"out": "--out", "overwrite": "--overwrite", "force": "--force"}
-API_NAMES = {"out": "out:", "overwrite": "overwrite=True", "force": "force=True"}
-
-
-def _error(message: str) -> Exception:
-    from haic_mj.scenario import ScenarioError
-
-    return ScenarioError(message)
+#: How the command line names the options in its error lines; the Python API passes its
+#: own names. ``prefix`` goes before the executor's option names (``--executor``).
+CLI_NAMES = {"out": "--out", "overwrite": "--overwrite", "force": "--force",
+             "workers": "--workers", "prefix": "--"}  # fmt: skip
+API_NAMES = {"out": "out:", "overwrite": "overwrite=True", "force": "force=True",
+             "workers": "workers", "prefix": ""}  # fmt: skip
 
 
 def is_results(path: Path) -> bool:
@@ -69,31 +68,33 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
     here = Path.cwd().resolve()
     target = Path(out).resolve()
     if target == here or target in here.parents:
-        raise _error(f"{flag} {out}: is the working directory or above it; give a new directory")
+        raise ScenarioError(
+            f"{flag} {out}: is the working directory or above it; give a new directory"
+        )
     parent = target.parent
     while not parent.exists():  # the nearest existing ancestor gets the new folders
         parent = parent.parent
     if not parent.is_dir():
-        raise _error(f"{flag} {out}: {parent} is a file, not a directory")
+        raise ScenarioError(f"{flag} {out}: {parent} is a file, not a directory")
     where = target.parent if target.parent.exists() else parent
     if not os.access(where, os.W_OK | os.X_OK):
-        raise _error(f"{flag} {out}: cannot write in {where} (permission denied)")
+        raise ScenarioError(f"{flag} {out}: cannot write in {where} (permission denied)")
     holder = _holder(lock_path(out))
     if holder is not None and _alive(holder):
         raise _busy(out, holder, names)
     if not (out.exists() or out.is_symlink()):
         return
     if out.is_symlink() or not out.is_dir():
-        raise _error(f"{flag} {out}: exists and is not a directory; give a new directory")
+        raise ScenarioError(f"{flag} {out}: exists and is not a directory; give a new directory")
     if not any(out.iterdir()):
         return
     if not is_results(out):
-        raise _error(
+        raise ScenarioError(
             f"{flag} {out}: a non-empty directory that is not haic-mj results; not writing "
             "into it (give a new directory)"
         )
     if not overwrite:
-        raise _error(
+        raise ScenarioError(
             f"{flag} {out}: holds results already; give {over} to replace them (files the "
             "run did not write are kept), or another directory"
         )
@@ -113,7 +114,7 @@ def _holder(path: Path) -> int | None:
 
 
 def _busy(out: Path, holder: int, names: dict[str, str]) -> Exception:
-    return _error(
+    return ScenarioError(
         f"{names['out']} {out}: another haic-mj run (pid {holder}) is writing it "
         f"({lock_path(out)}); wait for it, or give another directory"
     )
@@ -153,7 +154,7 @@ class Lock:
                     with contextlib.suppress(FileNotFoundError):
                         os.rename(self.path, stale)
                         stale.unlink()
-            raise _error(f"{names['out']} {out}: could not take the lock {self.path}")
+            raise ScenarioError(f"{names['out']} {out}: could not take the lock {self.path}")
         finally:
             Path(tmp).unlink(missing_ok=True)
 

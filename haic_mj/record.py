@@ -18,7 +18,8 @@ summary.json says ``"complete": false`` (:class:`ResultsWriter`), so an interrup
 leaves valid results for the runs that finished and ``--resume`` completes it.
 
 File input and output only: running the batches into a directory is
-:func:`haic_mj.runner.run_into`. Imports the runner's result types, never its loop.
+:func:`haic_mj.api.run_into`, and loading the scenario to resume is the caller's
+(:func:`haic_mj.api.reopen`). Imports the runner's result types, never its loop.
 """
 
 from __future__ import annotations
@@ -36,12 +37,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from haic_mj import __version__
 from haic_mj.disturbances.base import Event
 from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
 from haic_mj.ownership import CLI_NAMES, Lock, check_out, private_to_umask, swap_in
-from haic_mj.runner.results import BatchResult, Results, merge
+from haic_mj.runner.results import BatchResult, ScenarioResults, merge
+from haic_mj.scenario.errors import ScenarioError
+from haic_mj.stats import bootstrap_median, wilson
 
 TIMING_COLUMNS = ("variant", "step_us_median", "step_us_p95", "step_us_max", "steps")
 EVENT_COLUMNS = ("variant", "run", "t", "event")
@@ -78,7 +82,7 @@ def _median(values) -> float | None:
     return float(np.median(values)) if values else None
 
 
-def summarize(results: Results, intervals: bool = True) -> dict:
+def summarize(results: ScenarioResults, intervals: bool = True) -> dict:
     """Per-variant aggregates for summary.json and the report table.
 
     Each declared counter column (failed solves) is summed per variant; a variant whose
@@ -116,7 +120,6 @@ def summarize(results: Results, intervals: bool = True) -> dict:
 
 def _intervals(rows: list[dict], conv: list[dict]) -> dict:
     """The ``*_ci95`` entries of one variant (None where there is nothing to count)."""
-    from haic_mj.stats import bootstrap_median, wilson
 
     def as_list(ci):
         return list(ci) if ci is not None else None
@@ -167,13 +170,27 @@ def atomic_write(path: Path, data: bytes | str) -> None:
         raise
 
 
+def source(out: Path) -> Path:
+    """The scenario.yaml of the results directory ``out``, to resume it from.
+
+    Raises:
+        ScenarioError: ``out`` is not a results directory that haic-mj run wrote.
+    """
+    out = Path(out)
+    if not out.is_dir() or not (out / SOURCE).is_file() or not (out / "summary.json").is_file():
+        raise ScenarioError(f"--resume {out}: not a results directory written by haic-mj run")
+    return out / SOURCE
+
+
 def scenario_digest(resolved: Any) -> str:
     """A digest of a scenario as resolved: what a part and summary.json are checked against."""
     text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
-def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None = None) -> None:
+def _write_tables(
+    out: Path, res: ScenarioResults, complete: bool, progress: dict | None = None
+) -> None:
     """runs.csv, timing.csv and summary.json of ``res`` into ``out``, each atomically."""
     atomic_write(out / "runs.csv", csv_text(run_columns(res.scenario), res.rows))
     atomic_write(out / "timing.csv", csv_text(TIMING_COLUMNS, res.timing))
@@ -190,7 +207,7 @@ def _write_tables(out: Path, res: Results, complete: bool, progress: dict | None
     atomic_write(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
-def _write_record(out: Path, res: Results) -> None:
+def _write_record(out: Path, res: ScenarioResults) -> None:
     """record.npz: every series of every variant, keys ``"<variant>/<signal>"``."""
     if not res.scenario.model.record.enabled:
         return
@@ -246,8 +263,6 @@ class ResultsWriter:
             ScenarioError: an ``out`` the run must not write (:func:`ownership.check_out`),
                 or one another run is writing.
         """
-        import yaml
-
         out = Path(out)
         check_out(out, overwrite, names)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -276,22 +291,18 @@ class ResultsWriter:
             raise
 
     @classmethod
-    def resume(cls, out: Path, names=CLI_NAMES):
-        """Reopen ``out``: its scenario, and the batches already finished, each verified.
+    def resume(cls, out: Path, scenario, names=CLI_NAMES):
+        """Reopen ``out`` to finish ``scenario`` (the one its :func:`source` holds, loaded
+        by the caller): the batches already finished, each verified.
 
         Raises:
-            ScenarioError: ``out`` is not a resumable results directory: not one, damaged
+            ScenarioError: ``out`` is not a resumable results directory: damaged
                 (summary.json, a part), edited after the run (scenario.yaml), holding a
                 part of another scenario or the same runs twice, or locked by a live run.
         """
-        from haic_mj.scenario import ScenarioError, load_scenario
-
         out = Path(out)
-        if not out.is_dir() or not (out / SOURCE).is_file() or not (out / "summary.json").is_file():
-            raise ScenarioError(f"--resume {out}: not a results directory written by haic-mj run")
         lock = Lock(out, names)
         try:
-            scenario = load_scenario(out / SOURCE)
             summary = _checked_summary(out)
             writer = cls(out, scenario, lock=lock)
             if scenario_digest(summary.get("resolved")) != writer.digest:
@@ -332,7 +343,7 @@ class ResultsWriter:
         self.parts.append(part)
         self._refresh(complete=False)
 
-    def results(self) -> Results:
+    def results(self) -> ScenarioResults:
         return merge(self.scenario, self.parts, self.wall_s)
 
     def _refresh(self, complete: bool) -> None:
@@ -380,8 +391,6 @@ class ResultsWriter:
 
 
 def _checked_summary(out: Path) -> dict:
-    from haic_mj.scenario import ScenarioError
-
     try:
         summary = read_summary(out)
     except (ValueError, OSError) as err:
@@ -398,8 +407,6 @@ def _short(err: Exception) -> str:
 
 def _verified_parts(out: Path, writer: ResultsWriter) -> list[BatchResult]:
     """The parts of ``out``, each checked to be of this scenario, whole and not a duplicate."""
-    from haic_mj.scenario import ScenarioError
-
     sc = writer.scenario
     parts: list[BatchResult] = []
     owner: dict[tuple[int, int], str] = {}

@@ -148,8 +148,9 @@ def test_killed_run_resumes_to_the_same_runs_csv(tmp_path):
 
 def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path):
     """Only runs 5-9 finished; the resumed batch is 0-4 + 10-18: rows must still be 0..18."""
+    from haic_mj.api import reopen, run_into
     from haic_mj.record import ResultsWriter
-    from haic_mj.runner import run_into, simulate_batch
+    from haic_mj.runner import simulate_batch
     from haic_mj.scenario import load_scenario
 
     sc = load_scenario(SCENARIO_DIR / "thesis_noise.yaml",
@@ -160,7 +161,7 @@ def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path
     cut = tmp_path / "cut"
     writer = ResultsWriter.create(cut, sc)
     writer.add(simulate_batch(sc, 0, np.arange(5, 10)))
-    run_into(ResultsWriter.resume(cut), workers=1)
+    run_into(reopen(cut), workers=1)
     a, b = np.load(whole / "record.npz"), np.load(cut / "record.npz")
     name = sc.variants[0].name
     assert b[f"{name}/run"].tolist() == list(range(19))

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from haic_mj.api import run_into
 from haic_mj.record import ResultsWriter
-from haic_mj.runner import run_batches, run_into
 from haic_mj.scenario import ScenarioError, load_scenario
 from tests.conftest import REPO, alive, reap, run_cli, survivors
 
@@ -110,7 +110,8 @@ def test_a_killed_worker_is_retried(scenario_file, local_csv, tmp_path):
         run_into(writer, executor=ex)
         pids_after = set(client.run(os.getpid).values())
         # The executor stays open for another round (as a search over rounds uses it).
-        again = run_batches(writer.scenario, [(0, np.arange(3))], executor=ex)
+        again: list = []
+        ex.map(writer.scenario, [(0, np.arange(3))], None, again.append)
     first = [r for r in writer.results().rows if r["run"] < 3]
     assert len(again[0].rows) == len(first) == 3
     for row, whole in zip(again[0].rows, first, strict=True):  # json: NaN equals NaN

@@ -168,10 +168,10 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     tmp_path, write_scenario, monkeypatch
 ):
     from haic_mj import record
+    from haic_mj.api import reopen, run_into
     from haic_mj.frontier.tables import read_frontier_csv
     from haic_mj.record import ResultsWriter, read_runs
     from haic_mj.report import extra_tables, figures
-    from haic_mj.runner import run_into
 
     path = write_scenario(UNICYCLE, "uni_frontier.yaml")
     sc = load_scenario(path)
@@ -221,12 +221,12 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
                 raise KeyboardInterrupt
 
         monkeypatch.setattr(record.ResultsWriter, "add", add)
-        writer = ResultsWriter.resume(cut) if cut.exists() else ResultsWriter.create(cut, sc)
+        writer = reopen(cut) if cut.exists() else ResultsWriter.create(cut, sc)
         with pytest.raises(KeyboardInterrupt):
             run_into(writer, workers=1)
         assert not json.loads((cut / "summary.json").read_text())["complete"]
     monkeypatch.setattr(record.ResultsWriter, "add", original_add)
-    run_into(ResultsWriter.resume(cut), workers=1)
+    run_into(reopen(cut), workers=1)
     assert _files(cut) == _files(whole)
     if importlib.util.find_spec("distributed") is not None:  # every round on one cluster
         on_dask = tmp_path / "dask"
@@ -317,7 +317,8 @@ def test_cli_bad_frontier_exits_2_in_one_line(write_scenario, tmp_path):
 
 
 def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
-    from haic_mj.runner.executors import MAX_RUN_PERIODS, check_budget, estimate
+    from haic_mj.runner.batches import check_budget, estimate
+    from haic_mj.scenario.limits import MAX_RUN_PERIODS
 
     sc = load_scenario(write_scenario(UNICYCLE))
     work, _ = estimate(sc)
@@ -410,8 +411,8 @@ def test_frontier_progress_is_one_bar_per_round_with_its_true_total(
     from collections import Counter
 
     from haic_mj import api
+    from haic_mj.api import run_into
     from haic_mj.record import ResultsWriter, read_runs
-    from haic_mj.runner import run_into
 
     class Seen(api.Progress):
         """The real bar, noting each round's label, total and the attempts counted."""

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from haic_mj import registry
+from haic_mj.api import run_into
 from haic_mj.controllers.base import Observation
 from haic_mj.controllers.polar import Polar
 from haic_mj.metrics import CORE_COLUMNS, TAIL_COLUMNS, declared_columns, run_columns
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.record import ResultsWriter, read_runs
-from haic_mj.runner import run_into
 from haic_mj.scenario import load_scenario
 from haic_mj.signals import Reduction, SignalSpec
 

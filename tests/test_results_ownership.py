@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from haic_mj.api import run_into
 from haic_mj.record import ResultsWriter, read_summary
-from haic_mj.runner import run_into, simulate_batch
+from haic_mj.runner import simulate_batch
 from haic_mj.scenario import ScenarioError, load_scenario
 from tests.conftest import REPO, run_cli
 
@@ -306,7 +307,8 @@ def test_a_scenario_over_the_budget_is_refused_before_anything_is_written(
 
 
 def test_force_lifts_the_work_limit_but_not_the_memory_one(tiny):
-    from haic_mj.runner.executors import MAX_RUN_PERIODS, check_budget, estimate
+    from haic_mj.runner.batches import check_budget, estimate
+    from haic_mj.scenario.limits import MAX_RUN_PERIODS
 
     sc = load_scenario(tiny, ["repeats=3000", "stop.timeout=20000", "record.enabled=false"])
     assert estimate(sc)[0] > MAX_RUN_PERIODS

@@ -7,15 +7,15 @@ probe, until the bracket around each success level is narrow enough (docs/fronti
 
 * ``search.py`` — the bisection on ``{magnitude: (successes, trials)}``: pure logic, no
   simulation, unit-tested on synthetic curves;
-* ``run.py`` — :func:`run_frontier_into`: the rounds, each one batch round through the
-  runner's executors into ``DIR/rounds/NNN/``, resumable; then frontier.csv, runs.csv,
-  summary.json;
+* ``run.py`` — :func:`run_frontier`: the rounds, each an ordinary run handed to the
+  caller's ``run_round`` (``api.run_into``) into ``DIR/rounds/NNN/``, resumable; then
+  frontier.csv, runs.csv, summary.json;
 * ``tables.py`` — frontier.csv and the markdown table of ``haic-mj report``;
 * ``figures.py`` — ``figures/frontier_<class>.png``: success ± Wilson interval against the
   magnitude, every controller.
 
-Imports: the search imports nothing of the package; ``run`` imports the recorder, the
-runner and the scenario inside its functions (the runner dispatches to it); ``tables`` and
-``figures`` read results only. Nothing here imports the report (the report imports
-``tables`` and ``figures``).
+Imports: the search imports nothing of the package; ``run`` imports the recorder and the
+scenario, never the runner's executors (a search is a caller of the run path:
+:mod:`haic_mj.api` dispatches to it); ``tables`` and ``figures`` read results only.
+Nothing here imports the report (the report imports ``tables`` and ``figures``).
 """

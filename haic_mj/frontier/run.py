@@ -3,9 +3,9 @@
 Each round asks :mod:`haic_mj.frontier.search` for the next magnitudes of every
 (variant, class) still open, builds one *round scenario* — the scenario with the
 ``frontier:`` section replaced by a ``suite:`` of those probes and ``only:`` naming the
-probe variants, ``repeats = seeds_per_probe`` — and runs it through
-:func:`haic_mj.runner.executors.run_into` into ``DIR/rounds/NNN/``: an ordinary results
-directory, one batch round through the same executors, every finished batch on disk at
+probe variants, ``repeats = seeds_per_probe`` — and hands it to the caller's
+``run_round`` (:func:`haic_mj.api.run_into` on the run's one executor) into
+``DIR/rounds/NNN/``: an ordinary results directory, every finished batch on disk at
 once. A probe's runs are runs 0..n-1 of its variant, so their seeds come from the
 scenario seed and the run index only: a probe gives the same rows whichever round it
 ran in.
@@ -16,25 +16,41 @@ scenario is checked to be the one the search asks for now. The next round always
 the previous rounds from disk, so a resumed search takes exactly the steps of an
 uninterrupted one and writes the same bytes.
 
-Imports the recorder and the runner (inside functions: the runner imports this module's
-entry point from its own ``run_into``), never the report.
+Imports the recorder and the scenario loader; never the runner's executors (a search is
+a caller of the run path, which it is handed) nor the report.
 """
 
 from __future__ import annotations
 
 import copy
 import json
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from haic_mj.frontier.search import Axis, Counts, next_probes
 from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
+from haic_mj.metrics import run_columns
+from haic_mj.record import (
+    PARTS,
+    ResultsWriter,
+    atomic_write,
+    csv_text,
+    read_runs,
+    read_summary,
+    scenario_digest,
+    source,
+)
+from haic_mj.scenario import ScenarioError, from_mapping, load_scenario
+from haic_mj.scenario.frontier import substitute
 
 if TYPE_CHECKING:
-    from haic_mj.record import ResultsWriter
-    from haic_mj.runner.results import Results
     from haic_mj.scenario import Scenario
+
+#: How a search runs one round: its writer (a fresh or a resumed round directory) and the
+#: progress callable, run to the end (:func:`haic_mj.api.run_into`).
+RunRound = Callable[[ResultsWriter, Callable[[int], None] | None], object]
 
 ROUNDS = "rounds"
 #: The runs.csv columns a frontier adds after ``level``: the round and the number probed.
@@ -96,8 +112,6 @@ def plan_round(scenario: Scenario, counts: dict[tuple[str, str], Counts]) -> lis
 
 def round_raw(scenario: Scenario, probes: list[Probe], index: int) -> dict:
     """The mapping of one round's scenario: the probes as a suite, ``only`` their variants."""
-    from haic_mj.scenario.frontier import substitute
-
     fr = scenario.model.frontier
     assert fr is not None
     raw = copy.deepcopy(scenario.raw)
@@ -116,53 +130,37 @@ def round_raw(scenario: Scenario, probes: list[Probe], index: int) -> dict:
     return raw
 
 
-def run_frontier_into(
-    writer: ResultsWriter,
-    workers: int = 1,
-    progress: Callable[[int], None] | None = None,
-    **run_options: Any,
-) -> Results:
-    """Run (or finish) the frontier search of ``writer.scenario`` into its directory.
+def run_frontier(
+    writer: ResultsWriter, run_round: RunRound, progress: Callable[[int], None] | None = None
+) -> None:
+    """Run (or finish) the frontier search of ``writer.scenario`` into its directory,
+    each round through ``run_round``; the directory is complete at the end.
 
-    ``run_options`` go on to :func:`haic_mj.runner.executors.run_into` for every round
-    (an executor choice, say). On an interruption the directory is left resumable.
+    What an interruption leaves (resumable rounds) is the caller's to keep:
+    :func:`haic_mj.api.run_into` closes ``writer`` as it does for a plain run.
     """
-    from haic_mj.runner.executors import BatchLost
-
     scenario = writer.scenario
-    try:
-        counts: dict[tuple[str, str], Counts] = {}
-        rows: list[dict] = []
-        index = 0
-        while probes := plan_round(scenario, counts):
-            got = _round(writer.dir / ROUNDS / f"{index:03d}", scenario, probes, index, workers,
-                         progress, run_options)  # fmt: skip
-            _count(scenario, got, counts)
-            rows += got
-            index += 1
-        _finish(writer, counts, rows, index)
-    except (KeyboardInterrupt, BatchLost):  # the rounds so far stay, resumable
-        writer.close(keep=True)
-        raise
-    except BaseException:
-        writer.close(keep=False)
-        raise
-    return writer.results()
+    counts: dict[tuple[str, str], Counts] = {}
+    rows: list[dict] = []
+    index = 0
+    while probes := plan_round(scenario, counts):
+        rdir = writer.dir / ROUNDS / f"{index:03d}"
+        got = _round(rdir, scenario, probes, index, run_round, progress)
+        _count(scenario, got, counts)
+        rows += got
+        index += 1
+    _finish(writer, counts, rows, index)
 
 
-def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) -> list[dict]:
+def _round(rdir: Path, scenario, probes, index, run_round: RunRound, progress) -> list[dict]:
     """Run round ``index`` into ``rdir`` (or resume it, or read it back); its rows."""
-    from haic_mj.record import ResultsWriter, read_runs, scenario_digest
-    from haic_mj.runner.executors import run_into
-    from haic_mj.scenario import ScenarioError, from_mapping
-
     sc = from_mapping(round_raw(scenario, probes, index), scenario.path)
     if rdir.exists():
-        w = ResultsWriter.resume(rdir)
-        if scenario_digest(w.scenario.resolved()) != scenario_digest(sc.resolved()):
-            w.close(keep=True)
+        held = load_scenario(source(rdir))
+        if scenario_digest(held.resolved()) != scenario_digest(sc.resolved()):
             raise ScenarioError(f"{rdir}: holds other probes than the search asks for now; "
                                 "delete it (and the rounds after it) and resume again")  # fmt: skip
+        w = ResultsWriter.resume(rdir, held)
         if w.complete:
             w.close(keep=True)
             return _tagged(read_runs(rdir), sc, index)
@@ -171,7 +169,7 @@ def _round(rdir: Path, scenario, probes, index, workers, progress, run_options) 
         w = ResultsWriter.create(rdir, sc)
     if isinstance(progress, RoundProgress):
         progress.start_round(index, (sc.run_count() - len(w.done())) * len(sc.goal_sequence()))
-    run_into(w, workers=workers, progress=progress, **run_options)
+    run_round(w, progress)
     return _tagged(read_runs(rdir), sc, index)
 
 
@@ -197,11 +195,6 @@ def _count(scenario, rows: list[dict], counts: dict[tuple[str, str], Counts]) ->
 def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> None:
     """frontier.csv, runs.csv, timing.csv, events.csv (every round's rows) and summary.json;
     the directory is complete."""
-    import shutil
-
-    from haic_mj.metrics import run_columns
-    from haic_mj.record import PARTS, atomic_write, csv_text, read_summary
-
     scenario = writer.scenario
     table = frontier_rows(scenario.model.frontier, axes(scenario), counts, scenario.variants)
     write_frontier_csv(writer.dir / "frontier.csv", table)

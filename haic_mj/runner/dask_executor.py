@@ -8,14 +8,19 @@ random streams — runs.csv is byte-identical to a local run's. A batch whose wo
 is run again elsewhere by the scheduler; a client that dies leaves a results directory
 that ``--resume`` finishes (only the missing batches run).
 
+:func:`open_executor` picks this executor or the local one
+(:class:`~haic_mj.runner.executors.LocalExecutor`), so it lives here, above both.
+
 Dask is an optional dependency (``pip install 'haic-mj[dask]'``), imported only here and
-only when this executor is opened. Workers import :mod:`haic_mj` themselves: a local
-cluster's processes inherit this one's environment; a remote cluster's workers need
-haic-mj (and any plugin the scenario names) installed.
+only when this executor is opened (:func:`_distributed`, the one import of it). Workers
+import :mod:`haic_mj` themselves: a local cluster's processes inherit this one's
+environment; a remote cluster's workers need haic-mj (and any plugin the scenario names)
+installed.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import re
 import socket
@@ -23,7 +28,14 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from haic_mj.runner.executors import BatchLost, describe_batch, sigint_ignored
+from haic_mj.runner.batches import default_workers
+from haic_mj.runner.executors import (
+    BatchLost,
+    Executor,
+    LocalExecutor,
+    describe_batch,
+    sigint_ignored,
+)
 from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import ScenarioError
 
@@ -89,19 +101,15 @@ def _probe(url: str, host: str, port: int, flag: str) -> None:
         ) from None
 
 
-def _handshake(url: str, flag: str) -> None:
+def _handshake(distributed: Any, url: str, flag: str) -> None:
     """Refuse, after :data:`CONNECT_TIMEOUT_S`, a listener that does not answer as a Dask
     scheduler. Dask's ``Client`` would wait for its handshake for ever; here it is
     bounded, in a thread of its own with its own event loop (so it works where an event
     loop already runs, as in a notebook)."""
-    import asyncio
-
-    from distributed.comm import connect
-    from distributed.security import Security
 
     async def hello() -> None:
-        args = Security().get_connection_args("client")
-        comm = await asyncio.wait_for(connect(url, **args), CONNECT_TIMEOUT_S)
+        args = distributed.security.Security().get_connection_args("client")
+        comm = await asyncio.wait_for(distributed.comm.connect(url, **args), CONNECT_TIMEOUT_S)
         await comm.close()
 
     failed: list[BaseException] = [TimeoutError()]
@@ -134,7 +142,8 @@ class DaskExecutor:
         address: the scheduler's address.
     """
 
-    def __init__(self, client: Any, cluster: Any, workers: int):
+    def __init__(self, distributed: Any, client: Any, cluster: Any, workers: int):
+        self._distributed = distributed  # the package, imported when the executor opened
         self.client = client
         self.cluster = cluster
         self.workers = workers
@@ -169,20 +178,21 @@ class DaskExecutor:
                     silence_logs=logging.CRITICAL,  # errors reach this process as exceptions
                 )
             try:
-                return cls(distributed.Client(cluster, set_as_default=False), cluster, workers)
+                client = distributed.Client(cluster, set_as_default=False)
+                return cls(distributed, client, cluster, workers)
             except BaseException:
                 cluster.close()
                 raise
         url, host, port = parse_address(scheduler, flag)
         _probe(url, host, port, flag)
-        _handshake(url, flag)
+        _handshake(distributed, url, flag)
         try:
             client = distributed.Client(url, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
         except OSError as err:  # it answered the probe, then went away
             raise ScenarioError(f"{flag}scheduler {url}: {err}") from None
         if workers is None:
             workers = max(1, sum(client.nthreads().values()))
-        return cls(client, None, workers)
+        return cls(distributed, client, None, workers)
 
     def map(
         self,
@@ -200,18 +210,16 @@ class DaskExecutor:
             BatchLost: a batch whose worker died more often than the scheduler's
                 ``distributed.scheduler.allowed-failures`` (Dask's ``KilledWorker``).
         """
-        from distributed import KilledWorker
-
         futures = [
             self.client.submit(simulate_batch, scenario, vi, runs, pure=False, retries=RETRIES)
             for vi, runs in batches
         ]
         batch_of = {fut.key: batch for fut, batch in zip(futures, batches, strict=True)}
         try:
-            for fut in _as_completed(futures, self.client):
+            for fut in self._distributed.as_completed(futures, loop=self.client.loop):
                 try:
                     res = fut.result()
-                except KilledWorker as err:
+                except self._distributed.KilledWorker as err:
                     raise BatchLost(lost_batch(scenario, *batch_of[fut.key], err)) from err
                 if progress is not None:
                     progress(len(res.rows))
@@ -243,7 +251,31 @@ def lost_batch(scenario: Scenario, vi: int, runs: np.ndarray, err: Any) -> str:
             f"distributed.scheduler.allowed-failures = {err.allowed_failures} allows")  # fmt: skip
 
 
-def _as_completed(futures: list, client: Any) -> Any:
-    from distributed import as_completed
+#: The executors ``--executor`` / ``haic_mj.run(executor=...)`` name.
+EXECUTORS = ("local", "dask")
 
-    return as_completed(futures, loop=client.loop)
+
+def open_executor(
+    kind: str = "local", workers: int | None = 1, scheduler: str | None = None, prefix: str = "--"
+) -> Executor:
+    """The executor ``kind`` for ``workers``: ``local``, or ``dask`` on a new local cluster
+    (``scheduler`` None) or on the cluster whose scheduler is at ``scheduler``.
+
+    ``workers`` None: every usable core here (:func:`~haic_mj.runner.batches.
+    default_workers`), or with a scheduler the threads of the cluster's workers.
+
+    Raises:
+        ScenarioError: one line (an unknown kind, a scheduler without dask, Dask not
+            installed, a scheduler that cannot be reached); ``prefix`` goes before the
+            option names (``--`` for the command line, empty for the Python API).
+    """
+    if kind == "dask":
+        if scheduler is None and workers is None:
+            workers = default_workers()
+        return DaskExecutor.open(workers, scheduler, prefix)
+    if kind != "local":
+        known = ", ".join(EXECUTORS)
+        raise ScenarioError(f"{prefix}executor: must be one of {known}, got {kind!r}")
+    if scheduler is not None:
+        raise ScenarioError(f"{prefix}scheduler: needs {prefix}executor dask")
+    return LocalExecutor(default_workers() if workers is None else workers)

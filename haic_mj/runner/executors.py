@@ -1,15 +1,17 @@
-"""Where batches run: in this process, in a local process pool, or on a Dask cluster.
+"""Where batches run: in this process, or in a local process pool (Dask: in
+:mod:`haic_mj.runner.dask_executor`).
 
-Each finished batch is handed on at once (:func:`run_batches`'s ``on_result``), so a
-results directory holds every finished run even when the scenario is interrupted
-(:func:`run_into`). The choice is an :class:`Executor` object (:func:`open_executor`):
-``local`` (the pool, below) or ``dask`` (:mod:`haic_mj.runner.dask_executor`), opened
-once and passed down, so a caller may run several rounds of batches on the same one.
+An :class:`Executor` is opened once and passed down, so a caller may run several rounds
+of batches on the same one (a frontier search does); :meth:`Executor.map` is the only
+way batches run, and it hands each finished batch on at once, so a results directory
+holds every finished run even when the scenario is interrupted. Which executor a run
+uses is the caller's choice (:func:`haic_mj.api.open_executor`); nothing here knows
+results directories or frontier searches.
 """
 
 from __future__ import annotations
 
-import math
+import ctypes
 import os
 import signal
 import sys
@@ -26,15 +28,10 @@ import numpy as np
 
 from haic_mj.runner.batches import plan_batches
 from haic_mj.runner.loop import Observer, simulate_batch
-from haic_mj.runner.results import BatchResult, Results, merge
+from haic_mj.runner.results import BatchResult, ScenarioResults, merge
 
 if TYPE_CHECKING:
-    from haic_mj.record import ResultsWriter
     from haic_mj.scenario import Scenario
-
-
-#: The executors ``--executor`` / ``haic_mj.run(executor=...)`` name.
-EXECUTORS = ("local", "dask")
 
 
 class BatchLost(RuntimeError):
@@ -44,7 +41,7 @@ class BatchLost(RuntimeError):
     and why.
 
     A runtime failure, not bad input, and not the results' fault: every batch finished
-    before it is on disk, so :func:`run_into` keeps the directory resumable, as after
+    before it is on disk, so :func:`haic_mj.api.run_into` keeps the directory resumable, as after
     Ctrl-C, and ``--resume`` runs only what is missing.
     """
 
@@ -68,45 +65,71 @@ class Executor(Protocol):
 
 
 class LocalExecutor:
-    """This process (one worker) or a local process pool: :func:`run_batches`' own path."""
+    """This process, or a local process pool that it starts on the first batches that
+    need one and keeps for the next rounds until :meth:`close`.
 
-    def __init__(self, workers: int = 1):
+    Batches run in this process with one worker, with one batch, or with an
+    ``observer`` (which needs the periods in order, here).
+    """
+
+    def __init__(self, workers: int = 1, observer: Observer | None = None):
         self.workers = workers
+        self.observer = observer
+        self._pool: ProcessPoolExecutor | None = None
 
-    def map(self, scenario, batches, progress, done) -> None:
-        run_batches(scenario, batches, self.workers, progress, on_result=done)
+    def map(
+        self,
+        scenario: Scenario,
+        batches: list[tuple[int, np.ndarray]],
+        progress: Callable[[int], None] | None,
+        done: Callable[[BatchResult], None],
+    ) -> None:
+        """Run ``batches``, handing each result to ``done`` as soon as it is finished.
+
+        Raises:
+            BatchLost: a pool process died (a signal, the out-of-memory killer).
+        """
+        if self.observer is not None or self.workers <= 1 or len(batches) <= 1:
+            for vi, runs in batches:
+                done(simulate_batch(scenario, vi, runs, progress, self.observer))
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=get_context("spawn"),
+                initializer=_die_with_parent,
+                initargs=(os.getpid(),),
+            )
+        try:
+            with sigint_ignored():  # the workers start with it ignored, even before importing
+                futures = [self._pool.submit(_worker, (scenario, vi, r)) for vi, r in batches]
+            unwritten = dict(zip(futures, batches, strict=True))
+            for fut in as_completed(futures):
+                try:
+                    res = fut.result()
+                except BrokenProcessPool as err:
+                    raise BatchLost(_pool_broken(scenario, list(unwritten.values()))) from err
+                if progress is not None:
+                    progress(len(res.rows))
+                done(res)
+                del unwritten[fut]
+        except BaseException:
+            # Ctrl-C or a failed batch: do not wait for the other batches to finish.
+            _stop_pool(self._pool)
+            self._pool = None
+            raise
 
     def close(self) -> None:
-        """Nothing to release: each round starts and stops its own pool."""
+        """Stop the pool's processes, once their batches are done."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
+    def __enter__(self) -> LocalExecutor:
+        return self
 
-def open_executor(
-    kind: str = "local", workers: int | None = 1, scheduler: str | None = None, flag: str = "--"
-) -> Executor:
-    """The executor ``kind`` for ``workers``: ``local``, or ``dask`` on a new local cluster
-    (``scheduler`` None) or on the cluster whose scheduler is at ``scheduler``.
-
-    ``workers`` None: every usable core here (:func:`default_workers`), or with a
-    scheduler the threads of the cluster's workers.
-
-    Raises:
-        ScenarioError: one line (an unknown kind, a scheduler without dask, Dask not
-            installed, a scheduler that cannot be reached); ``flag`` prefixes the names
-            (``--`` for the command line, empty for the Python API).
-    """
-    from haic_mj.scenario import ScenarioError
-
-    if kind == "dask":
-        from haic_mj.runner.dask_executor import DaskExecutor
-
-        if scheduler is None and workers is None:
-            workers = default_workers()
-        return DaskExecutor.open(workers, scheduler, flag)
-    if kind != "local":
-        raise ScenarioError(f"{flag}executor: must be one of {', '.join(EXECUTORS)}, got {kind!r}")
-    if scheduler is not None:
-        raise ScenarioError(f"{flag}scheduler: needs {flag}executor dask")
-    return LocalExecutor(default_workers() if workers is None else workers)
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def describe_batch(scenario: Scenario, vi: int, runs: np.ndarray) -> str:
@@ -148,8 +171,6 @@ def _die_with_parent(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
-            import ctypes
-
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         except (OSError, AttributeError):  # pragma: no cover - no libc prctl: the poll below
@@ -191,220 +212,19 @@ def _stop_pool(ex: ProcessPoolExecutor) -> None:
         proc.join(timeout=5.0)
 
 
-def run_batches(
-    scenario: Scenario,
-    batches: list[tuple[int, np.ndarray]],
-    workers: int = 1,
-    progress: Callable[[int], None] | None = None,
-    observer: Observer | None = None,
-    on_result: Callable[[BatchResult], None] | None = None,
-    executor: Executor | None = None,
-) -> list[BatchResult]:
-    """Run ``batches`` (in a process pool when ``workers > 1``, or on ``executor``, whose
-    ``workers`` then count), handing each result to ``on_result`` the moment it is done,
-    so finished work survives an interruption. An ``observer`` needs the periods in this
-    process: the local executor."""
-    results: list[BatchResult] = []
-
-    def done(res: BatchResult) -> None:
-        results.append(res)
-        if on_result is not None:
-            on_result(res)
-
-    if isinstance(executor, LocalExecutor):
-        workers = executor.workers
-    elif executor is not None:
-        if observer is not None:
-            raise ValueError("an observer needs the local executor (periods in this process)")
-        executor.map(scenario, batches, progress, done)
-        return results
-
-    if observer is not None or workers <= 1 or len(batches) <= 1:
-        for vi, runs in batches:
-            done(simulate_batch(scenario, vi, runs, progress, observer))
-        return results
-    ctx = get_context("spawn")
-    ex = ProcessPoolExecutor(
-        max_workers=min(workers, len(batches)),
-        mp_context=ctx,
-        initializer=_die_with_parent,
-        initargs=(os.getpid(),),
-    )
-    try:
-        with sigint_ignored():  # the workers start with it ignored, even before importing
-            futures = [ex.submit(_worker, (scenario, vi, runs)) for vi, runs in batches]
-        unwritten = dict(zip(futures, batches, strict=True))
-        for fut in as_completed(futures):
-            try:
-                res = fut.result()
-            except BrokenProcessPool as err:
-                raise BatchLost(_pool_broken(scenario, list(unwritten.values()))) from err
-            if progress is not None:
-                progress(len(res.rows))
-            done(res)
-            del unwritten[fut]
-    except BaseException:
-        # Ctrl-C or a failed batch: do not wait for the other batches to finish.
-        _stop_pool(ex)
-        raise
-    ex.shutdown(wait=True)
-    return results
-
-
 def run_scenario(
     scenario: Scenario,
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
     observer: Observer | None = None,
-) -> Results:
-    """Run every variant and run of ``scenario``; results are independent of ``workers``.
+) -> ScenarioResults:
+    """Run every variant and run of ``scenario`` in memory, on a :class:`LocalExecutor`;
+    results are independent of ``workers``.
 
     An ``observer`` needs the periods in order, in this process: it forces one worker.
     """
     t0 = time.perf_counter()
-    parts = run_batches(scenario, plan_batches(scenario, workers), workers, progress, observer)
+    parts: list[BatchResult] = []
+    with LocalExecutor(workers, observer) as ex:
+        ex.map(scenario, plan_batches(scenario, workers), progress, parts.append)
     return merge(scenario, parts, time.perf_counter() - t0)
-
-
-def run_into(
-    writer: ResultsWriter,
-    workers: int = 1,
-    progress: Callable[[int], None] | None = None,
-    observer: Observer | None = None,
-    executor: str | Executor = "local",
-    scheduler: str | None = None,
-) -> Results:
-    """Run the batches missing from ``writer``'s directory, writing each as it finishes.
-
-    ``writer`` comes from ``ResultsWriter.create`` (a fresh directory) or
-    ``ResultsWriter.resume`` (only the missing runs are simulated; the finished
-    directory's runs.csv is byte-identical to an uninterrupted run's). ``executor`` is
-    an open :class:`Executor` (kept open: its ``workers`` replaces ``workers``) or the
-    name of one, opened here with ``workers`` and ``scheduler`` and closed at the end.
-
-    Returns:
-        The :class:`Results` of the whole scenario.
-    """
-    t0 = time.perf_counter()
-    owned = isinstance(executor, str)
-    ex: Executor | None = None
-    try:
-        ex = open_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
-        if writer.scenario.model.frontier is not None:  # a search: rounds of runs (frontier/)
-            from haic_mj.frontier.run import run_frontier_into
-
-            # Every round runs on this one executor (a Dask cluster is started once).
-            return run_frontier_into(writer, workers=ex.workers, progress=progress, executor=ex)
-        batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
-        run_batches(writer.scenario, batches, ex.workers, progress, observer, writer.add, ex)
-        writer.wall_s += time.perf_counter() - t0
-        writer.finish()
-    except (KeyboardInterrupt, BatchLost):
-        writer.close(keep=True)  # a resumable partial, in place of what was there
-        raise
-    except BaseException:
-        writer.close(keep=False)  # a failed write: results that were there stay as they were
-        raise
-    finally:
-        if owned and ex is not None:
-            ex.close()
-    return writer.results()
-
-
-#: The most control periods (summed over every run's every goal attempt: runs × goals ×
-#: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped
-#: scenario (thesis_sweep) asks for about 1.1e7.
-MAX_RUN_PERIODS = 10**9
-#: The most memory, in bytes, the series of record.npz (before compression), the
-#: per-period timing and the runs.csv rows may take; ``--force`` does not lift it. The
-#: largest shipped scenario (thesis_arena) takes about 7.3e7.
-MAX_MEMORY_BYTES = 2 * 2**30
-#: Loop series per sample besides the components' signals: t, attempt, goal (3), pose
-#: (3), pose_goal_frame (3), obs_goal_frame (3), u (2), c.
-_LOOP_FLOATS = 17
-#: An upper bound on the batches of a batched variant (plan_batches: 2 per worker).
-_MAX_BATCHES = 64
-#: About what one runs.csv row (a dict of ~40 cells) takes in memory.
-_ROW_BYTES = 4096
-_MEMORY_WHAT = {
-    "record": "the series of record.npz",
-    "stop.timeout": "the timing of every period",
-    "starts x repeats x laps": "the runs.csv rows",
-}
-
-
-def estimate(scenario: Scenario) -> tuple[int, dict[str, int]]:
-    """What a scenario asks for, computed without building a run: control periods over
-    all runs, and the bytes in memory (by the key that sets them) of record.npz's series,
-    of the per-period timing and of the runs.csv rows. Upper bounds: every attempt may
-    last ``stop.timeout``."""
-    from haic_mj import registry
-    from haic_mj.controllers.base import controller_class
-    from haic_mj.metrics import periods
-    from haic_mj.scenario.schema import ArcStarts
-
-    m = scenario.model
-    s = m.starts
-    if isinstance(s, ArcStarts):
-        span = (s.phi_to_deg - s.phi_from_deg) / s.phi_step_deg
-        n = round(span) + 1 if math.isfinite(span) and span < 1e30 else 10**30
-        starts = -(-n // s.every)
-    else:
-        starts = len(s.poses)
-    goals = len(m.goals) * m.laps
-    work = record = timing = rows = 0
-    fr = m.frontier  # a search runs each variant up to max_probes x seeds per class
-    repeats = m.repeats if fr is None else fr.seeds_per_probe * fr.max_probes * len(fr.classes)
-    for v in scenario.variants:
-        runs = -(-starts * repeats // v.runs_every)
-        per = v.stop.timeout / m.dt
-        k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
-        work += runs * k_max
-        rows += runs * goals * _ROW_BYTES
-        ctrl, plant = controller_class(v.controller), registry.get("plants", v.plant.type)
-        batches = runs if not (ctrl.batched and plant.batched) else min(runs, _MAX_BATCHES)
-        timing += batches * k_max * 8
-        if m.record.enabled:
-            floats = _LOOP_FLOATS + sum(
-                math.prod(sp.shape) for sp in ctrl.signal_specs if sp.record
-            )
-            floats += sum(math.prod(sp.shape) for sp in plant.diagnostic_specs)
-            record += runs * 8 * floats * -(-k_max // m.record.every)
-    memory = {"record": record, "stop.timeout": timing, "starts x repeats x laps": rows}
-    return work, memory
-
-
-def check_budget(scenario: Scenario, force: bool = False, flag: str = "--force") -> None:
-    """Refuse a scenario beyond :data:`MAX_RUN_PERIODS` (unless ``force``) or
-    :data:`MAX_MEMORY_BYTES`, before anything is written.
-
-    Raises:
-        ScenarioError: one line naming the keys that set the size and the estimate.
-    """
-    from haic_mj.scenario import ScenarioError
-
-    work, memory = estimate(scenario)
-    where = scenario.path or scenario.name
-    total = sum(memory.values())
-    if total > MAX_MEMORY_BYTES:
-        key = max(memory, key=lambda k: memory[k])
-        what = _MEMORY_WHAT[key]
-        raise ScenarioError(
-            f"{where}: {key}: about {total:.2g} bytes in memory ({what}: {memory[key]:.2g}), "
-            f"over the limit {MAX_MEMORY_BYTES:.2g}; lower starts, repeats, laps or "
-            "stop.timeout, raise dt or record.every, or set record.enabled: false"
-        )
-    if work > MAX_RUN_PERIODS and not force:
-        raise ScenarioError(
-            f"{where}: runs x steps: about {work:.2g} control periods (starts x repeats x "
-            f"laps x goals x stop.timeout / dt), over the limit {MAX_RUN_PERIODS:.0e}; lower "
-            f"them, or give {flag} to run it anyway"
-        )
-
-
-def default_workers() -> int:
-    """Number of usable cores (the default of ``--workers``)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - non-Linux
-        return os.cpu_count() or 1

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from haic_mj.disturbances.base import Event
+from haic_mj.metrics import run_columns
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario
@@ -30,8 +31,9 @@ class BatchResult:
 
 
 @dataclass
-class Results:
-    """A whole scenario's results, ordered by variant, then run, then attempt."""
+class ScenarioResults:
+    """A whole scenario's results in memory, ordered by variant, then run, then attempt
+    (:func:`merge`); :class:`haic_mj.api.Results` reads the same back from a directory."""
 
     scenario: Scenario
     rows: list[dict]
@@ -42,15 +44,13 @@ class Results:
     series_runs: list[np.ndarray] = field(default_factory=list)  # run index of each row
 
 
-def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> Results:
-    """Combine batch results into one :class:`Results`, ordered by variant, run, attempt.
+def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> ScenarioResults:
+    """Combine batch results into one :class:`ScenarioResults`, ordered by variant, run, attempt.
 
     Variants without any finished batch are left out (an interrupted run). A batch's rows
     carry only its own components' columns; here every row gets the whole runs.csv
     header, the columns its components do not declare empty (None).
     """
-    from haic_mj.metrics import run_columns
-
     header = run_columns(scenario)
     parts = sorted(parts, key=lambda p: (p.variant, int(p.runs[0])))
     rows: list[dict] = []
@@ -78,7 +78,7 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
         for p in parts for e in p.events
     ]  # fmt: skip
     events.sort(key=lambda e: (names.index(e["variant"]), e["run"], e["t"]))
-    return Results(scenario, rows, series, timing, wall_s, events, series_runs)
+    return ScenarioResults(scenario, rows, series, timing, wall_s, events, series_runs)
 
 
 def _merge_series(mine: list[BatchResult]) -> tuple[dict[str, np.ndarray], np.ndarray]:

@@ -3,8 +3,9 @@
 Each bound keeps a hostile or mistyped file from costing memory, a recursion error or a
 hang before it is refused; none is near a value a real scenario uses. The expression
 bounds live in :mod:`haic_mj.expr` (``MAX_EXPR_CHARS``, ``MAX_EXPR_NODES``), the
-controllers' parameter bounds in their own modules, and the work budget (steps × runs,
-record size) in the runner.
+controllers' parameter bounds in their own modules. The work and memory budget is
+bounded here and counted by :func:`haic_mj.runner.batches.estimate` over the batches a
+run plans.
 
 Imports nothing from the package.
 """
@@ -46,6 +47,15 @@ MAX_EVERY = 1_000_000
 MAX_SEED = 2**63 - 1
 #: Most values in one grid key.
 MAX_GRID_VALUES = 1000
+
+#: The most control periods (summed over every run's every goal attempt: runs × goals ×
+#: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped
+#: scenario (thesis_sweep) asks for about 1.1e7.
+MAX_RUN_PERIODS = 10**9
+#: The most memory, in bytes, the series of record.npz (before compression), the
+#: per-period timing and the runs.csv rows may take; ``--force`` does not lift it. The
+#: largest shipped scenario (thesis_arena) takes about 7.3e7.
+MAX_MEMORY_BYTES = 2 * 2**30
 
 #: Most disturbance classes in a ``frontier:`` section.
 MAX_FRONTIER_CLASSES = 32

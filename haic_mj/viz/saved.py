@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from haic_mj.runner import Results, replay
+from haic_mj.runner import ScenarioResults as Results
+from haic_mj.runner import replay
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import attempt_events, change_events, disturbance_events
 from haic_mj.viz.geometry import Z_LINE
