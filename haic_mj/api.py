@@ -250,8 +250,9 @@ def run(
             writer.close(keep=True)
         raise
     try:
-        if isinstance(ex, LocalExecutor):
-            ex.observer = obs.period_observer(scenario)
+        live = obs.period_observer(scenario)
+        if isinstance(ex, LocalExecutor):  # with obs.periods, the one it is (checked above)
+            ex.observer = live
         if writer is None:
             writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=names)
         obs.writing(writer)

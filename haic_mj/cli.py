@@ -83,9 +83,7 @@ class Printer(RunObserver):
             raise ScenarioError(f"--rerun {args.rerun}: streams the periods from this "
                                 "process, so it needs --executor local (--rerun save works "
                                 f"with --executor {args.executor})")  # fmt: skip
-        self.picked, message = _rerun_runs(args, scenario)
-        if message:
-            raise ScenarioError(message)
+        self.picked = _rerun_runs(args, scenario)
 
     def period_observer(self, scenario):
         args = self.args
@@ -217,21 +215,25 @@ def _rerun_frontier(mode: str, out: Path) -> str:
 
 
 def _rerun_runs(args, scenario):
-    """The runs that get a Rerun subtree, or an error message for a bad ``--rerun-*`` flag."""
+    """The runs that get a Rerun subtree (None without ``--rerun``).
+
+    Raises:
+        ScenarioError: a bad ``--rerun-*`` flag, in one line.
+    """
     if args.rerun is None:
         if args.rerun_runs is not None or args.rerun_url is not None:
             flag = "--rerun-runs" if args.rerun_runs is not None else "--rerun-url"
-            return None, f"{flag} needs --rerun save, spawn or connect"
-        return None, None
+            raise ScenarioError(f"{flag} needs --rerun save, spawn or connect")
+        return None
     if args.rerun_url is not None and args.rerun != "connect":
-        return None, "--rerun-url needs --rerun connect"
+        raise ScenarioError("--rerun-url needs --rerun connect")
     try:
         picked, note = parse_run_spec(args.rerun_runs, len(scenario.start_poses()))
     except RunSpecError as err:
-        return None, str(err)
+        raise ScenarioError(str(err)) from None
     if note:
         _notes([note], args.quiet)
-    return picked, None
+    return picked
 
 
 def _save_recording(out: Path, results, picked) -> list[str]:

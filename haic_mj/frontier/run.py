@@ -29,19 +29,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from haic_mj import record
 from haic_mj.frontier.search import Axis, Counts, next_probes
 from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
 from haic_mj.metrics import run_columns
-from haic_mj.record import (
-    PARTS,
-    ResultsWriter,
-    atomic_write,
-    csv_text,
-    read_runs,
-    read_summary,
-    scenario_digest,
-    source,
-)
+from haic_mj.record import ResultsWriter
 from haic_mj.scenario import ScenarioError, from_mapping, load_scenario
 from haic_mj.scenario.frontier import substitute
 
@@ -156,21 +148,21 @@ def _round(rdir: Path, scenario, probes, index, run_round: RunRound, progress) -
     """Run round ``index`` into ``rdir`` (or resume it, or read it back); its rows."""
     sc = from_mapping(round_raw(scenario, probes, index), scenario.path)
     if rdir.exists():
-        held = load_scenario(source(rdir))
-        if scenario_digest(held.resolved()) != scenario_digest(sc.resolved()):
+        held = load_scenario(record.source(rdir))
+        if record.scenario_digest(held.resolved()) != record.scenario_digest(sc.resolved()):
             raise ScenarioError(f"{rdir}: holds other probes than the search asks for now; "
                                 "delete it (and the rounds after it) and resume again")  # fmt: skip
         w = ResultsWriter.resume(rdir, held)
         if w.complete:
             w.close(keep=True)
-            return _tagged(read_runs(rdir), sc, index)
+            return _tagged(record.read_runs(rdir), sc, index)
     else:
         rdir.parent.mkdir(parents=True, exist_ok=True)
         w = ResultsWriter.create(rdir, sc)
     if isinstance(progress, RoundProgress):
         progress.start_round(index, (sc.run_count() - len(w.done())) * len(sc.goal_sequence()))
     run_round(w, progress)
-    return _tagged(read_runs(rdir), sc, index)
+    return _tagged(record.read_runs(rdir), sc, index)
 
 
 def _tagged(rows: list[dict], sc, index: int) -> list[dict]:
@@ -200,25 +192,25 @@ def _finish(writer: ResultsWriter, counts, rows: list[dict], rounds: int) -> Non
     write_frontier_csv(writer.dir / "frontier.csv", table)
     cols = list(run_columns(scenario))
     at = cols.index("level") + 1
-    atomic_write(writer.dir / "runs.csv", csv_text(cols[:at] + list(EXTRA_COLUMNS) + cols[at:],
-                                                   rows))  # fmt: skip
+    columns = cols[:at] + list(EXTRA_COLUMNS) + cols[at:]
+    record.atomic_write(writer.dir / "runs.csv", record.csv_text(columns, rows))
     for name in ("timing.csv", "events.csv"):  # each round's, one after another
         texts = [(writer.dir / ROUNDS / f"{i:03d}" / name).read_text() for i in range(rounds)]
         head = texts[0].split("\n", 1)[0] + "\n" if texts else ""
-        atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
+        record.atomic_write(writer.dir / name, head + "".join(t.split("\n", 1)[1] for t in texts))
     variants: dict[str, Any] = {}
     wall = 0.0
     for i in range(rounds):
-        s = read_summary(writer.dir / ROUNDS / f"{i:03d}")
+        s = record.read_summary(writer.dir / ROUNDS / f"{i:03d}")
         variants.update(s["variants"])
         wall += float(s.get("wall_s") or 0.0)
-    summary = read_summary(writer.dir)
+    summary = record.read_summary(writer.dir)
     summary.update(complete=True, variants=variants, wall_s=round(wall, 3),
                    frontier={"rounds": rounds, "runs": len(rows), "results": table})  # fmt: skip
     summary.pop("runs_done", None)
     summary.pop("runs_expected", None)
-    atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
-    shutil.rmtree(writer.dir / PARTS, ignore_errors=True)
+    record.atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    shutil.rmtree(writer.dir / record.PARTS, ignore_errors=True)
     writer.complete = True
     writer.wall_s = wall
     writer.close(keep=True)
