@@ -11,8 +11,10 @@ Three functions do what ``haic-mj run`` and ``haic-mj report`` do, on the same f
     results = haic_mj.read("results/noise")                  # the same, later
 
 A run writes a results directory exactly as the command line does (runs.csv,
-summary.json, record.npz, ...), so what a script produced can be reported, resumed or
-viewed with ``haic-mj``, and the other way round. Bad input raises
+summary.json, record.npz, ...): :func:`run` is the one path from a scenario to a results
+directory, and ``haic-mj run`` calls it too, following it through a :class:`RunObserver`.
+So what a script produced can be reported, resumed or viewed with ``haic-mj``, and the
+other way round. Bad input raises
 :class:`~haic_mj.scenario.ScenarioError` with the one-line message the command line prints.
 """
 
