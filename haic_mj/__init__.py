@@ -25,8 +25,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from haic_mj.data import DATA_DIR, MODEL_DIR, SCENARIO_DIR
-
-__version__ = "0.1.0"
+from haic_mj.version import __version__
 
 _API = ("load", "run", "read", "Results")
 

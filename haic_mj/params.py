@@ -263,7 +263,7 @@ def in_range(low: float, high: float, *, low_open: bool = False) -> AfterValidat
 class ControllerParams(StrictModel):
     """Base of every controller's parameters: the control period ``T`` and strictness.
 
-    ``T`` is the scenario's ``dt`` (:func:`haic_mj.controllers.base.controller_params`
+    ``T`` is the scenario's ``dt`` (:func:`haic_mj.registry.controller_params`
     sets it; a scenario may not). Numbers and booleans are kept apart by the field types
     (:data:`Real`, :data:`Flag`) in the controllers' own words, so the base's conversion
     to text is not needed here.

@@ -19,12 +19,15 @@ without the file position; the scenario loader adds file, line and key.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.metadata
 from typing import TYPE_CHECKING, Any, Literal, overload
 
+from pydantic import BaseModel, ValidationError, create_model
+
 from haic_mj.controllers.base import Controller
-from haic_mj.params import ControllerParams
+from haic_mj.params import ControllerParams, ParamError
 from haic_mj.plants.base import Plant
 from haic_mj.signals import SignalSpec
 
@@ -265,6 +268,52 @@ def _lacks(label: str, cls: type, noun: str, attr: str, what: str) -> str:
         f"{label}: {_target(cls)} does not meet the {noun} contract: it has no "
         f"{attr!r} ({what}; see docs/extending.md)"
     )
+
+
+@functools.cache
+def typed_params(kind: Kind, name: str) -> type[BaseModel]:
+    """A component's parameter model with its ``type: name`` tag, as the schema holds it.
+
+    The component declares its parameters without the tag (``Kidnap.Params``); the
+    scenario's discriminated unions need it, so it is added here, once per name.
+
+    Raises:
+        ComponentError: unknown name, an import error, or a broken contract.
+    """
+    base = get(kind, name).Params
+    tag: Any = Literal[name]  # a type made at run time: mypy >= 2 refuses the bare form here
+    return create_model(base.__name__, __base__=base, __module__=base.__module__, type=(tag, ...))
+
+
+# --------------------------------------------------------------------------- controllers
+
+
+def controller_class(name: str) -> type[Controller]:
+    """The class a scenario's controller ``type`` names (built-in, entry point, dotted path)."""
+    return get("controllers", name)
+
+
+def controller_params(name: str, values: dict[str, Any], dt: float) -> ControllerParams:
+    """Validate ``values`` into the params model of controller ``name``.
+
+    The control period ``T`` is the scenario's ``dt`` and cannot be set per controller,
+    so controller and runner can never disagree about it.
+
+    Raises:
+        ParamError: naming the bad key (as data and in its text) and what is allowed.
+    """
+    params_cls = controller_class(name).Params
+    if "T" in values:
+        raise ParamError("T", "the control period is the scenario's 'dt', not a controller key")
+    try:
+        return params_cls.model_validate({**values, "T": float(dt)})
+    except ValidationError as err:
+        raise ParamError.first(err, params_cls) from None
+
+
+def make_controller(name: str, params: Any) -> Controller:
+    """Instantiate controller ``name`` (any name the registry resolves) with its ``params``."""
+    return controller_class(name)(params)
 
 
 # --------------------------------------------------------------------------- built-ins

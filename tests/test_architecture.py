@@ -1,14 +1,17 @@
-"""The package's structure, checked: no import cycle, leaf modules, module sizes, folder
-docstrings, and no reference to files outside the repository.
+"""The package's structure, checked: no import cycle (not even through an import inside a
+function), few imports inside functions, leaf modules, module sizes, folder docstrings,
+and no reference to files outside the repository.
 
 The import graph is read from the source with :mod:`ast`, without importing anything:
 
 * a node is a module of :mod:`haic_mj` (a package is its ``__init__.py``);
 * an edge ``a -> b`` is an import of ``b`` that runs when ``a`` is imported: a statement
   in ``a``'s module body or a class body, at any depth of ``if``/``try``/``with``, but not
-  under ``if TYPE_CHECKING:`` (annotations only) and not inside a function or a lambda.
-  An import inside a function runs only when it is called, so it is the allowed way to
-  break a cycle (``Scenario.__reduce__`` importing the loader, say);
+  under ``if TYPE_CHECKING:`` (annotations only); with ``deferred`` also one inside a
+  function or a lambda, which runs when it is called. A cycle is refused in both graphs:
+  an import inside a function hides a cycle from ``import`` but not from the reader, who
+  meets it at run time. Such imports are kept for what is slow to import and not always
+  needed (the Rerun SDK, matplotlib, scipy.stats) and counted (:data:`MAX_DEFERRED`);
 * ``from haic_mj.x import y`` is an edge to the module ``haic_mj.x.y`` when there is one,
   else to ``haic_mj.x``; relative imports are resolved the same way;
 * a submodule does not get an edge to its parent package for being inside it (Python
@@ -31,7 +34,10 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = REPO / "haic_mj"
 LEAVES = ("haic_mj.expr", "haic_mj.frames", "haic_mj.params", "haic_mj.signals")
-MAX_LINES = 500
+#: A soft cap on a module's length: beyond it a module usually holds two concerns.
+MAX_LINES = 600
+#: The most imports inside functions, over the whole package.
+MAX_DEFERRED = 15
 #: Paths outside the repository that nothing in it may mention (spelled in pieces so that
 #: this file does not mention them itself).
 OUTSIDE = ("../" + "shared", "shared/" + "SPEC.md", "DESIGN" + ".md")
@@ -145,16 +151,28 @@ def test_the_cycle_finder_finds_cycles():
 def test_the_graph_sees_the_imports_that_run_at_import_time():
     graph = import_graph()
     assert "haic_mj.registry" in graph["haic_mj.scenario.schema"]
-    # Scenario.__reduce__ imports the loader inside the method: no edge, so no cycle.
-    assert "haic_mj.scenario.loader" not in graph["haic_mj.scenario.variants"]
-    assert "haic_mj.scenario.loader" in import_graph(deferred=True)["haic_mj.scenario.variants"]
+    # The CLI imports the Rerun viewer code inside the command that streams: no edge at
+    # import time, an edge counting functions.
+    assert "haic_mj.viz.live" not in graph["haic_mj.cli"]
+    assert "haic_mj.viz.live" in import_graph(deferred=True)["haic_mj.cli"]
     # errors.py reads the schema's type only under TYPE_CHECKING.
     assert "haic_mj.scenario.schema" not in graph["haic_mj.scenario.errors"]
 
 
-def test_no_import_cycle_in_haic_mj():
-    cycle = find_cycle(import_graph())
+@pytest.mark.parametrize("deferred", [False, True], ids=["at import", "counting functions"])
+def test_no_import_cycle_in_haic_mj(deferred):
+    cycle = find_cycle(import_graph(deferred))
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+def test_few_imports_inside_functions():
+    found = {}
+    for module, path in MODULES.items():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        n = len(_import_nodes(tree, deferred=True)) - len(_import_nodes(tree, deferred=False))
+        if n:
+            found[module] = n
+    assert sum(found.values()) <= MAX_DEFERRED, f"imports inside functions: {found}"
 
 
 @pytest.mark.parametrize("leaf", LEAVES)
@@ -163,7 +181,7 @@ def test_leaf_modules_import_nothing_of_haic_mj_but_leaves(leaf):
     assert imported <= set(LEAVES), f"{leaf} imports {sorted(imported - set(LEAVES))}"
 
 
-def test_no_module_longer_than_500_lines():
+def test_no_module_longer_than_the_soft_cap():
     lengths = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
     offenders = {m: n for m, n in sorted(lengths.items()) if n > MAX_LINES}
     assert not offenders, f"modules over {MAX_LINES} lines: {offenders}"

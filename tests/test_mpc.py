@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from haic_mj.controllers.base import Observation, controller_params
+from haic_mj.controllers.base import Observation
 from haic_mj.controllers.mpc import (
     MPC,
     STATUS_BAD_OBSERVATION,
@@ -14,6 +14,7 @@ from haic_mj.controllers.mpc import (
     discrete_model,
 )
 from haic_mj.frames import wrap_angle
+from haic_mj.registry import controller_params
 from tests.conftest import converged, unicycle_step
 
 T = 0.1

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 from haic_mj import api
-from haic_mj.controllers.base import Observation, controller_params
+from haic_mj.controllers.base import Observation
 from haic_mj.controllers.mpc import MPC, MPCParams
 from haic_mj.controllers.mpc_deployable import (
     STATUS_GOAL_REGION,
     MPCDeployable,
     MPCDeployableParams,
 )
+from haic_mj.registry import controller_params
 from tests.conftest import unicycle_step
 
 T = 0.1

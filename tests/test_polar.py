@@ -7,9 +7,10 @@ import itertools
 import numpy as np
 import pytest
 
-from haic_mj.controllers.base import Observation, controller_params
+from haic_mj.controllers.base import Observation
 from haic_mj.controllers.polar import Polar, PolarParams, polar_coordinates
 from haic_mj.frames import wrap_angle
+from haic_mj.registry import controller_params
 from tests.conftest import converged, unicycle_step
 
 T = 0.1

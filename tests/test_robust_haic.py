@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.controllers.base import Observation, controller_class, controller_params
+from haic_mj.controllers.base import Observation
 from haic_mj.controllers.haic import HAIC, HAICParams, RobustHAICParams
 from haic_mj.controllers.haic_single import HAICSingle
 from haic_mj.metrics import is_converged, stage_cost
 from haic_mj.plants.unicycle import Unicycle
+from haic_mj.registry import controller_class, controller_params
 from haic_mj.runner import run_scenario
 from haic_mj.scenario import load_scenario
 

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from haic_mj import registry
-from haic_mj.controllers.base import Controller, controller_class
+from haic_mj.controllers.base import Controller
 from haic_mj.frames import quat_matrix, quat_yaw, xyzw, yaw_quat
 from haic_mj.params import ControllerParams
 from haic_mj.plants.base import Plant
+from haic_mj.registry import controller_class
 from haic_mj.runner import replay
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import Panel, SignalSpec

@@ -30,10 +30,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import ValidationError
 
 from haic_mj.frames import wrap_angle
-from haic_mj.params import ControllerParams, ParamError
+from haic_mj.params import ControllerParams
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 
 
@@ -121,33 +120,3 @@ def checked_pose(obs: Observation, batch: int | None = None) -> np.ndarray:
         )
     pose[:, 2] = wrap_angle(pose[:, 2])
     return pose
-
-
-def controller_class(name: str) -> type[Controller]:
-    """The class a scenario's controller ``type`` names (built-in, entry point, dotted path)."""
-    from haic_mj import registry
-
-    return registry.get("controllers", name)
-
-
-def controller_params(name: str, values: dict[str, Any], dt: float) -> ControllerParams:
-    """Validate ``values`` into the params model of controller ``name``.
-
-    The control period ``T`` is the scenario's ``dt`` and cannot be set per controller,
-    so controller and runner can never disagree about it.
-
-    Raises:
-        ParamError: naming the bad key (as data and in its text) and what is allowed.
-    """
-    params_cls = controller_class(name).Params
-    if "T" in values:
-        raise ParamError("T", "the control period is the scenario's 'dt', not a controller key")
-    try:
-        return params_cls.model_validate({**values, "T": float(dt)})
-    except ValidationError as err:
-        raise ParamError.first(err, params_cls) from None
-
-
-def make_controller(name: str, params: Any) -> Controller:
-    """Instantiate controller ``name`` (any name the registry resolves) with its ``params``."""
-    return controller_class(name)(params)

@@ -10,17 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from haic_mj.frontier.tables import read_frontier_csv
+from haic_mj.plotting import pyplot, save
 from haic_mj.record import read_runs, read_summary
 from haic_mj.stats import wilson
 
 
 def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
     """``figures/frontier_<class>.png`` for every class of ``path``'s frontier.csv."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     path = Path(path)
     table = read_frontier_csv(path / "frontier.csv")
     rows = read_runs(path)
@@ -56,11 +53,7 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(_flow(spec["disturbance"]).replace("$", r"\$"), fontsize=8)
         ax.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        out = out_dir / f"frontier_{cls}.png"
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
-        written.append(out)
+        written.append(save(fig, out_dir / f"frontier_{cls}.png"))
     return written
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from haic_mj.plotting import pyplot, save
 from haic_mj.report.data import fmt, param, scenario_variants
 
 #: The thesis' two ε (5-2): the large one reached every goal, the small one about 60 %.
@@ -185,7 +186,7 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
     The first plant key runs along x, the second along y, any further keys make one panel
     column per combination (an ε per row of panels).
     """
-    plt = _pyplot()
+    plt = pyplot()
     keys, levels = _axes_of(points)
     x_key, xs = keys[0], levels[0]
     y_key, ys = (keys[1], levels[1]) if len(keys) > 1 else ("", [None])
@@ -327,7 +328,7 @@ def signature_table(rec: Any, rows: list[dict], variants: dict[str, Any]) -> str
 def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_dir: Path):
     """Figure 5-9 (traj-3: θ, μ_r, n against ε) and 5-10/5-11 (traj-4: x, μ_r vs o_T, μ'_r)
     for every ε variant with a failed attempt of that trajectory; reached attempts thick."""
-    plt = _pyplot()
+    plt = pyplot()
     written = []
     panels = {3: (("θ [rad]", lambda s: s["pose_goal_frame"][:, 2]),
                   ("μ_r [rad]", lambda s: s["ctrl.mu_r"]), ("n [m/s]", lambda s: s["ctrl.n"])),
@@ -354,26 +355,9 @@ def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_
             axes[2].set_xlabel("t since the goal was sent [s]")
             fig.suptitle(f"{name}: traj-{traj}, every attempt (thick: reached) — thesis "
                          f"{'Fig. 5-9' if traj == 3 else 'Figs. 5-10, 5-11'}")  # fmt: skip
-            written.append(_save(fig, out_dir / f"signature_traj{traj}_{_slug(name)}.png"))
+            written.append(save(fig, out_dir / f"signature_traj{traj}_{_slug(name)}.png"))
     return written
 
 
 def _slug(name: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in name)
-
-
-def _pyplot() -> Any:
-    """matplotlib's pyplot with the Agg backend, imported on the first figure only."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, out: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    _pyplot().close(fig)
-    return out

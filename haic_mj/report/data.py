@@ -14,9 +14,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from haic_mj.controllers.base import controller_class
 from haic_mj.metrics import component_columns
-from haic_mj.registry import ComponentError
+from haic_mj.registry import ComponentError, controller_class
 from haic_mj.scenario import ScenarioError, from_mapping
 
 

@@ -24,8 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from haic_mj.controllers.base import controller_class
+from haic_mj.frontier.figures import frontier_figures
+from haic_mj.plotting import pyplot, save
 from haic_mj.record import read_runs, read_summary
+from haic_mj.registry import controller_class
 from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
 from haic_mj.report.robustness import robustness_matrix
@@ -56,8 +58,6 @@ def figures(path: Path) -> list[Path]:
     if "calibration" in sets:  # the thesis calibration map (report/calibration.py)
         written += calibration_figures(path, rows, summary, out_dir)
     if "frontier" in sets and (path / "frontier.csv").exists():
-        from haic_mj.frontier.figures import frontier_figures
-
         written += frontier_figures(path, out_dir)
     if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
         rec = np.load(path / "record.npz")
@@ -83,30 +83,12 @@ def _reference_lines(variant: Any, group: str) -> list:
     return [line for line in lines if line.group == group]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return path
-
-
 def _slug(name: str) -> str:
     return "".join(c if c.isalnum() or c in "=.-" else "_" for c in name)
 
 
 def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     groups = by_variant(rows)
     written = []
 
@@ -121,7 +103,7 @@ def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
     a2.set_xlabel("φ [deg]")
     a1.legend()
     a1.set_title("Figure 4-2: cost and convergence time against the start angle")
-    written.append(_save(fig, out_dir / "fig4-2_J_tconv.png"))
+    written.append(save(fig, out_dir / "fig4-2_J_tconv.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for name, rs in groups.items():
@@ -131,7 +113,7 @@ def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
     ax.set_ylabel("c[N]")
     ax.set_title("Figure 4-3: final cost at convergence")
     ax.legend()
-    written.append(_save(fig, out_dir / "fig4-3_cN.png"))
+    written.append(save(fig, out_dir / "fig4-3_cN.png"))
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for name, rs in groups.items():
@@ -142,12 +124,12 @@ def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
     axes[0].legend()
     axes[0].set_title("Figure 4-4: J = J_xy + J_θ + J_u")
     axes[-1].set_xlabel("φ [deg]")
-    written.append(_save(fig, out_dir / "fig4-4_J_split.png"))
+    written.append(save(fig, out_dir / "fig4-4_J_split.png"))
     return written
 
 
 def _compare_figures(rows: list[dict], timing: dict, out_dir: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     groups = by_variant(rows)
     names = list(groups)
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
@@ -165,11 +147,11 @@ def _compare_figures(rows: list[dict], timing: dict, out_dir: Path) -> list[Path
     axes[3].set_yscale("log")
     axes[3].set_ylabel("median step time per robot [µs]")
     fig.suptitle("Controllers on the same starts: quality and compute cost")
-    return [_save(fig, out_dir / "compare.png")]
+    return [save(fig, out_dir / "compare.png")]
 
 
 def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     m = robustness_matrix(rows)
     ctrls = list(dict.fromkeys(r["controller"] for r in rows))
     cells = list(dict.fromkeys((r["disturbance"], r["level"]) for r in rows))
@@ -185,12 +167,12 @@ def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
             ax.text(j, i, f"{100 * v:.0f}", ha="center", va="center", fontsize=7)
     fig.colorbar(im, ax=ax, label="success rate")
     ax.set_title("Robustness: share of runs that reached the goal")
-    return [_save(fig, out_dir / "robustness.png")]
+    return [save(fig, out_dir / "robustness.png")]
 
 
 def _arena_figures(rows: list[dict], out_dir: Path) -> list[Path]:
     """Figures 5-5/5-7 (all attempts) and 5-8 (reached goals only) for every variant."""
-    plt = _plt()
+    plt = pyplot()
     written = []
     keys = (("x_N", "|x[N]| [m]"), ("y_N", "|y[N]| [m]"), ("theta_N", "|θ[N]| [rad]"))
     for name, rs in by_variant(rows).items():
@@ -211,12 +193,12 @@ def _arena_figures(rows: list[dict], out_dir: Path) -> list[Path]:
                 "reached goals only (Fig. 5-8)" if tag == "reached" else "all attempts (5-5, 5-7)"
             )
             fig.suptitle(f"{name}: final error per trajectory, {what}")
-            written.append(_save(fig, out_dir / f"arena_{_slug(name)}_{tag}.png"))
+            written.append(save(fig, out_dir / f"arena_{_slug(name)}_{tag}.png"))
     return written
 
 
 def _noise_figures(rec, names: list[str], variants: dict[str, Any], out_dir: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     written = []
     for name in names:
         if not all(f"{name}/{s}" in rec for s in NOISE_SIGNALS):
@@ -238,12 +220,12 @@ def _noise_figures(rec, names: list[str], variants: dict[str, Any], out_dir: Pat
         axes[3].set_ylabel("c(t)")
         axes[3].set_xlabel("t [s]")
         axes[0].set_title(f"Figures 4-14..4-17: {name} (run 0)")
-        written.append(_save(fig, out_dir / f"noise_{_slug(name)}.png"))
+        written.append(save(fig, out_dir / f"noise_{_slug(name)}.png"))
     return written
 
 
 def _timeseries_figures(rec, names: list[str], out_dir: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for name in names:
         t = rec[f"{name}/t"][0]
@@ -260,4 +242,4 @@ def _timeseries_figures(rec, names: list[str], out_dir: Path) -> list[Path]:
     axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.legend(fontsize=7)
-    return [_save(fig, out_dir / "timeseries.png")]
+    return [save(fig, out_dir / "timeseries.png")]

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from haic_mj import registry
-from haic_mj.controllers.base import Observation, controller_class, make_controller
+from haic_mj.controllers.base import Observation
 from haic_mj.disturbances.base import Event
 from haic_mj.disturbances.schedule import DisturbanceSchedule
 from haic_mj.frames import to_goal_frame
@@ -35,6 +35,7 @@ from haic_mj.metrics import (
     stage_cost,
 )
 from haic_mj.plants.base import Plant
+from haic_mj.registry import controller_class, make_controller
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.scenario.errors import ScenarioError

@@ -20,6 +20,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from haic_mj import registry
 from haic_mj.params import Num
 from haic_mj.params import StrictModel as _Strict
+from haic_mj.registry import typed_params
 from haic_mj.scenario.errors import LocatedError, describe, got
 from haic_mj.scenario.limits import (
     MAX_FRONTIER_CLASSES,
@@ -127,8 +128,6 @@ def check_templates(frontier: Frontier | None, plant_type: str) -> None:
     Raises:
         LocatedError: at the class's ``disturbance`` (or its ``type``), naming the problem.
     """
-    from haic_mj.scenario.schema import typed_params  # schema imports this module
-
     if frontier is None:
         return
     has = registry.get("plants", plant_type).capabilities

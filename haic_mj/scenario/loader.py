@@ -13,12 +13,14 @@ and :mod:`haic_mj.scenario.variants`; nothing imports this module at load time.
 from __future__ import annotations
 
 import copy
+import copyreg
 import os
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
+from haic_mj.data import SCENARIO_DIR
 from haic_mj.scenario.errors import (
     LocatedError,
     ScenarioError,
@@ -36,6 +38,17 @@ from haic_mj.scenario.variants import Scenario, check_capabilities, resolve_vari
 from haic_mj.scenario.yaml_io import FileProblem, load_checked, parse, read_text
 
 Overrides = list[str] | tuple[str, ...]
+
+
+def _reduce(scenario: Scenario) -> tuple:
+    """How a scenario is pickled: the schema's component models are built per process
+    (plugins, dotted paths), so it travels to a worker as its mapping and is validated
+    again there. Registered here, where every scenario is made, so that the scenario
+    module need not import the loader back."""
+    return (from_mapping, (scenario.raw, scenario.path))
+
+
+copyreg.pickle(Scenario, _reduce)
 
 
 def load_scenario(path: str | Path, overrides: Overrides = ()) -> Scenario:
@@ -161,8 +174,6 @@ def _base_path(path: Path, base_name: str) -> Path:
     beside = (path.parent / base_name).resolve()
     if beside.exists() or "/" in base_name or os.sep in base_name:
         return beside
-    from haic_mj.data import SCENARIO_DIR
-
     stem = base_name[: -len(".yaml")] if base_name.endswith(".yaml") else base_name
     shipped = SCENARIO_DIR / f"{stem}.yaml"
     return shipped.resolve() if shipped.is_file() else beside

@@ -36,6 +36,7 @@ from pydantic import (
 from haic_mj import registry
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
+from haic_mj.registry import typed_params
 from haic_mj.scenario.errors import ScenarioError, fmt_key
 from haic_mj.scenario.frontier import Frontier
 from haic_mj.scenario.limits import (
@@ -306,21 +307,6 @@ class ScenarioModel(_Strict):
                 raise ValueError(f"unknown grid key {key!r}; allowed: {', '.join(allowed)}")
             _check_grid_values(key, values)
         return v
-
-
-@functools.cache
-def typed_params(kind: registry.Kind, name: str) -> type[BaseModel]:
-    """A component's parameter model with its ``type: name`` tag, as the schema holds it.
-
-    The component declares its parameters without the tag (``Kidnap.Params``); the
-    scenario's discriminated unions need it, so it is added here, once per name.
-
-    Raises:
-        ComponentError: unknown name, an import error, or a broken contract.
-    """
-    base = registry.get(kind, name).Params
-    tag: Any = Literal[name]  # a type made at run time: mypy >= 2 refuses the bare form here
-    return create_model(base.__name__, __base__=base, __module__=base.__module__, type=(tag, ...))
 
 
 class Schema:

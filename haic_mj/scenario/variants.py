@@ -23,8 +23,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from haic_mj import registry
-from haic_mj.controllers.base import controller_params
 from haic_mj.params import ParamError
+from haic_mj.registry import controller_params
 from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
@@ -63,13 +63,6 @@ class Scenario(BaseModel):
     #: The mapping that was validated: ``extends`` merged, ``--set`` applied. Written to
     #: a results directory as a self-contained scenario.yaml, so ``--resume`` rebuilds it.
     raw: dict = {}
-
-    def __reduce__(self):
-        # The schema's component models are built per process (plugins, dotted paths), so
-        # a scenario travels to a worker as its mapping and is validated again there.
-        from haic_mj.scenario.loader import from_mapping  # the loader imports this module
-
-        return (from_mapping, (self.raw, self.path))
 
     @property
     def name(self) -> str:

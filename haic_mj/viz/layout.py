@@ -38,9 +38,10 @@ from typing import Any
 import numpy as np
 
 from haic_mj import registry
-from haic_mj.controllers.base import Controller, controller_class
+from haic_mj.controllers.base import Controller
 from haic_mj.metrics import attempt_index
 from haic_mj.plants.base import Plant
+from haic_mj.registry import controller_class
 from haic_mj.scenario import ArcStarts, Scenario
 from haic_mj.signals import Panel, ReferenceLine, SignalSpec
 from haic_mj.viz import slug

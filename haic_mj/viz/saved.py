@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from haic_mj.runner import Results, replay
+from haic_mj.runner import ScenarioResults, replay
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import attempt_events, disturbance_events
 from haic_mj.viz.layout import Layout, RunRef
@@ -39,7 +39,7 @@ def _by_run(fired: Iterable[tuple[int, int, str]]) -> Fired:
 
 
 def series_for(
-    results: Results, vi: int, runs: np.ndarray | Sequence[int]
+    results: ScenarioResults, vi: int, runs: np.ndarray | Sequence[int]
 ) -> tuple[dict[str, np.ndarray], Fired]:
     """The record.npz series of variant ``vi`` for ``runs``, and their disturbance events.
 
@@ -121,7 +121,7 @@ def log_sweep(
             send_sweep(rec, layout, vi, {run: rows[(variant.name, run)] for run in runs})
 
 
-def save_recording(path: str | Path, results: Results, picked: np.ndarray) -> list[str]:
+def save_recording(path: str | Path, results: ScenarioResults, picked: np.ndarray) -> list[str]:
     """Write the recording of finished ``results`` to ``path`` (an ``.rrd`` file).
 
     Args:

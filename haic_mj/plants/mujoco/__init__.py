@@ -9,6 +9,10 @@
   speeds from sampled velocities;
 * :mod:`~haic_mj.plants.mujoco.geoms`: ``geom_description``, the scene for viewers;
 * :mod:`~haic_mj.plants.mujoco.robot`: the plant itself.
+
+Only this package imports ``mujoco``. It imports the leaves, :mod:`haic_mj.constants`,
+:mod:`haic_mj.data` (the shipped models) and :mod:`haic_mj.plants.base`; never a
+controller, the runner or a scenario.
 """
 
 from haic_mj.plants.mujoco.params import MujocoParams
