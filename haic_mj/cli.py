@@ -23,7 +23,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 from haic_mj import registry, report
 from haic_mj.api import RunObserver, load, run, scenario_path, shipped_scenarios
@@ -36,9 +36,6 @@ from haic_mj.runner.executors import BatchLost
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import ScenarioError, load_scenario
 from haic_mj.viz import RunSpecError, parse_run_spec
-
-if TYPE_CHECKING:
-    from haic_mj.registry import ComponentClass
 
 #: The first bytes of a Rerun recording (``RRF`` and a format version digit).
 RRD_MAGIC = b"RRF"
@@ -318,20 +315,21 @@ def components_text(kind: str | None = None) -> str:
                 continue
             where = f"{cls.__module__}:{cls.__qualname__}"
             lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")
-            lines += _component_lines(cls)
+            lines += _component_lines(k, cls)
         lines.append("")
     return "\n".join(lines)
 
 
-def _component_lines(cls: ComponentClass) -> list[str]:
+def _component_lines(kind: str, cls: Any) -> list[str]:
     """What ``haic-mj components`` prints under a component's name."""
     lines = []
     doc = (cls.__doc__ or "").strip().splitlines()
     if doc:
         lines.append(f"    {doc[0]}")
-    for attr in ("capabilities", "requires"):
-        if hasattr(cls, attr):
-            lines.append(f"    {attr}: {', '.join(sorted(getattr(cls, attr))) or '-'}")
+    if kind == "plants":  # what a plant offers, what a disturbance needs of it
+        lines.append(f"    capabilities: {', '.join(sorted(cls.capabilities)) or '-'}")
+    elif kind == "disturbances":
+        lines.append(f"    requires: {', '.join(sorted(cls.requires)) or '-'}")
     rows = describe(cls.Params)
     width = max((len(r.name) for r in rows), default=0)
     for r in rows:

@@ -27,14 +27,11 @@ import numpy as np
 import pytest
 
 from haic_mj import registry
-from haic_mj.controllers.base import (
-    Observation,
-    controller_params,
-    make_controller,
-)
+from haic_mj.controllers.base import Observation
 from haic_mj.frames import to_goal_frame
 from haic_mj.plants.base import CAPABILITIES
 from haic_mj.plants.unicycle import Unicycle
+from haic_mj.registry import controller_params, make_controller
 from tests.conftest import REPO
 
 EXAMPLES = REPO / "examples" / "haic_mj_examples"

@@ -72,7 +72,7 @@ def batch_count(variant: Variant, runs: int, workers: int, variants: int) -> int
     if not (plant.batched and controller_class(variant.controller).batched):
         return runs
     n = 1 if workers <= 1 else max(1, math.ceil(2 * workers / variants))
-    limit = getattr(plant, "max_batch", None)
+    limit = plant.max_batch
     if limit:
         n = max(n, math.ceil(runs / limit))
     return min(n, runs)
