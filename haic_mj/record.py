@@ -102,6 +102,8 @@ def summarize(results: ScenarioResults, intervals: bool = True) -> dict:
             "runs": len({r["run"] for r in rows}),
             "attempts": len(rows),
             "reached": sum(bool(r["reached"]) for r in rows),
+            # The thesis' y-free rule beside it (None under the converged rule).
+            "reached_thesis_rule": _count(rows, "reached_thesis_rule"),
             "converged": len(conv),
             "settled": sum(bool(r["settled"]) for r in rows),
             "settle_assessed": sum(r["settled"] is not None for r in rows),
@@ -116,6 +118,12 @@ def summarize(results: ScenarioResults, intervals: bool = True) -> dict:
         if intervals:
             out[variant.name].update(_intervals(rows, conv))
     return out
+
+
+def _count(rows: list[dict], column: str) -> int | None:
+    """How many rows hold True in ``column``; None where no row judges it."""
+    judged = [r[column] for r in rows if r.get(column) is not None]
+    return sum(map(bool, judged)) if judged else None
 
 
 def _intervals(rows: list[dict], conv: list[dict]) -> dict:

@@ -1,21 +1,32 @@
 # Robustness suite (thesis 5-2, 5-3: "not robust against large sudden value changes"):
 # every disturbance class at three levels, in the manner of the Real-World RL suite's
-# mild / medium / hard, for thesis HAIC (Algorithm 2 and 3), robust HAIC, the paper's MPC,
-# the deployable MPC (its goal region: docs/mpc-deployable.md) and polar, on MuJoCo Cody
-# with the motion-capture sensor of thesis_arena.yaml.
+# mild / medium / hard, for thesis HAIC (Algorithm 2 at both of the robot's epsilons, and
+# Algorithm 3), robust HAIC, the paper's MPC, the deployable MPC (its goal region:
+# docs/mpc-deployable.md) and polar, on MuJoCo Cody with the motion-capture sensor of
+# thesis_arena.yaml.
 #
-# One goal attempt per run: from the arena centre z5 to z2 = (0.5, 0.5, 0), 90 s. Sudden
-# disturbances (kidnap, push) fire at 30 s, when every controller has settled; a goal
-# change at 15 s, mid-drive; the rest act from the start. A run *reached* its goal when
-# the tolerance below holds over its final 2 s. `repeats` seeds per cell; the seed moves
-# the kidnap spread, the sensor noise and the random sensor faults.
-description: "Robustness suite: 12 disturbance classes x 3 levels x 20 seeds, HAIC alg2/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
+# Seeds are replicates: each run (seed) draws its own task. The start lies 0.7 to 1.45 m
+# from the goal, in any direction, facing any way (uniform; the arena's five trajectories
+# start 0.71 to 1.41 m from their goals, from every side), and the sudden disturbances
+# draw when they strike and how hard. Every controller and every cell sees the same draws
+# for the same seed (common random numbers), so controllers are compared seed by seed.
+# One goal attempt per run, to the arena centre z5, 120 s. Kidnap and push strike at 50
+# to 60 s, after every controller has settled (nominal, 20 seeds: the slowest, HAIC at
+# eps = 0.005, held the tolerance from 48 s at the latest), leaving 60 s or more to
+# recover; a goal change comes at 10 to 20 s, mid-drive; the rest act from the start.
+# A run *reached* its goal when the whole pose held the tolerance over its final 2 s:
+# position error sqrt(x^2 + y^2) < 2 cm and |theta| < 0.1 rad, at rest. The thesis' rule
+# (y left out) is kept beside it in runs.csv (reached_thesis_rule) and the report.
+description: "Robustness suite: 12 disturbance classes x 3 levels x 20 seeds (each its own drawn task), HAIC alg2 (two eps)/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
 plant: {type: mujoco}
 dt: 0.1
 controllers:
   - type: haic
     label: haic alg2
     params: {eps: 0.05}       # the thesis' robot epsilon that reached all 50 goals (5-2)
+  - type: haic
+    label: haic alg2 eps=0.005
+    params: {eps: 0.005}      # the robot's other epsilon: a smaller y offset, slower (5-2)
   - type: haic
     label: haic alg3
     params: {eps: 0.05, reset_on_goal: true}
@@ -27,17 +38,21 @@ controllers:
     # At the goal, noise makes the polar angle undefined and the pure law spins the robot
     # (controllers/polar.py); a 1 cm goal region, inside which it only turns to θ = 0.
     params: {rho_stop: 0.01}
-starts:
-  type: poses
-  poses: [[0, 0, 0]]
+starts:                       # each seed its own start (scenarios/README.md, starts)
+  type: random
+  around_goal:
+    distance: {uniform: [0.7, 1.45]}   # m
+    bearing: {uniform: [-pi, pi]}      # rad: from the goal, any side
+    heading: {uniform: [-pi, pi]}      # rad: facing any way
 repeats: 20                   # seeds per cell: 3 could not tell 100 % from 44 % (Wilson 95 %)
 seed: 0
-goals: [[0.5, 0.5, 0]]
+goals: [[0, 0, 0]]            # z5, the arena centre
 sensor: {sigma_xy: 2.5e-7, sigma_theta: 9.0e-6}   # as thesis_arena.yaml
 stop:
   rule: duration
-  timeout: 90
-  x_tol: 0.02                 # m      (y is left out, as everywhere: HAIC keeps a y offset)
+  timeout: 120
+  rho_tol: 0.02               # m      position error sqrt(x^2 + y^2): the whole pose
+  x_tol: 0.02                 # m      the thesis rule's bound (y left out), shown beside it
   theta_tol: 0.1              # rad
   v_tol: 0.01                 # m/s
   omega_tol: 0.05             # rad/s
@@ -49,26 +64,26 @@ report:
 suite:
   nominal:
     none: []
-  kidnap:                     # picked up at 30 s and put down elsewhere (both plants)
-    mild:   [{type: kidnap, at: 30, offset: [0.1, 0.0, 0.3], spread: [0.05, 0.05, 0.2]}]
-    medium: [{type: kidnap, at: 30, offset: [0.3, -0.3, 1.0], spread: [0.05, 0.05, 0.2]}]
-    hard:   [{type: kidnap, at: 30, offset: [-0.6, -0.6, 2.5], spread: [0.05, 0.05, 0.2]}]
-  push:                       # sideways shove at 30 s, 0.2 s; Cody is 2.3 kg
-    mild:   [{type: push, at: 30, impulse: [0, 0.5], duration: 0.2}]
-    medium: [{type: push, at: 30, impulse: [0, 2.0], duration: 0.2}]
-    hard:   [{type: push, at: 30, impulse: [0, 5.0], duration: 0.2}]
-  goal_change:                # the goal moves mid-drive, at 15 s
-    mild:   [{type: goal_change, at: 15, goal: [0.5, 0.3, 0.3]}]
-    medium: [{type: goal_change, at: 15, goal: [0.0, 0.6, "pi/2"]}]
-    hard:   [{type: goal_change, at: 15, goal: [-0.5, -0.5, pi]}]
+  kidnap:                     # picked up at 50-60 s and put down elsewhere (both plants)
+    mild:   [{type: kidnap, at: {uniform: [50, 60]}, offset: [0.1, 0.0, 0.3], spread: [0.05, 0.05, 0.2]}]
+    medium: [{type: kidnap, at: {uniform: [50, 60]}, offset: [0.3, -0.3, 1.0], spread: [0.05, 0.05, 0.2]}]
+    hard:   [{type: kidnap, at: {uniform: [50, 60]}, offset: [-0.6, -0.6, 2.5], spread: [0.05, 0.05, 0.2]}]
+  push:                       # sideways shove at 50-60 s, 0.2 s, size +-25 %; Cody is 2.3 kg
+    mild:   [{type: push, at: {uniform: [50, 60]}, impulse: [0, {uniform: [0.375, 0.625]}], duration: 0.2}]
+    medium: [{type: push, at: {uniform: [50, 60]}, impulse: [0, {uniform: [1.5, 2.5]}], duration: 0.2}]
+    hard:   [{type: push, at: {uniform: [50, 60]}, impulse: [0, {uniform: [3.75, 6.25]}], duration: 0.2}]
+  goal_change:                # the goal moves mid-drive, at 10-20 s
+    mild:   [{type: goal_change, at: {uniform: [10, 20]}, goal: [0.0, -0.2, 0.3]}]
+    medium: [{type: goal_change, at: {uniform: [10, 20]}, goal: [-0.5, 0.1, "pi/2"]}]
+    hard:   [{type: goal_change, at: {uniform: [10, 20]}, goal: [-1.0, -1.0, pi]}]
   floor:                      # the whole floor is slippery (tyre friction 0.8 nominally)
     mild:   [{type: friction, scale: 0.5}]
     medium: [{type: friction, scale: 0.2}]
     hard:   [{type: friction, scale: 0.08}]
-  patch:                      # a low-friction patch on the way, r = 0.2 m
-    mild:   [{type: friction, patches: [{center: [0.25, 0.25], radius: 0.2, friction: 0.2}]}]
-    medium: [{type: friction, patches: [{center: [0.25, 0.25], radius: 0.2, friction: 0.08}]}]
-    hard:   [{type: friction, patches: [{center: [0.25, 0.25], radius: 0.2, friction: 0.03}]}]
+  patch:                      # a low-friction patch over the goal, r = 0.3 m, its centre drawn
+    mild:   [{type: friction, patches: [{center: [{uniform: [-0.15, 0.15]}, {uniform: [-0.15, 0.15]}], radius: 0.3, friction: 0.2}]}]
+    medium: [{type: friction, patches: [{center: [{uniform: [-0.15, 0.15]}, {uniform: [-0.15, 0.15]}], radius: 0.3, friction: 0.08}]}]
+    hard:   [{type: friction, patches: [{center: [{uniform: [-0.15, 0.15]}, {uniform: [-0.15, 0.15]}], radius: 0.3, friction: 0.03}]}]
   deadband:                   # wheel breakaway torque, N·m (model: 0.05)
     mild:   [{type: drivetrain, frictionloss: [0.1, 0.1]}]
     medium: [{type: drivetrain, frictionloss: [0.2, 0.2]}]

@@ -128,7 +128,7 @@ def test_noise_figure_draws_the_reference_lines_the_controller_declares():
 @pytest.mark.parametrize("share", [0.0, 1.0])
 def test_robustness_lists_every_controllers_medium_shortfall(share):
     rows = [
-        {"controller": c, "disturbance": "push", "level": "medium", "reached": ok,
+        {"controller": c, "disturbance": "push", "level": "medium", "reached": ok, "run": 0,
          "t_reached": 1.0 if ok else None, "x_N": 0.0, "y_N": 0.0, "x_end": 0.1, "y_end": 0.0}
         for c, ok in (("plain", share == 1.0), ("other", True))
     ]  # fmt: skip
@@ -142,7 +142,7 @@ def test_robustness_lists_every_controllers_medium_shortfall(share):
 def _suite_rows(cells: dict[tuple[str, str], int], runs: int = 20) -> list[dict]:
     """``runs`` runs per (controller, disturbance) at level medium, the first ``k`` reached."""
     return [
-        {"controller": c, "disturbance": d, "level": "medium", "reached": i < k,
+        {"controller": c, "disturbance": d, "level": "medium", "reached": i < k, "run": i,
          "t_reached": 10.0 + i if i < k else None, "x_N": 0.0, "y_N": 0.0,
          "x_end": 0.01 * (i + 1), "y_end": 0.0}
         for (c, d), k in cells.items() for i in range(runs)
@@ -160,7 +160,8 @@ def test_robustness_marks_the_best_bold_and_the_significantly_worse():
                         ("d", "push"): 20, ("a", "kidnap"): 20, ("b", "kidnap"): 20,
                         ("c", "kidnap"): 20, ("d", "kidnap"): 20})  # fmt: skip
     success = _success_rows(report.robustness_table(rows))
-    # 0/20 against 20/20: p = 1.5e-11, far below 0.05 after Holm; 17/20: p = 0.23, not marked.
+    # Paired by seed (McNemar): 0/20 against 20/20 is 20 discordant seeds, p = 2^-19, far
+    # below 0.05 after Holm; 17/20 is 3 discordant seeds, p = 0.25, not marked.
     assert success["push medium"] == [
         "**100 % [84, 100]**",
         "0 % [0, 16] ↓",
@@ -172,15 +173,30 @@ def test_robustness_marks_the_best_bold_and_the_significantly_worse():
 
 
 def test_robustness_corrects_for_the_comparisons_in_a_row():
-    """15/20 against 20/20 alone is p = 0.047; as one of two such comparisons it is not."""
-    one = _success_rows(report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 15})))
-    assert one["x medium"] == ["**100 % [84, 100]**", "75 % [53, 89] ↓"]
-    two = _suite_rows({("a", "x"): 20, ("b", "x"): 15, ("c", "x"): 15})
+    """14/20 against 20/20 on the same seeds (6 discordant, all one way) alone is McNemar's
+    p = 2^-5 = 0.031; as one of two such comparisons (Holm) it is not significant."""
+    one = _success_rows(report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 14})))
+    assert one["x medium"] == ["**100 % [84, 100]**", "70 % [48, 85] ↓"]
+    two = _suite_rows({("a", "x"): 20, ("b", "x"): 14, ("c", "x"): 14})
     assert _success_rows(report.robustness_table(two))["x medium"] == [
         "**100 % [84, 100]**",
-        "75 % [53, 89]",
-        "75 % [53, 89]",
+        "70 % [48, 85]",
+        "70 % [48, 85]",
     ]
+
+
+def test_robustness_pairs_the_controllers_by_seed():
+    """Success is compared seed by seed: each cell keeps who succeeded on which seed, and
+    two controllers that fail equally often on different seeds are not told apart."""
+    rows = _suite_rows({("a", "x"): 20, ("b", "x"): 14})
+    same = report.robustness_matrix(rows)
+    assert same[("b", "x", "medium")].by_run == {i: i < 14 for i in range(20)}
+    # a fails seeds 0-5, b seeds 14-19: 12 discordant seeds, 6 each way, p = 1.
+    a = [dict(r, reached=r["run"] >= 6) for r in rows if r["controller"] == "a"]
+    b = [r for r in rows if r["controller"] == "b"]
+    assert _success_rows(report.robustness_table(a + b))["x medium"] == [
+        "70 % [48, 85]", "70 % [48, 85]",
+    ]  # fmt: skip
 
 
 def test_robustness_legend_says_what_the_marks_mean_and_when_none_can_appear():
@@ -189,7 +205,7 @@ def test_robustness_legend_says_what_the_marks_mean_and_when_none_can_appear():
     assert "no difference can be marked" not in text
     few = report.robustness_table(_suite_rows({("a", "x"): 3, ("b", "x"): 0}, runs=3))
     assert "3 runs per cell" in few
-    assert "even 100 % against 0 % gives p = 0.1: no difference can be marked" in few
+    assert "even 100 % against 0 % gives p = 0.25: no difference can be marked" in few
     assert _success_rows(few)["x medium"] == ["**100 % [44, 100]**", "0 % [0, 56]"]
 
 

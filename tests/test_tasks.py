@@ -182,3 +182,63 @@ def test_random_starts_are_run_by_run_the_same_in_every_variant_and_worker_count
     assert all(len(poses) == 1 for poses in by_run.values())  # every variant, the same start
     for r, (pose,) in by_run.items():
         np.testing.assert_allclose(pose, starts[r], rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------- drawn disturbance parameters
+
+DRAWN = {
+    **RANDOM_SCENARIO,
+    "plant": {"type": "mujoco"},
+    "controllers": [{"type": "polar", "params": {"rho_stop": 0.01}}],
+    "repeats": 32,
+    "stop": {"rule": "duration", "timeout": 2.0, "hold": 0.5, "rho_tol": 0.02},
+    "record": {"enabled": True},
+    "disturbances": [
+        {"type": "push", "at": {"uniform": [0.3, 1.2]}, "duration": 0.2,
+         "impulse": [0, {"normal": [2.0, 0.5]}]},
+        {"type": "kidnap", "at": 1.5, "offset": [{"uniform": [-0.3, 0.3]}, 0, 0]},
+    ],
+}  # fmt: skip
+
+
+def _run_rows(result, run: int) -> tuple:
+    """A run's rows, events and series, as bytes where they are arrays."""
+    i = int(np.flatnonzero(result.runs == run)[0])
+    rows = [r for r in result.rows if r["run"] == run]
+    events = [(e.k, e.text) for e in result.events if e.run == run]
+    series = {k: v[i, : result.lengths[i]].tobytes() for k, v in result.series.items()}
+    return rows, events, series
+
+
+def test_drawn_parameters_are_each_runs_own_whatever_its_batch():
+    """A run draws its push and kidnap from its own generator: the same in a batch of 32 as
+    alone (lockstep MuJoCo), and different from run to run."""
+    import haic_mj
+    from haic_mj.runner.loop import simulate_batch
+
+    scenario = haic_mj.load(DRAWN)
+    full = simulate_batch(scenario, 0, np.arange(32))
+    for run in (0, 17, 31):
+        alone = simulate_batch(scenario, 0, np.array([run]))
+        assert _run_rows(full, run) == _run_rows(alone, run)
+    pushes = {e.text for e in full.events if e.text.startswith("push")}
+    kidnaps = {e.text for e in full.events if "kidnap" in e.text}
+    assert len(pushes) == 32 and len(kidnaps) == 32  # every run its own size and offset
+    fired_at = {e.k for e in full.events if e.text.startswith("push")}
+    assert len(fired_at) > 3 and min(fired_at) >= 3 and max(fired_at) <= 12  # at ∈ [0.3, 1.2]
+
+
+def test_an_entry_is_validated_at_both_ends_of_its_distributions(tmp_path):
+    import haic_mj
+    from haic_mj.scenario import ScenarioError
+
+    bad = {**DRAWN, "disturbances": [{"type": "push", "at": 1, "duration": {"uniform": [-1, 1]},
+                                      "impulse": [0, 1]}]}  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"disturbances\[0\]\.duration"):
+        haic_mj.load(bad)
+    fault = {**DRAWN, "disturbances": [{"type": "sensor", "noise": {"uniform": [0, 1e-4]}}]}
+    with pytest.raises(ScenarioError, match="world disturbance"):
+        haic_mj.load(fault)
+    # summary.json's resolved scenario keeps the distribution, so a resume compares it.
+    resolved = haic_mj.load(DRAWN).resolved()
+    assert resolved["disturbances"][0]["at"] == {"uniform": [0.3, 1.2]}

@@ -22,7 +22,9 @@ class DisturbanceSchedule:
     """Fires the world disturbances of one variant on a batch of runs.
 
     Args:
-        specs: the variant's disturbance entries (validated ``Params`` with their ``type``).
+        specs: the variant's world disturbance entries: validated ``Params`` with their
+            ``type``, or a list of them, one per batch row (an entry drawn per run), which
+            becomes one disturbance per row, acting on that row alone.
         rngs: one generator per batch row: that run's world stream.
         dt: the control period in seconds.
     """
@@ -30,8 +32,9 @@ class DisturbanceSchedule:
     def __init__(self, specs: list, rngs: list[np.random.Generator], dt: float):
         self.rngs = rngs
         self.dt = dt
-        self._pending: list[tuple[float, WorldDisturbance]] = []
-        for s in specs:
+        self._pending: list[tuple[float, WorldDisturbance, np.ndarray | None]] = []
+        for spec in specs:
+            s = spec[0] if isinstance(spec, list) else spec
             cls = registry.get("disturbances", s.type)
             if cls.stage != "world":
                 continue
@@ -40,7 +43,10 @@ class DisturbanceSchedule:
                     f"disturbance {s.type!r}: a world disturbance needs a method "
                     f"fire(ctx, idx); derive it from haic_mj.disturbances.base.WorldDisturbance"
                 )
-            self._pending.append((s.at, cls(s, dt)))
+            if isinstance(spec, list):  # drawn per run: row i's own parameters
+                self._pending += [(p.at, cls(p, dt), np.array([i])) for i, p in enumerate(spec)]
+            else:
+                self._pending.append((s.at, cls(s, dt), None))
         self._fired: list[WorldDisturbance] = []
 
     def before_period(self, k: int, plant, goal: np.ndarray, active: np.ndarray):
@@ -52,17 +58,17 @@ class DisturbanceSchedule:
         ``(row, text)`` pairs in the order things happened.
         """
         t = k * self.dt
-        due = [(n, c) for n, (at, c) in enumerate(self._pending) if not t + AT_TOL < at]
+        due = [(n, c, rows) for n, (at, c, rows) in enumerate(self._pending) if not t + AT_TOL < at]
         if not due and not self._fired:
             return None, []
         ctx = WorldContext(k, t, self.dt, plant, np.array(goal, dtype=float), self.rngs)
         for c in self._fired:
             c.tick(ctx)
         idx = np.flatnonzero(active)
-        for _, c in due:
-            c.fire(ctx, idx)
-        self._fired += [c for _, c in due]
-        for n, _ in reversed(due):
+        for _, c, rows in due:
+            c.fire(ctx, idx if rows is None else np.intersect1d(idx, rows))
+        self._fired += [c for _, c, _ in due]
+        for n, _, _ in reversed(due):
             del self._pending[n]
         moved = ctx.goal.tobytes() != np.asarray(goal, dtype=float).tobytes()
         return (ctx.goal if moved else None), ctx.events

@@ -2,12 +2,17 @@
 
 One row per disturbance class and level, one column per controller. A success rate is
 shown with its Wilson interval; within a row the highest rate is bold and a rate that is
-significantly below it is marked ``↓``: Fisher's exact test (two-sided) of that
-controller's successes and failures against the best controller's, the row's p-values
-Holm-adjusted, adjusted p < 0.05. Picking the best after seeing the row and testing the
-rest against it is a family of comparisons, which is what the correction is for. The
-medians (time to reach, final error) carry bootstrap intervals and no marks: two medians
-from a handful of runs each are not tested here.
+significantly below it is marked ``↓``. Every controller of a row ran the same seeds, and
+a seed fixes the run's task and every random draw (common random numbers), so the design
+is paired: the test is McNemar's exact test on the seeds where exactly one of the two
+succeeded, the row's p-values Holm-adjusted, adjusted p < 0.05. (Fisher's test would
+treat the two controllers' runs as independent samples and waste the pairing.) Picking
+the best after seeing the row and testing the rest against it is a family of
+comparisons, which is what the correction is for. The medians (time to reach, final
+error) carry bootstrap intervals and no marks.
+
+Where the runs record it, a second success table judges by the thesis' rule (y left
+out): the difference between the two is what a y offset does to a verdict.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from haic_mj.report.cells import markdown_table, median_cell, median_of, rate_cell
-from haic_mj.stats import fisher_exact, holm
+from haic_mj.stats import holm, mcnemar, sign_test
 
 #: The robustness suite's levels, in the order its table lists them.
 LEVELS = ("none", "mild", "medium", "hard")
@@ -40,6 +45,10 @@ class RobustnessCell(NamedTuple):
     runs: int
     t_reached_ci: tuple[float, float] | None
     error_ci: tuple[float, float] | None
+    #: Success per seed (run index): what the paired test pairs.
+    by_run: dict[int, bool]
+    #: Success per seed by the thesis' y-free rule; empty where runs.csv has none.
+    thesis_by_run: dict[int, bool]
 
 
 def robustness_matrix(rows: list[dict]) -> dict[tuple[str, str, str], RobustnessCell]:
@@ -58,14 +67,24 @@ def robustness_matrix(rows: list[dict]) -> dict[tuple[str, str, str], Robustness
         err = [float(np.hypot(r.get("x_end", r["x_N"]), r.get("y_end", r["y_N"]))) for r in rs]
         e, e_ci = median_of(err)
         reached = sum(bool(r["reached"]) for r in rs)
+        thesis = {int(r["run"]): bool(r["reached_thesis_rule"]) for r in rs
+                  if r.get("reached_thesis_rule") is not None}  # fmt: skip
+        by_run = {int(r["run"]): bool(r["reached"]) for r in rs}
         out[key] = RobustnessCell(reached / len(rs), t, float(e if e is not None else np.nan),
-                                  reached, len(rs), t_ci, e_ci)  # fmt: skip
+                                  reached, len(rs), t_ci, e_ci, by_run, thesis)  # fmt: skip
     return out
+
+
+def paired(x: dict[int, bool], y: dict[int, bool]) -> tuple[list[bool], list[bool]]:
+    """Two controllers' successes on the seeds both ran, in seed order."""
+    seeds = sorted(x.keys() & y.keys())
+    return [x[s] for s in seeds], [y[s] for s in seeds]
 
 
 def row_marks(cells: dict[str, RobustnessCell]) -> dict[str, str]:
     """Per controller of one row: ``best`` (the highest rate, where rates differ),
-    ``worse`` (significantly below the best: Fisher, two-sided, Holm over the row) or ``""``.
+    ``worse`` (significantly below the best: McNemar's exact test on the seeds both ran,
+    Holm over the row) or ``""``.
     """
     marks = dict.fromkeys(cells, "")
     if len({c.rate for c in cells.values()}) < 2:
@@ -73,8 +92,7 @@ def row_marks(cells: dict[str, RobustnessCell]) -> dict[str, str]:
     best = max(cells, key=lambda c: (cells[c].rate, cells[c].runs))
     b = cells[best]
     others = [c for c in cells if c != best]
-    p = [fisher_exact(cells[c].reached, cells[c].runs - cells[c].reached,
-                      b.reached, b.runs - b.reached) for c in others]  # fmt: skip
+    p = [mcnemar(*paired(cells[c].by_run, b.by_run)).pvalue for c in others]
     for c, adjusted in zip(others, holm(p), strict=True):
         if adjusted < ALPHA and cells[c].rate < b.rate:
             marks[c] = "worse"
@@ -105,6 +123,7 @@ def robustness_table(rows: list[dict], wall_s: float | None = None) -> str:
     lines = [
         "robustness: success rate (runs that reached the goal)", "",
         markdown_table(head, success), "", _legend(m), "",
+        *_thesis_rule_table(m, ctrls, keys, head),
         "robustness: median t_reached [s] (runs that reached)", "", markdown_table(head, times),
         "", "robustness: median final |xy| error [m] (every run)", "",
         markdown_table(head, errors), "",
@@ -140,19 +159,37 @@ def _legend(m: dict[tuple[str, str, str], RobustnessCell]) -> str:
     runs = sorted({c.runs for c in m.values()})
     n = f"{runs[0]}" if len(runs) == 1 else f"{runs[0]}–{runs[-1]}"
     text = (
-        f"{n} run{'' if runs == [1] else 's'} per cell. [a, b]: 95 % Wilson interval, in %. "
-        "**bold**: the row's highest "
-        "success rate (where the row's rates differ). ↓: significantly below the row's "
-        "best: Fisher's exact test, two-sided, against the best controller's runs, "
-        f"p-values Holm-adjusted over the row's comparisons, adjusted p < {ALPHA}."
+        f"{n} run{'' if runs == [1] else 's'} per cell, one per seed. [a, b]: 95 % Wilson "
+        "interval, in %. **bold**: the row's highest success rate (where the row's rates "
+        "differ). ↓: significantly below the row's best: McNemar's exact test, two-sided, "
+        "on the seeds where one of the two succeeded and the other failed (each seed is the "
+        "same task for every controller; unit: runs, n = the seeds both ran), p-values "
+        f"Holm-adjusted over the row's comparisons, adjusted p < {ALPHA}."
     )
-    smallest = fisher_exact(runs[-1], 0, 0, runs[-1])
+    smallest = sign_test(runs[-1], 0)  # every seed discordant, all one way
     if smallest >= ALPHA:
         text += (
             f" With {runs[-1]} runs per cell even 100 % against 0 % gives p = {smallest:.2g}: "
             "no difference can be marked; more seeds (repeats) are needed."
         )
     return text
+
+
+def _thesis_rule_table(m: dict, ctrls: list[str], keys: list, head: tuple) -> list[str]:
+    """The success table by the thesis' y-free rule, where the runs record it."""
+    if not any(c.thesis_by_run for c in m.values()):
+        return []
+    rows = []
+    for d, lv in keys:
+        name = d if lv == "none" else f"{d} {lv}"
+        cells = [m.get((c, d, lv)) for c in ctrls]
+        rows.append((name, *("-" if c is None else rate_cell(sum(c.thesis_by_run.values()),
+                                                             len(c.thesis_by_run))
+                             for c in cells)))  # fmt: skip
+    return [
+        "robustness: success by the thesis rule (|x|, θ, v, ω within tolerance; y left "
+        "out, as the thesis judged convergence)", "", markdown_table(head, rows), "",
+    ]  # fmt: skip
 
 
 def _medium_shortfall(m: dict, c: str, ctrls: list[str], dists: list[str]) -> str:

@@ -39,6 +39,7 @@ from haic_mj.registry import controller_class, make_controller
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.scenario.errors import ScenarioError
+from haic_mj.scenario.tasks import FIRST_ENTRY_PART, DrawnEntry
 from haic_mj.sensors.faults import SensorFaults
 from haic_mj.sensors.pose import PoseSensor
 
@@ -70,10 +71,19 @@ def make_plant(cfg) -> Plant:
     return cls.from_params(cfg)
 
 
-def split_disturbances(specs) -> tuple[list, list]:
-    """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order."""
+def split_disturbances(specs, seed: int, runs: np.ndarray) -> tuple[list, list]:
+    """A variant's disturbances by stage: ``(world, sensor)``, each in the file's order.
+
+    An entry with distributions (:class:`~haic_mj.scenario.tasks.DrawnEntry`, world only)
+    becomes the list of its parameters drawn for each run of the batch, entry j from task
+    part ``FIRST_ENTRY_PART + j`` of each run: the same draw in every variant and batch.
+    """
     stage = {d.type: registry.get("disturbances", d.type).stage for d in specs}
-    world = [d for d in specs if stage[d.type] == "world"]
+    world = [
+        d.for_runs(seed, runs, FIRST_ENTRY_PART + j) if isinstance(d, DrawnEntry) else d
+        for j, d in enumerate(specs)
+        if stage[d.type] == "world"
+    ]
     return world, [d for d in specs if stage[d.type] == "sensor"]
 
 
@@ -142,7 +152,7 @@ class ClosedLoop:
         self.plant = make_plant(v.plant)
         self.plant.reset(scenario.start_poses()[runs])
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
-        world, faults = split_disturbances(v.disturbances)
+        world, faults = split_disturbances(v.disturbances, m.seed, runs)
         self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
         self.faults = SensorFaults(faults, B, run_rngs(m.seed, runs, SENSOR_FAULTS), m.dt)
         self.ctrl = make_controller(v.controller, v.params)

@@ -34,6 +34,7 @@ from haic_mj.scenario.errors import (
 )
 from haic_mj.scenario.limits import MAX_EXTENDS, MAX_SET_CHARS
 from haic_mj.scenario.schema import ScenarioModel, Schema, schema_for
+from haic_mj.scenario.tasks import at_one_end, drawn_entries
 from haic_mj.scenario.variants import Scenario, check_capabilities, resolve_variants
 from haic_mj.scenario.yaml_io import FileProblem, load_checked, parse, read_text
 
@@ -90,10 +91,15 @@ def from_mapping(
         return ScenarioError(f"{source(where_path, lines, loc, overrides)}: {fmt_key(loc)}: {msg}")
 
     schema = schema_for(raw, lambda loc: source(where_path, lines, loc, overrides))
-    model = _validate(schema, raw, error)
+    drawn = drawn_entries(raw)
+    if drawn:  # every draw lies between the ends, and a component's ranges are intervals
+        _validate(schema, at_one_end(raw, drawn, 1), error)
+        model = _validate(schema, at_one_end(raw, drawn, 0), error)
+    else:
+        model = _validate(schema, raw, error)
     try:
         check_capabilities(model)
-        variants = resolve_variants(model)
+        variants = resolve_variants(model, drawn)
     except LocatedError as err:
         raise error(err.loc, strip_key(err.msg, err.loc)) from None
     return Scenario(
@@ -101,6 +107,7 @@ def from_mapping(
         model=model,
         variants=tuple(variants),
         raw=raw,
+        drawn=drawn,
     )
 
 

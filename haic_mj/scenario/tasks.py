@@ -32,7 +32,8 @@ executor it lands in, and adding a disturbance entry changes no start.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -230,3 +231,72 @@ def _map(raw: Any, fn: Callable[[Distribution], Any]) -> Any:
         items = [_map(v, fn) for v in raw]
         return raw if all(a is b for a, b in zip(items, raw, strict=True)) else type(raw)(items)
     return raw
+
+
+# ------------------------------------------------------------- disturbance entries drawn per run
+
+#: Where disturbance entry j of a variant draws from: part ``FIRST_ENTRY_PART + j``.
+FIRST_ENTRY_PART = 1
+
+
+def disturbance_entries(raw: dict) -> Iterator[tuple[tuple, Any]]:
+    """Every disturbance entry of a raw scenario with its location: ``("disturbances", j)``
+    and ``("suite", class, level, j)``; malformed sections are left to the schema."""
+    entries = raw.get("disturbances")
+    if isinstance(entries, list):
+        yield from ((("disturbances", j), e) for j, e in enumerate(entries))
+    suite = raw.get("suite")
+    for cls, levels in suite.items() if isinstance(suite, dict) else ():
+        for level, entries in levels.items() if isinstance(levels, dict) else ():
+            if isinstance(entries, list):
+                yield from ((("suite", cls, level, j), e) for j, e in enumerate(entries))
+
+
+def entry_list(tree: dict, loc: tuple) -> list:
+    """The list in a scenario mapping (raw or dumped) that holds the entry at ``loc``."""
+    return tree["disturbances"] if loc[0] == "disturbances" else tree["suite"][loc[1]][loc[2]]
+
+
+def drawn_entries(raw: dict) -> dict[tuple, dict]:
+    """The disturbance entries of ``raw`` that hold a distribution, by location."""
+    return {loc: e for loc, e in disturbance_entries(raw)
+            if isinstance(e, dict) and has_distributions(e)}  # fmt: skip
+
+
+def at_one_end(raw: dict, entries: dict[tuple, dict], end: int) -> dict:
+    """``raw`` with the distributions of ``entries`` at the low (0) or high (1) end."""
+    out = dict(raw)
+    out["disturbances"] = list(raw.get("disturbances") or [])
+    out["suite"] = {c: {lv: list(ds) for lv, ds in levels.items()}
+                    for c, levels in (raw.get("suite") or {}).items()}  # fmt: skip
+    for loc, entry in entries.items():
+        entry_list(out, loc)[loc[-1]] = at_ends(entry)[end]
+    if "disturbances" not in raw:
+        del out["disturbances"]
+    if "suite" not in raw:
+        del out["suite"]
+    return out
+
+
+@dataclass(frozen=True)
+class DrawnEntry:
+    """A disturbance entry that holds distributions: validated at both ends of each before
+    anything runs, and drawn anew for every run of every batch (:meth:`for_runs`).
+
+    Attributes:
+        raw: the entry as written, distributions included.
+        low: the entry validated with every distribution at its low end: its ``type`` and
+            the parameter model a draw is validated with.
+    """
+
+    raw: dict
+    low: Any
+
+    @property
+    def type(self) -> str:
+        return self.low.type
+
+    def for_runs(self, seed: int, runs: np.ndarray, part: int) -> list[Any]:
+        """The entry's parameters drawn for each run: from (seed, run, part) alone."""
+        model = type(self.low)
+        return [model.model_validate(drawn(self.raw, task_rng(seed, int(r), part))) for r in runs]

@@ -28,7 +28,7 @@ from haic_mj.registry import controller_params
 from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
-from haic_mj.scenario.tasks import RandomStarts
+from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, entry_list
 
 #: A grid point: ``((key, value), ...)`` in the grid's key order.
 Point = tuple[tuple[str, Any], ...]
@@ -63,6 +63,9 @@ class Scenario(BaseModel):
     #: The mapping that was validated: ``extends`` merged, ``--set`` applied. Written to
     #: a results directory as a self-contained scenario.yaml, so ``--resume`` rebuilds it.
     raw: dict = {}
+    #: Disturbance entries that hold distributions, as written, by location
+    #: (``("disturbances", j)``, ``("suite", class, level, j)``): drawn per run.
+    drawn: dict = {}
 
     @property
     def name(self) -> str:
@@ -95,8 +98,12 @@ class Scenario(BaseModel):
         return np.tile(np.asarray(self.model.goals, dtype=float), (self.model.laps, 1))
 
     def resolved(self) -> dict[str, Any]:
-        """The scenario as resolved (defaults filled in), for summary.json."""
-        return _type_first(self.model.model_dump(mode="json"))
+        """The scenario as resolved (defaults filled in), for summary.json; an entry drawn
+        per run as written, with its distributions."""
+        out = self.model.model_dump(mode="json")
+        for loc, entry in self.drawn.items():
+            entry_list(out, loc)[loc[-1]] = entry
+        return _type_first(out)
 
 
 def _type_first(node: Any) -> Any:
@@ -113,7 +120,7 @@ def _type_first(node: Any) -> Any:
 # ---------------------------------------------------------------------------- resolving
 
 
-def resolve_variants(model: ScenarioModel) -> list[Variant]:
+def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Variant]:
     """Expand controller grids × the scenario grid × the suite into named variants.
 
     A variant is named by its grid point: ``haic eps=0.001 sigma_n=0.001``. Controller
@@ -126,7 +133,8 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
     """
     _check_grid_overrides(model)
     scenario_points = _points(model.grid)
-    suite = [(c, lv, ds) for c, levels in model.suite.items() for lv, ds in levels.items()]
+    entries = _entries(model, drawn or {})
+    suite = [(c, lv, entries[c, lv]) for c, levels in model.suite.items() for lv in levels]
     variants: list[Variant] = []
     for ci, entry in enumerate(model.controllers):
         for point in _points(entry.grid):
@@ -135,7 +143,7 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
             for sc_point in scenario_points:
                 sections = _sections(model, sc_point)
                 name = _name(ctrl_name, tuple((k.rsplit(".", 1)[-1], v) for k, v in sc_point))
-                for cls, level, extra in suite or [("", "", [])]:
+                for cls, level, extra in suite or [("", "", ())]:
                     variants.append(
                         Variant(
                             name=f"{name} {cls}:{level}" if cls else name,
@@ -143,7 +151,7 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
                             controller_name=ctrl_name,
                             params=params,
                             runs_every=entry.runs_every,
-                            disturbances=tuple(model.disturbances) + tuple(extra),
+                            disturbances=entries[None] + extra,
                             disturbance=cls,
                             level=level,
                             **sections,
@@ -151,6 +159,34 @@ def resolve_variants(model: ScenarioModel) -> list[Variant]:
                     )
     _check_unique(variants)
     return _only(model, variants)
+
+
+def _entries(model: ScenarioModel, drawn: dict) -> dict:
+    """Each place's disturbance entries (``None``: every variant's; ``(class, level)``: a
+    suite cell's), a :class:`DrawnEntry` where the entry holds distributions.
+
+    Raises:
+        LocatedError: a distribution in a sensor fault (its faults are drawn from the run's
+            own fault stream, period by period; a drawn parameter is for world disturbances).
+    """
+
+    def place(loc: tuple, d: Any) -> Any:
+        if loc not in drawn:
+            return d
+        if registry.get("disturbances", d.type).stage != "world":
+            raise LocatedError(
+                loc,
+                f"{d.type!r}: a distribution ({{uniform: ...}}, "
+                "{normal: ...}) is for the parameters of a world disturbance",
+            )
+        return DrawnEntry(drawn[loc], d)
+
+    out: dict = {None: tuple(place(("disturbances", j), d)
+                             for j, d in enumerate(model.disturbances))}  # fmt: skip
+    for c, levels in model.suite.items():
+        for lv, ds in levels.items():
+            out[c, lv] = tuple(place(("suite", c, lv, j), d) for j, d in enumerate(ds))
+    return out
 
 
 def _only(model: ScenarioModel, variants: list[Variant]) -> list[Variant]:
