@@ -498,3 +498,28 @@ def test_rerun_is_refused_when_resuming_a_frontier(write_scenario, tmp_path):
     proc = run_cli("run", "--resume", str(out), "--rerun", "save")
     assert proc.returncode == 2 and "--rerun save: a frontier search" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and snapshot(tmp_path) == before
+
+
+def test_a_scan_probes_the_grid_first_and_its_flag_reaches_frontier_csv(write_scenario, tmp_path):
+    """With ``frontier.scan: 6`` the first round probes six magnitudes spread over the range
+    (the ends included), and frontier.csv and the table carry each bracket's
+    ``non_monotone`` flag (synthetic non-monotone responses: tests/test_frontier_search.py)."""
+    from haic_mj.frontier.tables import read_frontier_csv
+    from haic_mj.record import read_runs
+    from haic_mj.report.tables import frontier_markdown
+
+    text = SMALLEST.replace("max_probes: 4", "max_probes: 6\n  scan: 6")
+    out = tmp_path / "scan"
+    proc = run_cli("run", str(write_scenario(text)), "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    first = sorted({r["magnitude"] for r in read_runs(out) if r["round"] == 0})
+    assert len(first) == 6 and first[0] == 0 and first[-1] == 20
+    table = read_frontier_csv(out / "frontier.csv")
+    assert table and all(isinstance(r["non_monotone"], bool) for r in table)
+    assert "(non-monotone): a scan point beyond the first failure" in frontier_markdown(table)
+
+
+def test_a_scan_longer_than_the_probe_budget_is_refused(write_scenario):
+    text = SMALLEST.replace("max_probes: 4", "max_probes: 4\n  scan: 6")
+    with pytest.raises(ScenarioError, match=r"scan \(6\) must not exceed max_probes \(4\)"):
+        load_scenario(write_scenario(text))

@@ -80,6 +80,7 @@ def axes(scenario: Scenario) -> dict[str, Axis]:
             log=c.log,
             tolerance=float(fr.tolerance),
             max_probes=fr.max_probes,
+            scan=fr.scan,
         )
         for name, c in fr.classes.items()
     }

@@ -24,6 +24,7 @@ COLUMNS = (
     "class", "controller", "level", "status", "m_pass", "m_fail", "estimate",
     "pass_successes", "pass_trials", "pass_rate", "pass_ci_low", "pass_ci_high",
     "fail_successes", "fail_trials", "fail_rate", "fail_ci_low", "fail_ci_high", "probes",
+    "non_monotone",
 )  # fmt: skip
 
 
@@ -38,7 +39,7 @@ def frontier_rows(frontier: Any, axes: dict[str, Axis], counts: dict, variants) 
                     "class": cls, "controller": v.name, "level": b.level, "status": b.status,
                     "m_pass": b.m_pass, "m_fail": b.m_fail, "estimate": b.estimate,
                     **_end("pass", per, b.m_pass), **_end("fail", per, b.m_fail),
-                    "probes": len(per),
+                    "probes": len(per), "non_monotone": b.non_monotone,
                 })  # fmt: skip
     return rows
 
@@ -62,5 +63,12 @@ def read_frontier_csv(path: Path) -> list[dict]:
     """frontier.csv back, numbers as floats (None for empty cells)."""
     text_cols = {"class", "controller", "status"}
     with open(path, newline="") as f:
-        return [{k: v if k in text_cols else (float(v) if v else None) for k, v in r.items()}
+        rows = [{k: v if k in text_cols else _value(k, v) for k, v in r.items()}
                 for r in csv.DictReader(f)]  # fmt: skip
+    return rows
+
+
+def _value(column: str, text: str) -> float | bool | None:
+    if column == "non_monotone":  # absent from a frontier.csv written before the scan
+        return text == "true"
+    return float(text) if text else None

@@ -131,7 +131,8 @@ def _frontier_cell(r: dict) -> str:
     if st == "below":
         return f"fails at the mild end ({fmt(r['m_fail'])})"
     text = f"{fmt(r['estimate'])} [{fmt(r['m_pass'])}, {fmt(r['m_fail'])}]"
-    return text + (" (probe budget)" if st == "max_probes" else "")
+    text += " (probe budget)" if st == "max_probes" else ""
+    return text + (" (non-monotone)" if r.get("non_monotone") else "")
 
 
 def frontier_markdown(rows: list[dict]) -> str:
@@ -149,6 +150,8 @@ def frontier_markdown(rows: list[dict]) -> str:
         probes = int(next(iter(mine.values()))["probes"] or 0)
         body.append([cls, ctrl, *cells, str(probes)])
     note = ("magnitude at which the success rate falls below each level: the interpolated "
-            "estimate [last probe that passed, first that failed]; the rates and their "
-            "Wilson intervals at both ends are in frontier.csv")  # fmt: skip
+            "estimate [last probe that passed, first that failed]; (non-monotone): a scan "
+            "point beyond the first failure passes again, so the frontier is the first "
+            "failure from the mild end; the rates and their Wilson intervals at both ends "
+            "are in frontier.csv")  # fmt: skip
     return note + "\n\n" + markdown_table(head, body, left=2)

@@ -74,6 +74,11 @@ class Frontier(_Strict):
         default_factory=lambda: [0.95, 0.5], min_length=1, max_length=MAX_FRONTIER_LEVELS
     )
     max_probes: int = Field(8, ge=2, le=MAX_FRONTIER_PROBES)
+    scan: int = Field(
+        2, ge=2, le=MAX_FRONTIER_PROBES,
+        description="points of a coarse scan of each range before bisecting, ends included "
+        "(2: the ends only; 6 or more see a response that is not monotone)",
+    )  # fmt: skip
     tolerance: Num = Field(
         0.05, gt=0, lt=1, description="stop when a bracket is narrower than this part of the range"
     )
@@ -84,6 +89,12 @@ class Frontier(_Strict):
         if any(not 0 < x < 1 for x in v) or len(set(v)) != len(v):
             raise ValueError(f"levels must be distinct success rates in (0, 1), got {v}")
         return sorted(v, reverse=True)
+
+    @model_validator(mode="after")
+    def _scan_fits(self) -> Frontier:
+        if self.scan > self.max_probes:
+            raise ValueError(f"scan ({self.scan}) must not exceed max_probes ({self.max_probes})")
+        return self
 
     @field_validator("classes")
     @classmethod
