@@ -242,3 +242,15 @@ def test_an_entry_is_validated_at_both_ends_of_its_distributions(tmp_path):
     # summary.json's resolved scenario keeps the distribution, so a resume compares it.
     resolved = haic_mj.load(DRAWN).resolved()
     assert resolved["disturbances"][0]["at"] == {"uniform": [0.3, 1.2]}
+
+
+def test_a_malformed_distribution_in_a_suite_entry_is_one_located_error():
+    """Found by tests/test_scenario_property.py's mutations: a distribution with a bad value
+    inside a disturbance entry was a traceback, before the schema could locate it."""
+    import haic_mj
+    from haic_mj.scenario import ScenarioError
+
+    for bad in ({"uniform": [2, 1]}, {"uniform": "abc"}, {"normal": [0]}):
+        entry = {"type": "push", "at": bad, "impulse": [0, 1]}
+        with pytest.raises(ScenarioError, match=r"suite\.push\.x\[0\]"):
+            haic_mj.load({**DRAWN, "suite": {"push": {"x": [entry]}}})

@@ -91,7 +91,10 @@ def from_mapping(
         return ScenarioError(f"{source(where_path, lines, loc, overrides)}: {fmt_key(loc)}: {msg}")
 
     schema = schema_for(raw, lambda loc: source(where_path, lines, loc, overrides))
-    drawn = drawn_entries(raw)
+    try:
+        drawn = drawn_entries(raw)
+    except LocatedError as err:
+        raise error(err.loc, err.msg) from None
     if drawn:  # every draw lies between the ends, and a component's ranges are intervals
         _validate(schema, at_one_end(raw, drawn, 1), error)
         model = _validate(schema, at_one_end(raw, drawn, 0), error)

@@ -40,6 +40,7 @@ import numpy as np
 from pydantic import Field, PlainValidator, TypeAdapter, ValidationError, model_validator
 
 from haic_mj.params import Num, StrictModel
+from haic_mj.scenario.errors import LocatedError
 
 #: The generator stream of task draws (runner/rng.py: 0 sensor noise, 1 world, 2 faults).
 TASK_STREAM = 3
@@ -258,9 +259,19 @@ def entry_list(tree: dict, loc: tuple) -> list:
 
 
 def drawn_entries(raw: dict) -> dict[tuple, dict]:
-    """The disturbance entries of ``raw`` that hold a distribution, by location."""
-    return {loc: e for loc, e in disturbance_entries(raw)
-            if isinstance(e, dict) and has_distributions(e)}  # fmt: skip
+    """The disturbance entries of ``raw`` that hold a distribution, by location.
+
+    Raises:
+        LocatedError: at an entry with a malformed distribution (``{uniform: [2, 1]}``).
+    """
+    out = {}
+    for loc, entry in disturbance_entries(raw):
+        try:
+            if isinstance(entry, dict) and has_distributions(entry):
+                out[loc] = entry
+        except ValidationError as err:
+            raise LocatedError(loc, err.errors()[0]["msg"].removeprefix("Value error, ")) from None
+    return out
 
 
 def at_one_end(raw: dict, entries: dict[tuple, dict], end: int) -> dict:
