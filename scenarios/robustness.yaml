@@ -11,8 +11,9 @@
 # draw when they strike and how hard. Every controller and every cell sees the same draws
 # for the same seed (common random numbers), so controllers are compared seed by seed.
 # One goal attempt per run, to the arena centre z5, 120 s. Kidnap and push strike at 50
-# to 60 s, after every controller has settled (nominal, 20 seeds: the slowest, HAIC at
-# eps = 0.005, held the tolerance from 48 s at the latest), leaving 60 s or more to
+# to 60 s, after HAIC has settled: nominal, on 20 tuning seeds no reported run uses
+# (--set seed=1000), the slowest, HAIC at eps = 0.005, held the tolerance from 48.8 s at
+# the latest (polar once took 109.5 s on the reported seeds), leaving 60 s or more to
 # recover; a goal change comes at 10 to 20 s, mid-drive; the rest act from the start.
 # A run *reached* its goal when the whole pose held the tolerance over its final 2 s:
 # position error sqrt(x^2 + y^2) < 2 cm and |theta| < 0.1 rad, at rest. The thesis' rule
