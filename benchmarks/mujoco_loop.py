@@ -177,7 +177,8 @@ def loop_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
 def suite_pairs(seeds: int, stride: int) -> dict[str, float]:
     """Every ``stride``-th cell of the robustness cut, lockstep and per run back to back."""
     sc = load_scenario(
-        SCENARIO_DIR / "robustness.yaml", [f"repeats={seeds}", "stop.timeout=30", SUITE_CONTROLLERS]
+        SCENARIO_DIR / "robustness.yaml",
+        [f"repeats={seeds}", "stop.timeout=30", SUITE_CONTROLLERS, "report.primary=null"],
     )
     cells = plan_batches(sc, workers=1)[::stride]
     lock = per = physics = 0.0

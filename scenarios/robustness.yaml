@@ -1,9 +1,13 @@
 # Robustness suite (thesis 5-2, 5-3: "not robust against large sudden value changes"):
 # every disturbance class at three levels, in the manner of the Real-World RL suite's
 # mild / medium / hard, for thesis HAIC (Algorithm 2 at both of the robot's epsilons, and
-# Algorithm 3), robust HAIC, the paper's MPC, the deployable MPC (its goal region:
-# docs/mpc-deployable.md) and polar, on MuJoCo Cody with the motion-capture sensor of
-# thesis_arena.yaml.
+# Algorithm 3), robust HAIC, the deployable MPC (its goal region: docs/mpc-deployable.md)
+# and polar, on MuJoCo Cody with the motion-capture sensor of thesis_arena.yaml.
+#
+# The paper's MPC (type: mpc) is left out: undisturbed it held the tolerance in none of
+# its runs (0 of 148 in a 4-seed cut of this design), so the suite could not tell how a
+# disturbance changes it, and one IPOPT solve per period made it 60 % of the suite's time
+# (docs/reproduction.md). compare.yaml measures it against the others.
 #
 # Seeds are replicates: each run (seed) draws its own task. The start lies 0.7 to 1.45 m
 # from the goal, in any direction, facing any way (uniform; the arena's five trajectories
@@ -18,7 +22,7 @@
 # A run *reached* its goal when the whole pose held the tolerance over its final 2 s:
 # position error sqrt(x^2 + y^2) < 2 cm and |theta| < 0.1 rad, at rest. The thesis' rule
 # (y left out) is kept beside it in runs.csv (reached_thesis_rule) and the report.
-description: "Robustness suite: 12 disturbance classes x 3 levels x 20 seeds (each its own drawn task), HAIC alg2 (two eps)/alg3, robust HAIC, MPC, deployable MPC, polar on Cody"
+description: "Robustness suite: 12 disturbance classes x 3 levels x 20 seeds (each its own drawn task), HAIC alg2 (two eps)/alg3, robust HAIC, deployable MPC, polar on Cody"
 plant: {type: mujoco}
 dt: 0.1
 controllers:
@@ -33,7 +37,6 @@ controllers:
     params: {eps: 0.05, reset_on_goal: true}
   - type: robust_haic
     params: {eps: 0.05}
-  - type: mpc                # the paper's formulation: never holds the tolerance on Cody
   - type: mpc_deployable     # the same MPC, stopped by a 5 mm goal region (docs/mpc-deployable.md)
   - type: polar
     # At the goal, noise makes the polar angle undefined and the pure law spins the robot
@@ -62,6 +65,8 @@ record:
   enabled: false              # 4440 runs; use --set record.enabled=true for the time series
 report:
   figures: [robustness]
+  # Declared before the run: does robust HAIC's redesign beat the thesis' HAIC it extends?
+  primary: [robust_haic, haic alg2]
 suite:
   nominal:
     none: []

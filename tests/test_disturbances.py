@@ -190,7 +190,7 @@ def test_runs_csv_slip_columns_see_a_slippery_floor():
     sc = load_scenario(
         SCENARIO_DIR / "robustness.yaml",
         # polar commands v = k_rho·rho at once: a step that the icy floor cannot transmit
-        ["controllers=[{type: polar}]", "repeats=1", "stop.timeout=8",
+        ["controllers=[{type: polar}]", "report.primary=null", "repeats=1", "stop.timeout=8",
          "starts={type: poses, poses: [[0, 0, 0]]}", "goals=[[0.5, 0.5, 0]]",
          "suite={nominal: {none: []}, floor: {hard: [{type: friction, scale: 0.05}]}}"],
     )  # fmt: skip

@@ -128,7 +128,7 @@ def test_reaches_the_nominal_goal_on_mujoco_cody(tmp_path):
     scenario = api.load(
         "robustness",
         ["controllers=[{type: mpc_deployable}]", "suite={nominal: {none: []}}", "repeats=1",
-         "stop.timeout=30"],
+         "stop.timeout=30", "report.primary=null"],
     )  # fmt: skip
     res = api.run(scenario, out=tmp_path / "results", workers=1)
     (row,) = res.runs

@@ -129,7 +129,8 @@ def test_one_worker_two_workers_and_a_dask_cluster_give_the_same_runs_csv(tmp_pa
     pytest.importorskip("distributed")
     from haic_mj.cli import main
 
-    args = ["--set", "repeats=3", "--set", "stop.timeout=3", "--quiet"]
+    args = ["--set", "repeats=3", "--set", "stop.timeout=3", "--set", "report.primary=null",
+            "--quiet"]  # fmt: skip
     suite = ["--set", "suite={nominal: {none: []}, push: {hard: [{type: push, at: 1, "
              "impulse: [0, 5.0], duration: 0.2}]}}"]  # fmt: skip
     how = {"1": ["--workers", "1"], "2": ["--workers", "2"],

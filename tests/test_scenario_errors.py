@@ -158,6 +158,17 @@ CASES = {
         ":6: plant.type:",
         "does not meet the plant contract: it has no 'Params'",
     ),
+    "primary_not_a_controller": (
+        OK + "report: {primary: [haic, polar]}\n",
+        ":6: report.primary[1]: 'polar' is not a controller",
+        "its labels: haic",
+    ),
+    "primary_against_itself": (
+        OK + "report: {primary: [haic, haic]}\n",
+        ":6: report.primary:",
+        "two different controllers",
+    ),
+    "primary_one_name": (OK + "report: {primary: [haic]}\n", ":6: report.primary:", "at least 2"),
     "disturbance_does_not_import": (
         OK + 'disturbances:\n  - {type: "nosuch.mod:X", at: 1}\n',
         ":7: disturbances[0].type: disturbance 'nosuch.mod:X'",

@@ -204,6 +204,13 @@ class Report(_Strict):
     """Figure sets ``haic-mj report`` draws for this scenario."""
 
     figures: list[FigureSet] = Field(default_factory=list)
+    primary: list[str] | None = Field(
+        None,
+        min_length=2,
+        max_length=2,
+        description="[challenger, baseline]: two controller labels, the comparison declared "
+        "before the run, whose paired effect sizes the report gives with intervals",
+    )
 
 
 class ControllerEntry(_Strict):

@@ -158,6 +158,7 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
                         )
                     )
     _check_unique(variants)
+    _check_primary(model, variants)
     return _only(model, variants)
 
 
@@ -187,6 +188,22 @@ def _entries(model: ScenarioModel, drawn: dict) -> dict:
         for lv, ds in levels.items():
             out[c, lv] = tuple(place(("suite", c, lv, j), d) for j, d in enumerate(ds))
     return out
+
+
+def _check_primary(model: ScenarioModel, variants: list[Variant]) -> None:
+    """``report.primary`` names two different controllers of this scenario."""
+    if model.report.primary is None:
+        return
+    labels = sorted({v.controller_name for v in variants})
+    for j, name in enumerate(model.report.primary):
+        if name not in labels:
+            raise LocatedError(
+                ("report", "primary", j),
+                f"{name!r} is not a controller of this scenario (its labels: {', '.join(labels)}; "
+                "without a primary comparison: report.primary=null)",
+            )
+    if model.report.primary[0] == model.report.primary[1]:
+        raise LocatedError(("report", "primary"), "needs two different controllers")
 
 
 def _only(model: ScenarioModel, variants: list[Variant]) -> list[Variant]:
