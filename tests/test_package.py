@@ -30,7 +30,8 @@ from tests.conftest import REPO, run_cli
 SHIPPED = (
     "aic_limit", "arena_deadband", "compare", "robustness", "robustness_frontier",
     "thesis_arena", "thesis_arena_calibrated", "thesis_calibration", "thesis_noise",
-    "thesis_sweep",
+    "thesis_sweep", "tuning_mpc_deployable", "tuning_mpc_deployable_arena", "tuning_polar",
+    "tuning_robust_haic",
 )  # fmt: skip
 
 
