@@ -1,7 +1,8 @@
 """A deployable MPC for Cody: the paper's MPC (controllers/mpc.py) plus a goal region.
 
-The paper's MPC (Worthmann et al. 2016, ``mpc``) stays exactly as published. On MuJoCo
-Cody it never holds a goal: its quartic cost is flat near the origin, and its unicycle
+The paper's MPC (``mpc``: the cost form of Worthmann et al. 2016 as a citing work states
+it, with weights, horizon and a 1/ℓ* objective scaling chosen here) is left as it is.
+On MuJoCo Cody it never holds a goal: its quartic cost is flat near the origin, and its unicycle
 model knows no drivetrain deadband, so within about 1 cm of the goal it keeps asking for
 a few cm/s that the wheels first ignore and then overdo, a limit cycle of about ±5 cm/s
 (docs/mpc-deployable.md has the measured trace). This controller is what an engineer
