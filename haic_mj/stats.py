@@ -12,10 +12,12 @@ numbers) are compared *paired*, seed against seed: success by McNemar's exact te
 discordant pairs (:func:`mcnemar`), a metric by the Wilcoxon signed-rank test
 (:func:`wilcoxon`) or a paired bootstrap of the difference (:func:`paired_bootstrap`), a
 declared primary comparison's success rates by their paired difference with Newcombe's
-interval (:func:`paired_rate_difference`). Across cells, the aggregate views of Agarwal et
-al. 2021 (the ``rliable`` package): the probability of improvement
-(:func:`probability_of_improvement`) and the performance profile
-(:func:`performance_profile`).
+interval (:func:`paired_rate_difference`). Pooled over cells that share their seeds (one
+drawn task per seed), a difference's interval resamples seeds whole (:func:`seed_pooled`).
+Across cells, the aggregate views of Agarwal et al. 2021 (the ``rliable`` package): the
+probability of improvement (:func:`probability_of_improvement`) and the performance
+profile (:func:`performance_profile`, its band :func:`profile_band`), both tested against
+rliable's own values (tests/data/rliable_reference.py).
 
 The exact tests (Fisher, sign test, McNemar) sum exact binomial coefficients, and the
 Wilson interval is the textbook formula: they agree with scipy.stats to the last bits or
@@ -294,19 +296,33 @@ def probability_of_improvement(
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     point, boot = 0.0, np.zeros(resamples)
     for xm, ym in zip(x, y, strict=True):
-        a, b = np.asarray(xm, dtype=float), np.asarray(ym, dtype=float)
-        point += float(_beats(a[None, :], b[None, :])[0])
+        values, codes = np.unique(np.concatenate([xm, ym]).astype(float), return_inverse=True)
+        a, b = codes[: len(xm)], codes[len(xm) :]
+        # wins[i, j]: value i beats value j (1), ties (1/2); P = freq_x @ wins @ freq_y
+        wins = (values[:, None] > values[None, :]) + 0.5 * np.eye(values.size)
+        point += float(_beats(a[None, :], b[None, :], wins)[0])
         ra = a[rng.integers(0, a.size, size=(resamples, a.size))]
         rb = b[rng.integers(0, b.size, size=(resamples, b.size))]
-        boot += _beats(ra, rb)
+        boot += _beats(ra, rb, wins)
     lo, hi = np.percentile(boot / len(x), [2.5, 97.5])
     return Effect(point / len(x), (float(lo), float(hi)), len(x))
 
 
-def _beats(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per row, P(a > b) + P(a = b) / 2 over all pairs of a row of ``a`` and one of ``b``."""
-    gt = (a[:, :, None] > b[:, None, :]).mean(axis=(1, 2))
-    return gt + 0.5 * (a[:, :, None] == b[:, None, :]).mean(axis=(1, 2))
+def _beats(a: np.ndarray, b: np.ndarray, wins: np.ndarray) -> np.ndarray:
+    """Per row, P(a > b) + P(a = b) / 2 over all pairs of a row of ``a`` and one of ``b``.
+
+    ``a`` and ``b`` hold codes of the distinct values; each row becomes the frequency of
+    every value, so the cost grows with the number of distinct values, not runs squared.
+    """
+    fa, fb = _frequencies(a, wins.shape[0]), _frequencies(b, wins.shape[0])
+    return ((fa @ wins) * fb).sum(axis=1)
+
+
+def _frequencies(codes: np.ndarray, k: int) -> np.ndarray:
+    """Per row of ``codes`` (values 0..k-1), the share of each value: one bincount."""
+    rows, n = codes.shape
+    flat = (codes + k * np.arange(rows)[:, None]).ravel()
+    return np.bincount(flat, minlength=rows * k).reshape(rows, k) / n
 
 
 def performance_profile(rates: Sequence[float], taus: Sequence[float]) -> list[float]:
@@ -316,3 +332,56 @@ def performance_profile(rates: Sequence[float], taus: Sequence[float]) -> list[f
     if r.size == 0:
         return [0.0 for _ in taus]
     return [float(np.mean(r >= t)) for t in taus]
+
+
+def profile_band(
+    x: Sequence[Sequence[float]],
+    taus: Sequence[float],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[list[float], list[float]]:
+    """The 95 % band of :func:`performance_profile` over the cells' runs ``x[m]``, per tau.
+
+    The stratified bootstrap of rliable's ``create_performance_profile``: within each
+    cell its runs are resampled, the cells kept (``StratifiedBootstrap``, no task
+    bootstrap); each resample's rates give one profile, and the band is their 2.5 and
+    97.5 percentiles.
+    """
+    if not x:
+        return [0.0 for _ in taus], [0.0 for _ in taus]
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    rates = np.stack([np.asarray(xm, dtype=float)[rng.integers(0, len(xm), (resamples, len(xm)))]
+                      .mean(axis=1) for xm in x], axis=1)  # fmt: skip
+    profiles = (rates[:, :, None] >= np.asarray(taus, dtype=float)).mean(axis=1)
+    lo, hi = np.percentile(profiles, [2.5, 97.5], axis=0)
+    return [float(v) for v in lo], [float(v) for v in hi]
+
+
+# -------------------------------------------------- pooled over cells: seeds resampled whole
+
+
+def seed_pooled(
+    d: np.ndarray,
+    statistic: str = "mean",
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> Effect | None:
+    """The mean (or median) of paired differences pooled over cells, with a seed bootstrap.
+
+    ``d[s, m]`` is the difference on seed ``s`` in cell ``m`` (NaN where either side has
+    no value). A seed is one drawn task that every cell shares, so the cells of one seed
+    are not independent: the bootstrap resamples seeds (rows) whole, each seed's cells
+    together, and the interval keeps what a task does to every cell alike. ``n`` is the
+    number of seeds with a pair; None without one. One seed gives a zero-width interval
+    (nothing to resample): the caller says so.
+    """
+    d = np.asarray(d, dtype=float)
+    d = d[np.isfinite(d).any(axis=1)] if d.ndim == 2 else d.reshape(0, 0)
+    if d.size == 0:
+        return None
+    stat = {"mean": np.nanmean, "median": np.nanmedian}[statistic]
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    flat = d[rng.integers(0, d.shape[0], size=(resamples, d.shape[0]))].reshape(resamples, -1)
+    keep = np.isfinite(flat).any(axis=1)  # a resample of seeds can miss every pair
+    lo, hi = np.percentile(stat(flat[keep], axis=1), [2.5, 97.5])
+    return Effect(float(stat(d)), (float(lo), float(hi)), int(d.shape[0]))

@@ -12,7 +12,7 @@ from haic_mj import SCENARIO_DIR, report, stats
 from haic_mj.controllers.polar import Polar
 from haic_mj.report.cells import markdown_table, median_cell, rate_cell
 from haic_mj.report.data import counter_columns, scenario_variants
-from haic_mj.report.figures import _reference_lines
+from haic_mj.report.figures import _aggregates_figure, _reference_lines
 from haic_mj.scenario import load_scenario
 from haic_mj.signals import SignalSpec
 
@@ -282,3 +282,78 @@ def test_variants_of_a_scenario_wide_grid_are_rebuilt_from_the_summary():
     summary = json.loads(json.dumps({"resolved": sc.resolved()}))  # as summary.json has it
     variants = scenario_variants(summary)
     assert list(variants) == [v.name for v in sc.variants] and len(variants) > 1
+
+
+def _primary(text: str) -> dict[str, list[str]]:
+    """The pooled table of the primary comparison, by quantity."""
+    part = text.split("primary comparison (declared")[1].split("pooled: success")[0]
+    return {r[0]: r[1:] for r in _table_rows(part)}
+
+
+def _per_cell(text: str, which: str) -> dict[str, list[str]]:
+    part = text.split(f"primary comparison per cell: {which}")[1].split("\n\n")[1]
+    return {r[0]: r[1:] for r in _table_rows(part)}
+
+
+def test_the_primary_comparison_gives_paired_effect_sizes_pooled_over_seeds():
+    """a succeeds on 6 more seeds of cell x (20 against 14) and alike in y; J is lower by 1
+    on every seed. The unit is the seed, and each table names its test and its n."""
+    rows = _suite_rows({("a", "x"): 20, ("b", "x"): 14, ("a", "y"): 10, ("b", "y"): 10})
+    for r in rows:
+        r["J"] = r["run"] + (1.0 if r["controller"] == "a" else 2.0)
+    text = report.robustness_table(rows, primary=["a", "b"])
+    pooled = _primary(text)
+    # 6 of the 40 (seed, cell) pairs differ, all for a: +15 pp; and the six seeds that carry
+    # it are resampled whole, so the interval excludes 0 (Wilcoxon on 20 seed means too).
+    assert pooled["success rate [pp]"][1:3] == ["20", "40"]  # seeds, (seed, cell) pairs
+    assert pooled["success rate [pp]"][0].startswith("+15.0 [+")
+    assert float(pooled["success rate [pp]"][3]) < 0.05
+    # Every pair ties: no interval to resample, said so rather than "[0, 0]".
+    assert pooled["final \\|xy\\| error [m]"][0] == "0 (all 40 pairs alike)"
+    assert pooled["t_reached [s]"][:3] == ["0 (all 24 pairs alike)", "14", "24"]
+    assert pooled["J"][0] == "-1.00 (all 40 pairs alike)"
+    success = _per_cell(text, "success")
+    assert success["x medium"][:5] == ["20", "100 % [84, 100]", "70 % [48, 85]",
+                                       success["x medium"][3], "discordant 6 vs 0"]  # fmt: skip
+    assert success["x medium"][5:] == ["0.031", "0.062"]  # McNemar 2^-5, Holm over 2 cells
+    assert success["y medium"][4:] == ["no discordant pairs", "1", "1"]
+    for legend in ("Wilcoxon: signed-rank test", "n = seeds", "McNemar: exact", "Newcombe"):
+        assert legend in text
+    assert text.endswith("\n")  # the sections end on a blank line; no wall time given
+
+
+def test_the_primary_comparison_names_what_it_cannot_estimate():
+    """One seed has no bootstrap interval; a controller that never succeeds has no time."""
+    one = report.robustness_table(_suite_rows({("a", "x"): 1, ("b", "x"): 0}, runs=1),
+                                  primary=["a", "b"])  # fmt: skip
+    assert _primary(one)["success rate [pp]"][0] == "+100 (1 seed: no interval)"
+    assert _primary(one)["t_reached [s]"][:3] == ["-", "0", "0"]
+    assert _per_cell(one, "median paired difference")["x medium"][1] == "- (n 0)"
+    # The per-cell rate difference keeps Newcombe's interval: one seed is not certainty.
+    assert _per_cell(one, "success")["x medium"][3].startswith("+100 [")
+    without = report.robustness_table(_suite_rows({("a", "x"): 20, ("b", "x"): 0}))
+    assert "primary comparison (declared" not in without  # none declared: no headline
+    assert "| J " not in one  # runs.csv without J: no J row
+
+
+def test_the_aggregates_give_p_of_improvement_and_the_performance_profile():
+    rows = _suite_rows({("a", "x"): 20, ("b", "x"): 0, ("c", "x"): 10,
+                        ("a", "y"): 20, ("b", "y"): 0, ("c", "y"): 20})  # fmt: skip
+    text = report.robustness_table(rows)
+    part = text.split("aggregate over the 2 cells every controller ran")[1]
+    poi = {r[0]: r[1:] for r in _table_rows(part.split("per cell the Mann-Whitney")[0])}
+    # a always succeeds, b never: P(a > b) = 1 on every resample; c's cells 10/20 and 20/20.
+    assert poi["a"] == ["-", "1.00 [1.00, 1.00]", poi["a"][2]]
+    assert poi["b"][:2] == ["0.00 [0.00, 0.00]", "-"]
+    assert poi["a"][2].startswith("0.62 [") and poi["c"][0].startswith("0.38 [")  # 1 - P
+    profile = {r[0]: r[1:] for r in _table_rows(part.split("at least τ")[1])}
+    assert profile["b"] == ["0.00 [0.00, 0.00]"] * 5  # never succeeds
+    assert profile["c"][0] == "1.00 [0.50, 1.00]" and profile["c"][-1].startswith("0.50 [")
+    assert "n = cells" in text and "StratifiedIndependentBootstrap" in text
+
+
+def test_the_aggregates_figure_draws_the_profile_and_the_primary_forest(tmp_path):
+    rows = _suite_rows({("a", "x"): 20, ("b", "x"): 14})
+    (png,) = _aggregates_figure(rows, ["a", "b"], tmp_path)
+    assert png.name == "aggregates.png" and png.stat().st_size > 10_000
+    assert _aggregates_figure(_suite_rows({("a", "x"): 3}), None, tmp_path) == []

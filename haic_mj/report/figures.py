@@ -6,7 +6,9 @@
   goals only) for every variant, from runs.csv;
 * ``compare`` — J, t_conv and c[N] box plots beside the median step time, from runs.csv
   and timing.csv;
-* ``robustness`` — the success rate per controller × disturbance × level, from runs.csv;
+* ``robustness`` — the success rate per controller × disturbance × level, and the
+  aggregates across cells (performance profiles, P(X > Y), the primary comparison's
+  success difference per cell), from runs.csv;
 * ``noise`` — Figures 4-14 to 4-17 for the first run of each variant that records the
   HAIC signals they draw: θ with μ_θ; n with the reference lines its controller declares
   for the ``n`` panel (HAIC's ε); σ_oT⁻¹ and σ_μr⁻¹; c(t) on a log axis, from record.npz;
@@ -28,9 +30,11 @@ from haic_mj.frontier.figures import frontier_figures
 from haic_mj.plotting import pyplot, save
 from haic_mj.record import read_runs, read_summary
 from haic_mj.registry import controller_class
+from haic_mj.report.aggregates import TAUS, aggregates
 from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
-from haic_mj.report.robustness import robustness_matrix
+from haic_mj.report.robustness import paired, robustness_matrix, suite_keys
+from haic_mj.stats import paired_rate_difference
 
 __all__ = ["figures"]
 
@@ -55,6 +59,8 @@ def figures(path: Path) -> list[Path]:
         written += _compare_figures(rows, read_timing(path), out_dir)
     if "robustness" in sets:
         written += _robustness_figure(rows, out_dir)
+        primary = summary["resolved"].get("report", {}).get("primary")
+        written += _aggregates_figure(rows, primary, out_dir)
     if "calibration" in sets:  # the thesis calibration map (report/calibration.py)
         written += calibration_figures(path, rows, summary, out_dir)
     if "frontier" in sets and (path / "frontier.csv").exists():
@@ -168,6 +174,57 @@ def _robustness_figure(rows: list[dict], out_dir: Path) -> list[Path]:
     fig.colorbar(im, ax=ax, label="success rate")
     ax.set_title("Robustness: share of runs that reached the goal")
     return [save(fig, out_dir / "robustness.png")]
+
+
+def _aggregates_figure(rows: list[dict], primary: list[str] | None, out_dir: Path) -> list[Path]:
+    """rliable's views (``report.aggregates``) and, where the scenario declares one, the
+    primary comparison's paired success difference per cell with Newcombe's interval."""
+    keys = suite_keys(rows)
+    agg = aggregates(rows, keys)
+    if len(agg.ctrls) < 2 or not agg.cells:
+        return []
+    plt = pyplot()
+    m = robustness_matrix(rows)
+    forest = [k for k in keys if primary and all((c, *k) in m for c in primary)]
+    tall = max(5.5, 1.5 + 0.2 * len(forest))  # one line per cell in the forest plot
+    fig, axes = plt.subplots(1, 3 if forest else 2, figsize=(19 if forest else 13, tall))
+    ax = axes[0]
+    for c, (p, lo, hi) in agg.profile.items():
+        (line,) = ax.step(TAUS, p, where="post", label=c)
+        ax.fill_between(TAUS, lo, hi, step="post", alpha=0.15, color=line.get_color())
+    ax.set_xlabel("τ (success rate)")
+    ax.set_ylabel(f"fraction of the {len(agg.cells)} cells with success rate ≥ τ")
+    ax.set_title("performance profile (95 % stratified-bootstrap band)")
+    ax.legend(fontsize=7)
+    grid = np.array([[agg.improvement[(a, b)].estimate if a != b else np.nan for b in agg.ctrls]
+                     for a in agg.ctrls])  # fmt: skip
+    im = axes[1].imshow(grid, cmap="RdBu", vmin=0, vmax=1)
+    axes[1].set_xticks(range(len(agg.ctrls)), agg.ctrls, rotation=30, ha="right")
+    axes[1].set_yticks(range(len(agg.ctrls)), agg.ctrls)
+    for (i, j), v in np.ndenumerate(grid):
+        if not np.isnan(v):
+            e = agg.improvement[(agg.ctrls[i], agg.ctrls[j])]
+            axes[1].text(j, i, f"{v:.2f}\n[{e.ci[0]:.2f}, {e.ci[1]:.2f}]", ha="center",
+                         va="center", fontsize=6,
+                         color="w" if abs(v - 0.5) > 0.3 else "k")  # fmt: skip
+    fig.colorbar(im, ax=axes[1], label="P(row > column)")
+    axes[1].set_title("P(row > column) [95 % stratified bootstrap]")
+    if forest:
+        x, y = primary or ("", "")
+        diffs = [paired_rate_difference(*paired(m[(x, *k)].by_run, m[(y, *k)].by_run))
+                 for k in forest]  # fmt: skip
+        ax, pos = axes[2], np.arange(len(forest))
+        est = np.array([100 * d.estimate if d else np.nan for d in diffs])
+        err = np.array([[est[i] - 100 * d.ci[0], 100 * d.ci[1] - est[i]] if d else [0, 0]
+                        for i, d in enumerate(diffs)]).T  # fmt: skip
+        ax.errorbar(est, pos, xerr=err, fmt="o", ms=3, capsize=2)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlim(-105, 105)
+        ax.set_yticks(pos, [f"{d} / {lv}" for d, lv in forest], fontsize=7)
+        ax.invert_yaxis()
+        ax.set_xlabel(f"success rate, {x} minus {y} [percentage points]")
+        ax.set_title("primary comparison per cell (paired, Newcombe 95 %)")
+    return [save(fig, out_dir / "aggregates.png")]
 
 
 def _arena_figures(rows: list[dict], out_dir: Path) -> list[Path]:

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from haic_mj.report.aggregates import aggregate_section, final_error, primary_section
 from haic_mj.report.cells import markdown_table, median_cell, median_of, rate_cell
 from haic_mj.stats import holm, mcnemar, sign_test
 
@@ -64,8 +65,7 @@ def robustness_matrix(rows: list[dict]) -> dict[tuple[str, str, str], Robustness
     out = {}
     for key, rs in cells.items():
         t, t_ci = median_of([r["t_reached"] for r in rs if r["reached"]])
-        err = [float(np.hypot(r.get("x_end", r["x_N"]), r.get("y_end", r["y_N"]))) for r in rs]
-        e, e_ci = median_of(err)
+        e, e_ci = median_of([final_error(r) for r in rs])
         reached = sum(bool(r["reached"]) for r in rs)
         thesis = {int(r["run"]): bool(r["reached_thesis_rule"]) for r in rs
                   if r.get("reached_thesis_rule") is not None}  # fmt: skip
@@ -102,15 +102,26 @@ def row_marks(cells: dict[str, RobustnessCell]) -> dict[str, str]:
     return marks
 
 
-def robustness_table(rows: list[dict], wall_s: float | None = None) -> str:
+def suite_keys(rows: list[dict]) -> list[tuple[str, str]]:
+    """The suite's cells (disturbance, level) in table order: classes as they come, levels
+    in :data:`LEVELS` order."""
+    have = {(r["disturbance"], r["level"]) for r in rows}
+    return [(d, lv) for d in dict.fromkeys(r["disturbance"] for r in rows) for lv in LEVELS
+            if (d, lv) in have]  # fmt: skip
+
+
+def robustness_table(
+    rows: list[dict], wall_s: float | None = None, primary: list[str] | None = None
+) -> str:
     """Three tables (success rate, median t_reached, median final error), the legend, and
     for every controller the classes where it succeeds in fewer than 95 % of the
-    medium-level runs although some controller succeeds there.
+    medium-level runs although some controller succeeds there; then the scenario's
+    ``primary`` comparison ([challenger, baseline]) with its effect sizes, and the
+    aggregate views across cells (``report.aggregates``).
     """
     m = robustness_matrix(rows)
     ctrls = list(dict.fromkeys(r["controller"] for r in rows))
-    keys = [(d, lv) for d in dict.fromkeys(r["disturbance"] for r in rows) for lv in LEVELS
-            if any((c, d, lv) in m for c in ctrls)]  # fmt: skip
+    keys = suite_keys(rows)
     head = ("class / level", *ctrls)
     success, times, errors = [], [], []
     for d, lv in keys:
@@ -132,6 +143,8 @@ def robustness_table(rows: list[dict], wall_s: float | None = None) -> str:
     ]  # fmt: skip
     dists = list(dict.fromkeys(d for d, _ in keys))
     lines += [_medium_shortfall(m, c, ctrls, dists) for c in ctrls]
+    lines += ["", *(primary_section(rows, primary, keys) if primary else [])]
+    lines += aggregate_section(rows, keys)
     if wall_s is not None:
         lines.append(f"suite wall time: {wall_s:.1f} s")
     return "\n".join(lines)
