@@ -379,7 +379,7 @@ def seed_pooled(
     d = d[np.isfinite(d).any(axis=1)] if d.ndim == 2 else d.reshape(0, 0)
     if d.size == 0:
         return None
-    stat = {"mean": np.nanmean, "median": np.nanmedian}[statistic]
+    stat: Callable[..., Any] = np.nanmedian if statistic == "median" else np.nanmean
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     flat = d[rng.integers(0, d.shape[0], size=(resamples, d.shape[0]))].reshape(resamples, -1)
     keep = np.isfinite(flat).any(axis=1)  # a resample of seeds can miss every pair

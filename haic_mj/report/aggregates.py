@@ -67,11 +67,11 @@ TABLE_TAUS = (0.5, 0.8, 0.9, 0.95, 1.0)
 Cell = tuple[str, str]
 
 
-def seed_rows(rows: list[dict]) -> dict[tuple[str, str, str], dict[int, dict]]:
-    """``{(controller, disturbance, level): {seed: row}}`` (the run index is the seed)."""
-    out: dict[tuple[str, str, str], dict[int, dict]] = {}
+def seed_rows(rows: list[dict]) -> dict[tuple[str, Cell], dict[int, dict]]:
+    """``{(controller, (disturbance, level)): {seed: row}}`` (the run index is the seed)."""
+    out: dict[tuple[str, Cell], dict[int, dict]] = {}
     for r in rows:
-        out.setdefault((r["controller"], r["disturbance"], r["level"]), {})[int(r["run"])] = r
+        out.setdefault((r["controller"], (r["disturbance"], r["level"])), {})[int(r["run"])] = r
     return out
 
 
@@ -83,7 +83,7 @@ def _matrix(by: dict, ctrl: str, cells: list[Cell], seeds: list[int], q: str) ->
         v = None if r is None else score(r)
         return np.nan if v is None else float(v)
 
-    return np.array([[value(by[(ctrl, *k)].get(s)) for k in cells] for s in seeds], dtype=float)
+    return np.array([[value(by[(ctrl, k)].get(s)) for k in cells] for s in seeds], dtype=float)
 
 
 # ------------------------------------------------------------------ the primary comparison
@@ -94,11 +94,11 @@ def primary_section(rows: list[dict], primary: list[str], keys: list[Cell]) -> l
     sizes, then per cell."""
     x, y = primary
     by = seed_rows(rows)
-    cells = [k for k in keys if (x, *k) in by and (y, *k) in by]
+    cells = [k for k in keys if (x, k) in by and (y, k) in by]
     title = f"primary comparison (declared in the scenario before the run): {x} against {y}"
     if not cells:
         return [title, "", "no cell ran both controllers", ""]
-    seeds = sorted({s for k in cells for c in (x, y) for s in by[(c, *k)]})
+    seeds = sorted({s for k in cells for c in (x, y) for s in by[(c, k)]})
     d = {q: _matrix(by, x, cells, seeds, q) - _matrix(by, y, cells, seeds, q) for q in QUANTITIES}
     d = {q: v for q, v in d.items() if np.isfinite(v).any() or q != "J"}  # J: where recorded
     return [
@@ -154,7 +154,7 @@ def _name(cell: Cell) -> str:
 def _per_cell_success(by: dict, x: str, y: str, cells: list[Cell]) -> list[str]:
     rows, pvalues = [], []
     for k in cells:
-        sx, sy = by[(x, *k)], by[(y, *k)]
+        sx, sy = by[(x, k)], by[(y, k)]
         seeds = sorted(sx.keys() & sy.keys())
         a, b = [bool(sx[s]["reached"]) for s in seeds], [bool(sy[s]["reached"]) for s in seeds]
         test, diff = mcnemar(a, b), paired_rate_difference(a, b)
@@ -220,8 +220,8 @@ def aggregates(rows: list[dict], keys: list[Cell]) -> Aggregates:
     controller ran."""
     by = seed_rows(rows)
     ctrls = list(dict.fromkeys(r["controller"] for r in rows))
-    cells = [k for k in keys if all((c, *k) in by for c in ctrls)]
-    runs = {c: [[float(bool(r["reached"])) for r in by[(c, *k)].values()] for k in cells]
+    cells = [k for k in keys if all((c, k) in by for c in ctrls)]
+    runs = {c: [[float(bool(r["reached"])) for r in by[(c, k)].values()] for k in cells]
             for c in ctrls}  # fmt: skip
     improvement = {}
     for i, a in enumerate(ctrls if cells else []):

@@ -185,7 +185,7 @@ def _aggregates_figure(rows: list[dict], primary: list[str] | None, out_dir: Pat
         return []
     plt = pyplot()
     m = robustness_matrix(rows)
-    forest = [k for k in keys if primary and all((c, *k) in m for c in primary)]
+    forest = [(d, lv) for d, lv in keys if primary and all((c, d, lv) in m for c in primary)]
     tall = max(5.5, 1.5 + 0.2 * len(forest))  # one line per cell in the forest plot
     fig, axes = plt.subplots(1, 3 if forest else 2, figsize=(19 if forest else 13, tall))
     ax = axes[0]
@@ -211,8 +211,8 @@ def _aggregates_figure(rows: list[dict], primary: list[str] | None, out_dir: Pat
     axes[1].set_title("P(row > column) [95 % stratified bootstrap]")
     if forest:
         x, y = primary or ("", "")
-        diffs = [paired_rate_difference(*paired(m[(x, *k)].by_run, m[(y, *k)].by_run))
-                 for k in forest]  # fmt: skip
+        diffs = [paired_rate_difference(*paired(m[(x, d, lv)].by_run, m[(y, d, lv)].by_run))
+                 for d, lv in forest]  # fmt: skip
         ax, pos = axes[2], np.arange(len(forest))
         est = np.array([100 * d.estimate if d else np.nan for d in diffs])
         err = np.array([[est[i] - 100 * d.ci[0], 100 * d.ci[1] - est[i]] if d else [0, 0]
