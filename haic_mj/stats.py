@@ -298,8 +298,8 @@ def probability_of_improvement(
     for xm, ym in zip(x, y, strict=True):
         values, codes = np.unique(np.concatenate([xm, ym]).astype(float), return_inverse=True)
         a, b = codes[: len(xm)], codes[len(xm) :]
-        # wins[i, j]: value i beats value j (1), ties (1/2); P = freq_x @ wins @ freq_y
-        wins = (values[:, None] > values[None, :]) + 0.5 * np.eye(values.size)
+        # wins[i, j]: value i beats value j (2), ties (1); twice P = counts_x @ wins @ counts_y
+        wins = 2 * (values[:, None] > values[None, :]) + np.eye(values.size, dtype=int)
         point += float(_beats(a[None, :], b[None, :], wins)[0])
         ra = a[rng.integers(0, a.size, size=(resamples, a.size))]
         rb = b[rng.integers(0, b.size, size=(resamples, b.size))]
@@ -311,18 +311,19 @@ def probability_of_improvement(
 def _beats(a: np.ndarray, b: np.ndarray, wins: np.ndarray) -> np.ndarray:
     """Per row, P(a > b) + P(a = b) / 2 over all pairs of a row of ``a`` and one of ``b``.
 
-    ``a`` and ``b`` hold codes of the distinct values; each row becomes the frequency of
-    every value, so the cost grows with the number of distinct values, not runs squared.
+    ``a`` and ``b`` hold codes of the distinct values; each row becomes the count of every
+    value, so the cost grows with the number of distinct values, not runs squared. The
+    counts are integers, divided once: a tie is exactly 0.5.
     """
-    fa, fb = _frequencies(a, wins.shape[0]), _frequencies(b, wins.shape[0])
-    return ((fa @ wins) * fb).sum(axis=1)
+    ca, cb = _counts(a, wins.shape[0]), _counts(b, wins.shape[0])
+    return ((ca @ wins) * cb).sum(axis=1) / (2 * a.shape[1] * b.shape[1])
 
 
-def _frequencies(codes: np.ndarray, k: int) -> np.ndarray:
-    """Per row of ``codes`` (values 0..k-1), the share of each value: one bincount."""
-    rows, n = codes.shape
+def _counts(codes: np.ndarray, k: int) -> np.ndarray:
+    """Per row of ``codes`` (values 0..k-1), how often each value occurs: one bincount."""
+    rows = codes.shape[0]
     flat = (codes + k * np.arange(rows)[:, None]).ravel()
-    return np.bincount(flat, minlength=rows * k).reshape(rows, k) / n
+    return np.bincount(flat, minlength=rows * k).reshape(rows, k)
 
 
 def performance_profile(rates: Sequence[float], taus: Sequence[float]) -> list[float]:

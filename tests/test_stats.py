@@ -1,10 +1,12 @@
 """Intervals, Fisher's exact test, Holm and the sign test (haic_mj.stats); summary intervals;
-the paired tests (McNemar, Wilcoxon, paired bootstrap, Newcombe) and the rliable views,
-against textbook values, scipy and (where installed) rliable."""
+the paired tests (McNemar, Wilcoxon, paired bootstrap, Newcombe), the seed-pooled bootstrap
+and the rliable views, against textbook values, scipy and rliable's stored values."""
 
 from __future__ import annotations
 
+import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,8 @@ from haic_mj.stats import (
     paired_rate_difference,
     performance_profile,
     probability_of_improvement,
+    profile_band,
+    seed_pooled,
     sign_test,
     wilcoxon,
     wilson,
@@ -257,22 +261,75 @@ def test_performance_profile_counts_cells_at_or_above():
     assert performance_profile([], [0.5]) == [0.0]
 
 
-def test_aggregate_views_agree_with_rliable():
-    """rliable is not a dependency: this runs where it is installed."""
-    rly = pytest.importorskip("rliable.library")
-    metrics = pytest.importorskip("rliable.metrics")
-    rng = np.random.default_rng(3)
-    x = (rng.random((10, 6)) < 0.7).astype(float)  # runs x tasks, as rliable takes them
-    y = (rng.random((12, 6)) < 0.5).astype(float)
+REFERENCE = json.loads((Path(__file__).parent / "data" / "rliable_reference.json").read_text())
+
+
+@pytest.mark.parametrize("case", ["success", "scored"])
+def test_probability_of_improvement_agrees_with_rliable(case):
+    """rliable's values on the same data, stored with the script that computed them
+    (tests/data/rliable_reference.py: rliable is too heavy to be a dependency, and does
+    not import in a fresh environment today)."""
+    ref = REFERENCE[case]
+    x, y = np.array(ref["x"]), np.array(ref["y"])  # runs x tasks, as rliable takes them
     ours = probability_of_improvement(list(x.T), list(y.T))
-    assert ours.estimate == pytest.approx(metrics.probability_of_improvement(x, y), rel=1e-12)
-    _, ci = rly.get_interval_estimates(
-        {"xy": [x, y]},
-        lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
-        reps=2000,
-        random_state=np.random.RandomState(0),
-    )
-    assert ours.ci == pytest.approx((ci["xy"][0][0], ci["xy"][1][0]), abs=0.02)
-    taus = np.array([0.0, 0.5, 0.7, 1.0])
-    theirs = rly.average_score_distributions(x, taus - 1e-9)  # rliable counts > tau
-    assert performance_profile(x.mean(axis=0), taus) == pytest.approx(theirs)
+    assert ours.estimate == pytest.approx(ref["poi"], rel=1e-12) and ours.n == x.shape[1]
+    # Two bootstraps with their own generators: equal up to their Monte-Carlo error.
+    assert ours.ci == pytest.approx(ref["poi_ci"], abs=0.01)
+
+
+def test_performance_profile_and_its_band_agree_with_rliable():
+    x = np.array(REFERENCE["success"]["x"])
+    ref, taus = REFERENCE["profile"], REFERENCE["taus"]
+    assert performance_profile(x.mean(axis=0), taus) == pytest.approx(ref["point"], abs=1e-12)
+    lo, hi = profile_band(list(x.T), taus)
+    step = 1 / x.shape[1]  # a profile moves in steps of one task: a bound may be one off
+    assert lo == pytest.approx(ref["lo"], abs=step + 1e-9)
+    assert hi == pytest.approx(ref["hi"], abs=step + 1e-9)
+    assert all(a <= p <= b for a, p, b in zip(lo, ref["point"], hi, strict=True))
+
+
+def test_profile_band_edge_cases():
+    # A controller that never succeeds: its profile is 0 above tau = 0 with no width.
+    lo, hi = profile_band([[0.0] * 5] * 3, [0.0, 0.5, 1.0])
+    assert (lo, hi) == ([1.0, 0.0, 0.0], [1.0, 0.0, 0.0])
+    assert profile_band([], [0.5]) == ([0.0], [0.0])
+    # One run per cell: the cells' rates are fixed, so is the band.
+    assert profile_band([[1.0], [0.0]], [0.5]) == ([0.5], [0.5])
+
+
+def test_probability_of_improvement_edge_cases():
+    never = [[0.0] * 20] * 4
+    always = [[1.0] * 20] * 4
+    assert probability_of_improvement(always, never).estimate == 1.0
+    assert probability_of_improvement(never, never).ci == (0.5, 0.5)  # all ties
+    one = probability_of_improvement([[1.0]], [[0.0]])  # one seed, one cell
+    assert (one.estimate, one.ci, one.n) == (1.0, (1.0, 1.0), 1)
+
+
+def test_seed_pooled_resamples_seeds_whole():
+    """A seed's cells share its task: where seeds differ a lot and cells alike, the
+    interval of seeds resampled whole is wider than one that treats every cell as its
+    own sample would be, and it brackets the pooled mean."""
+    rng = np.random.default_rng(5)
+    seed_effect = rng.normal(0.0, 1.0, size=(20, 1))
+    d = seed_effect + rng.normal(0.0, 0.05, size=(20, 30))  # 20 seeds x 30 cells
+    got = seed_pooled(d)
+    assert got is not None and got == seed_pooled(d) and got.n == 20
+    assert got.estimate == pytest.approx(float(d.mean()))
+    assert got.ci[0] < got.estimate < got.ci[1]
+    naive = stats._bootstrap(d.ravel(), np.mean, 2000, stats.BOOTSTRAP_SEED)
+    assert naive is not None and got.ci[1] - got.ci[0] > 3 * (naive[1] - naive[0])
+    med = seed_pooled(d, "median")
+    assert med is not None and med.estimate == pytest.approx(float(np.median(d)))
+
+
+def test_seed_pooled_edge_cases():
+    nan = float("nan")
+    # Missing pairs are left out; a seed with none is no seed.
+    got = seed_pooled(np.array([[1.0, nan], [nan, nan], [3.0, 1.0]]))
+    assert got is not None and got.n == 2 and got.estimate == pytest.approx(5 / 3)
+    assert seed_pooled(np.full((3, 2), nan)) is None
+    assert seed_pooled(np.zeros((0, 4))) is None
+    # All ties, and one seed: nothing to resample, a zero-width interval (the report says so).
+    assert seed_pooled(np.zeros((5, 3))) == stats.Effect(0.0, (0.0, 0.0), 5)
+    assert seed_pooled(np.array([[2.0, 4.0]])) == stats.Effect(3.0, (3.0, 3.0), 1)
