@@ -54,7 +54,8 @@ def extra_tables(path: Path) -> str:
     if "arena" in figs:
         out.append(arena_table(rows, scenario_variants(summary, path)))
     if "robustness" in figs:
-        out.append(robustness_table(rows, summary.get("wall_s")))
+        primary = summary["resolved"].get("report", {}).get("primary")
+        out.append(robustness_table(rows, summary.get("wall_s"), primary))
     if "compare" in figs or "sweep" in figs:
         variants = summary["variants"].items()
         counters = {name: counter_columns(s.get("controller", "")) for name, s in variants}
