@@ -142,6 +142,7 @@ record: {enabled: false}
 report: {figures: [frontier]}
 frontier:
   seeds_per_probe: 2
+  max_seeds: 2                # no top-ups here (tests/test_frontier_search.py has them)
   max_probes: 3
   classes:
     kidnap:
@@ -188,6 +189,9 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     rows = read_runs(whole)
     assert {r["disturbance"] for r in rows} == {"kidnap", "latency"}
     assert all(r["run"] in (0, 1) for r in rows)  # a probe's seeds: runs 0..n-1
+    # the time-limit check: bracket ends again, 1.5 x the scenario's 60 s (no settle here)
+    assert {r["timeout"] for r in rows} == {60.0, 90.0}
+    assert {r["timeout"] for r in rows if r["longer"]} == {90.0}
     assert any(r["round"] == 1 for r in rows), "the search went on past the range ends"
     latency = [r["magnitude"] for r in rows if r["disturbance"] == "latency"]
     assert all(m == int(m) for m in latency)
@@ -196,7 +200,7 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
         if t["m_fail"] is not None:
             mine = [r for r in rows if r["disturbance"] == t["class"]
                     and r["variant"].startswith(t["controller"] + " ")
-                    and r["magnitude"] == t["m_fail"]]  # fmt: skip
+                    and r["magnitude"] == t["m_fail"] and not r["longer"]]  # fmt: skip
             assert len(mine) == t["fail_trials"] == 2
             assert sum(r["reached"] for r in mine) == t["fail_successes"]
     summary = json.loads((whole / "summary.json").read_text())
@@ -325,6 +329,7 @@ def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
     assert work == 2 * 2 * 3 * 2 * 600  # variants x classes x max_probes x seeds x periods
     big = (
         UNICYCLE.replace("seeds_per_probe: 2", "seeds_per_probe: 1000")
+        .replace("max_seeds: 2", "max_seeds: 1000")
         .replace("max_probes: 3", "max_probes: 64")
         .replace("timeout: 60", "timeout: 10000")
     )

@@ -2,11 +2,15 @@
 
 A scenario's ``frontier:`` section names disturbance classes with one scalar magnitude
 (floor friction scale, push impulse, sensor noise σ, latency ...). For every controller
-variant and class the search bisects the magnitude, running ``seeds_per_probe`` seeds per
-probe, until the bracket around each success level is narrow enough (docs/frontiers.md).
+variant and class the search scans the magnitude's range, then bisects it, running
+``seeds_per_probe`` seeds per probe and more at the bracket ends (up to ``max_seeds``),
+until the bracket around each success level is narrow enough; then it runs each bracket
+end 1.5 x as long, to tell a frontier of the controller from one of the run length
+(docs/frontiers.md).
 
-* ``search.py`` — the bisection on ``{magnitude: (successes, trials)}``: pure logic, no
-  simulation, unit-tested on synthetic curves;
+* ``search.py`` — the scan, bisection, top-ups and time-limit verdict on
+  ``{magnitude: (successes, trials)}``: pure logic, no simulation, unit-tested on
+  synthetic curves;
 * ``run.py`` — :func:`run_frontier`: the rounds, each an ordinary run handed to the
   caller's ``run_round`` (``api.run_into``) into ``DIR/rounds/NNN/``, resumable; then
   frontier.csv, runs.csv, summary.json;

@@ -200,9 +200,8 @@ def top_up(
     extra: dict[float, int] = {}
     for level in levels:
         for m in _ends(bracket(axis, counts, level)):
-            s, n = counts[m]
-            lo, hi = wilson(s, n) or (0.0, 1.0)
-            if lo <= level <= hi and n < cap:
+            n = counts[m][1]
+            if seeds_verdict(counts[m], level, cap) == "undecided":
                 extra[m] = min(n, cap - n)
     return {m: extra[m] for m in sorted(extra, key=axis.severity)}
 
@@ -251,3 +250,20 @@ def time_limited(b: Bracket, counts: Counts, longer: Counts) -> list[float]:
 def brackets(axis: Axis, counts: Counts, levels: list[float]) -> list[Bracket]:
     """Every level's bracket (for the final table)."""
     return [bracket(axis, counts, level) for level in levels]
+
+
+def bracket_ends(axis: Axis, counts: Counts, levels: list[float]) -> list[float]:
+    """Every magnitude that ends some level's bracket, mildest first (each once): what the
+    time-limit check runs again."""
+    ends = {m for b in brackets(axis, counts, levels) for m in _ends(b)}
+    return sorted(ends, key=axis.severity)
+
+
+def seeds_verdict(c: tuple[int, int], level: float, cap: int) -> str:
+    """Why a bracket end's seeds stopped: ``excluded`` (its Wilson 95 % interval excludes
+    the level), ``cap`` (it holds the level at the seed cap) or ``undecided`` (neither:
+    the probe budget ended the search first)."""
+    lo, hi = wilson(*c) or (0.0, 1.0)
+    if not lo <= level <= hi:
+        return "excluded"
+    return "cap" if c[1] >= cap else "undecided"

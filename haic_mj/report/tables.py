@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from haic_mj.frontier.search import LONGER
 from haic_mj.frontier.tables import read_frontier_csv
 from haic_mj.record import read_runs, read_summary
 from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, rate_cell
@@ -124,21 +125,34 @@ def _shared_starts(groups: dict[str, list[dict]]) -> list[tuple[str, ...]]:
 
 
 def _frontier_cell(r: dict) -> str:
-    """One level's frontier in a few characters: ``0.31 [0.25, 0.38]``, or beyond the range."""
+    """One level's frontier in a few characters: ``0.31 [0.25, 0.38] 32/32, 1/8``, or
+    beyond the range; then its flags."""
     st = r["status"]
     if st == "above":
-        return f"beyond range (passes at {fmt(r['m_pass'])})"
-    if st == "below":
-        return f"fails at the mild end ({fmt(r['m_fail'])})"
-    text = f"{fmt(r['estimate'])} [{fmt(r['m_pass'])}, {fmt(r['m_fail'])}]"
-    text += " (probe budget)" if st == "max_probes" else ""
-    return text + (" (non-monotone)" if r.get("non_monotone") else "")
+        text = f"beyond range (passes at {fmt(r['m_pass'])}, {_seeds(r, 'pass')})"
+    elif st == "below":
+        text = f"fails at the mild end ({fmt(r['m_fail'])}, {_seeds(r, 'fail')})"
+    else:
+        text = (f"{fmt(r['estimate'])} [{fmt(r['m_pass'])}, {fmt(r['m_fail'])}] "
+                f"{_seeds(r, 'pass')}, {_seeds(r, 'fail')}")  # fmt: skip
+        text += " (probe budget)" if st == "max_probes" else ""
+    flags = [f for f, col in (("non-monotone", "non_monotone"), ("time-limited", "time_limited"))
+             if r.get(col)]  # fmt: skip
+    return text + (f" ({', '.join(flags)})" if flags else "")
+
+
+def _seeds(r: dict, end: str) -> str:
+    """A bracket end's successes/trials, ``*`` where its seeds stopped at the cap with the
+    level still inside their Wilson interval."""
+    cap = "*" if r.get(f"{end}_seeds") == "cap" else ""
+    return f"{int(r[f'{end}_successes'])}/{int(r[f'{end}_trials'])}{cap}"
 
 
 def frontier_markdown(rows: list[dict]) -> str:
     """frontier.csv's table: per class and controller, each level's frontier and bracket."""
     levels = sorted({r["level"] for r in rows}, reverse=True)
-    head = ["class", "controller", *[f"success < {100 * lv:g} %" for lv in levels], "probes"]
+    head = ["class", "controller", *[f"success < {100 * lv:g} %" for lv in levels], "probes",
+            "run [s]"]  # fmt: skip
     body = []
     keys: list[tuple[str, str]] = []
     for r in rows:
@@ -147,11 +161,15 @@ def frontier_markdown(rows: list[dict]) -> str:
     for cls, ctrl in keys:
         mine = {r["level"]: r for r in rows if r["class"] == cls and r["controller"] == ctrl}
         cells = [_frontier_cell(mine[lv]) for lv in levels]
-        probes = int(next(iter(mine.values()))["probes"] or 0)
-        body.append([cls, ctrl, *cells, str(probes)])
+        first = next(iter(mine.values()))
+        body.append([cls, ctrl, *cells, str(int(first["probes"] or 0)), fmt(first.get("timeout"))])
     note = ("magnitude at which the success rate falls below each level: the interpolated "
-            "estimate [last probe that passed, first that failed]; (non-monotone): a scan "
-            "point beyond the first failure passes again, so the frontier is the first "
-            "failure from the mild end; the rates and their Wilson intervals at both ends "
-            "are in frontier.csv")  # fmt: skip
+            "estimate [last probe that passed, first that failed], then the successes/trials "
+            "at both (*: the seed cap reached with the level still inside the 95 % Wilson "
+            "interval; otherwise the interval excludes it); (non-monotone): a scan point "
+            "beyond the first failure passes again, so the frontier is the first failure "
+            "from the mild end; (time-limited): a bracket end's verdict changes when its "
+            f"seeds run {LONGER:g} x longer (run [s]: the class's run length), so the frontier "
+            "measures the run length; rates, intervals and the longer runs' rates are in "
+            "frontier.csv")  # fmt: skip
     return note + "\n\n" + markdown_table(head, body, left=2)

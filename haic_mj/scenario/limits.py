@@ -62,6 +62,8 @@ MAX_FRONTIER_CLASSES = 32
 #: Most probes (magnitudes) per controller and class, and seeds per probe.
 MAX_FRONTIER_PROBES = 64
 MAX_FRONTIER_SEEDS = 1000
+#: Longest settling time of a frontier class, seconds (``frontier.settle``).
+MAX_FRONTIER_SETTLE = 1e4
 #: Most success levels a frontier is searched for.
 MAX_FRONTIER_LEVELS = 8
 #: Most names in ``only:`` (the variants a frontier round runs).
