@@ -243,3 +243,12 @@ BAD = {
 def test_bad_frontier_key_is_one_located_line(case, tmp_path):
     text, where, what = BAD[case]
     assert_one_line_exit_2(tmp_path, case, OK + text, where, what)
+
+
+def test_a_round_variant_names_its_searched_variant():
+    """Rows are matched to their controller by name, with or without the run length."""
+    from haic_mj.frontier.tables import searched_variant
+
+    assert searched_variant("haic alg2 timeout=120 kidnap:0.4") == "haic alg2"
+    assert searched_variant("haic alg2 kidnap:0.4") == "haic alg2"  # a pre-settle directory
+    assert searched_variant("polar timeout=90 latency:3") == "polar"

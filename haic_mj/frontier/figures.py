@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from haic_mj.frontier.search import LONGER
-from haic_mj.frontier.tables import read_frontier_csv
+from haic_mj.frontier.tables import read_frontier_csv, searched_variant
 from haic_mj.plotting import pyplot, save
 from haic_mj.record import read_runs, read_summary
 from haic_mj.stats import wilson
@@ -34,9 +34,9 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
             mark = [r for r in table if r["class"] == cls and r["controller"] == ctrl]
             flags = [f for f, col in (("non-monotone", "non_monotone"),
                                       ("time-limited", "time_limited"))
-                     if any(r[col] for r in mark)]  # fmt: skip
+                     if any(r.get(col) for r in mark)]  # fmt: skip
             label = ctrl + (f" ({', '.join(flags)})" if flags else "")
-            mine_c = [r for r in mine if r["variant"].rsplit(" ", 2)[0] == ctrl]
+            mine_c = [r for r in mine if searched_variant(r["variant"]) == ctrl]
             ms, p, err = _rates([r for r in mine_c if not r.get("longer")])
             line = ax.errorbar(ms, p, yerr=err, marker="o", ms=4, capsize=3, label=label,
                                alpha=0.85, zorder=3 + i)  # fmt: skip
@@ -51,9 +51,10 @@ def frontier_figures(path: Path, out_dir: Path) -> list[Path]:
         if spec.get("log"):
             ax.set_xscale("log")
         run_s = next((r for r in table if r["class"] == cls), {}).get("timeout")
-        ax.set_xlabel(f"{cls}: magnitude m, worse {spec.get('worse', 'increasing')}; "
-                      f"runs of {run_s:g} s (open circles: the bracket ends run "
-                      f"{LONGER:g} x longer)", fontsize=8)  # fmt: skip
+        runs = (f"; runs of {run_s:g} s (open circles: the bracket ends run {LONGER:g} x "
+                "longer)" if run_s else "")  # fmt: skip
+        ax.set_xlabel(f"{cls}: magnitude m, worse {spec.get('worse', 'increasing')}{runs}",
+                      fontsize=8)  # fmt: skip
         ax.set_ylabel("success rate")
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(_flow(spec["disturbance"]).replace("$", r"\$"), fontsize=8)

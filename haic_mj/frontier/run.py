@@ -38,7 +38,7 @@ import numpy as np
 
 from haic_mj import record
 from haic_mj.frontier.search import Axis, Counts, bracket_ends, next_round
-from haic_mj.frontier.tables import frontier_rows, write_frontier_csv
+from haic_mj.frontier.tables import frontier_rows, searched_variant, write_frontier_csv
 from haic_mj.metrics import run_columns
 from haic_mj.record import ResultsWriter
 from haic_mj.scenario import ScenarioError, from_mapping, load_scenario
@@ -262,9 +262,8 @@ def _count(state: State, jobs: list[Job], rows: list[dict]) -> None:
         if not j.longer:
             state.blocks.setdefault((j.variant, j.cls, j.m), []).append((j.first, j.count))
     for r in rows:
-        base = r["variant"].rsplit(" ", 2)[0]
         table = state.longer if r["longer"] else state.counts
-        per = table.setdefault((base, r["disturbance"]), {})
+        per = table.setdefault((searched_variant(r["variant"]), r["disturbance"]), {})
         s, n = per.get(r["magnitude"], (0, 0))
         per[r["magnitude"]] = (s + bool(r["reached"]), n + 1)
 

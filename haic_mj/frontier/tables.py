@@ -83,6 +83,15 @@ def _end(which: str, per: Counts, b: Bracket, cap: int) -> dict:
             f"{which}_seeds": seeds_verdict(per[m], b.level, cap)}  # fmt: skip
 
 
+def searched_variant(round_variant: str) -> str:
+    """The searched variant a round variant probes: its name without the probe
+    (``class:magnitude``) and the run length (``timeout=<s>``, absent before run lengths
+    were per class)."""
+    base = round_variant.rsplit(" ", 1)[0]
+    head, _, last = base.rpartition(" ")
+    return head if head and last.startswith("timeout=") else base
+
+
 def write_frontier_csv(path: Path, rows: list[dict]) -> None:
     record.atomic_write(path, record.csv_text(COLUMNS, rows))
 
