@@ -341,7 +341,8 @@ def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
 
 # ------------------------------------------------------- the smallest search, by the CLI
 
-#: One controller, one class, one seed per probe, 1.5 s runs: three rounds in about 1 s.
+#: One controller, one class, one seed per probe and no top-ups, 15 s runs: a few rounds
+#: in seconds (the time-limit check's 22.5 s runs of the bracket ends the last).
 SMALLEST = """
 description: the smallest frontier search
 plant: {type: unicycle}
@@ -354,6 +355,7 @@ stop: {rule: duration, timeout: 15, x_tol: 0.05, theta_tol: 0.2, v_tol: 0.05,
 record: {enabled: false}
 frontier:
   seeds_per_probe: 1
+  max_seeds: 1                # no top-ups: the smallest search
   max_probes: 4
   classes:
     latency:
