@@ -152,17 +152,13 @@ class AttemptMetrics:
         self.z_start[mask] = pose[mask]
 
     def restart(self, mask: np.ndarray) -> None:
-        for arr in (self.J_xy, self.J_theta, self.J_u):
-            arr[mask] = 0.0
-        self.steps[mask] = 0
+        """Start the attempts in ``mask`` afresh: every array back to its initial value."""
+        counts = (self.steps, self.theta_streak, self.tol_streak, self.thesis_streak)
+        for arr in (self.J_xy, self.J_theta, self.J_u, *counts):
+            arr[mask] = 0
+        for arr in (self.c_N, self.z_N, self.z_start, self.z_end):
+            arr[mask] = np.nan
         self.N[mask] = -1
-        self.c_N[mask] = np.nan
-        self.z_N[mask] = np.nan
-        self.z_start[mask] = np.nan
-        self.z_end[mask] = np.nan
-        self.theta_streak[mask] = 0
-        self.tol_streak[mask] = 0
-        self.thesis_streak[mask] = 0
 
     def update_tolerance(
         self, active: np.ndarray, within: np.ndarray, within_thesis: np.ndarray

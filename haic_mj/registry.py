@@ -35,7 +35,6 @@ if TYPE_CHECKING:
     from typing import TypeAlias
 
     from haic_mj.disturbances.base import Disturbance
-    from haic_mj.plants.base import Plant
 
     #: A component class of a kind not known statically (:func:`get` with a ``Kind``).
     ComponentClass: TypeAlias = type[Controller] | type[Plant] | type[Disturbance]
@@ -219,6 +218,10 @@ _REQUIRED: dict[str, dict[str, str]] = {
 }
 
 
+#: The base class a kind's components must subclass (its optional attributes' defaults).
+_BASES: dict[str, type] = {"controllers": Controller, "plants": Plant}
+
+
 def check_contract(kind: str, cls: Any, name: str = "") -> None:
     """Raise :class:`ComponentError` naming the first thing ``cls`` lacks for its kind.
 
@@ -233,12 +236,13 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
     for attr, what in _REQUIRED[kind].items():
         if not hasattr(cls, attr):
             raise ComponentError(_lacks(label, cls, noun, attr, what))
+    base = _BASES.get(kind)
+    if base is not None and not issubclass(cls, base):
+        raise ComponentError(
+            f"{label}: {_target(cls)} does not meet the {noun} contract: it does not "
+            f"subclass {base.__module__}.{base.__name__} (see docs/extending.md)"
+        )
     if kind == "controllers":
-        if not issubclass(cls, Controller):
-            raise ComponentError(
-                f"{label}: {_target(cls)} does not meet the controller contract: it does not "
-                f"subclass haic_mj.controllers.base.Controller (see docs/extending.md)"
-            )
         abstract = sorted(cls.__abstractmethods__)  # methods the base only declares
         if abstract:
             raise ComponentError(
@@ -246,11 +250,6 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
             )
         if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
             raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
-    if kind == "plants" and not issubclass(cls, Plant):
-        raise ComponentError(
-            f"{label}: {_target(cls)} does not meet the plant contract: it does not "
-            f"subclass haic_mj.plants.base.Plant (see docs/extending.md)"
-        )
     for attr in ("signal_specs", "diagnostic_specs"):
         if attr in _REQUIRED[kind] and not all(
             isinstance(s, SignalSpec) for s in getattr(cls, attr)

@@ -24,46 +24,19 @@ runner, the recorder or a viewer, which import it. Other code imports the names 
 from :mod:`haic_mj.scenario`, not from its modules.
 """
 
-from haic_mj.expr import parse_number
 from haic_mj.scenario.errors import ScenarioError
 from haic_mj.scenario.loader import apply_override, from_mapping, load_scenario
-from haic_mj.scenario.schema import (
-    GRID_SECTIONS,
-    ArcStarts,
-    ControllerEntry,
-    FigureSet,
-    Metrics,
-    PoseStarts,
-    Record,
-    Report,
-    ScenarioModel,
-    Sensor,
-    Starts,
-    Stop,
-    typed_params,
-)
-from haic_mj.scenario.variants import Scenario, Variant, resolve_variants
+from haic_mj.scenario.schema import ArcStarts, ScenarioModel, typed_params
+from haic_mj.scenario.variants import Scenario, Variant
 
 __all__ = [
-    "GRID_SECTIONS",
     "ArcStarts",
-    "ControllerEntry",
-    "FigureSet",
-    "Metrics",
-    "PoseStarts",
-    "Record",
-    "Report",
     "Scenario",
     "ScenarioError",
     "ScenarioModel",
-    "Sensor",
-    "Starts",
-    "Stop",
     "Variant",
     "apply_override",
     "from_mapping",
     "load_scenario",
-    "parse_number",
-    "resolve_variants",
     "typed_params",
 ]

@@ -11,9 +11,11 @@ schema it reads is passed in), so every other scenario module may import it.
 from __future__ import annotations
 
 import typing
+from dataclasses import astuple
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import annotated_types as at
 from pydantic import BaseModel
 
 from haic_mj.params import NUMBER_FOR_BOOL
@@ -206,22 +208,14 @@ def _bounds(model: type[BaseModel], name: str) -> str | None:
     field = model.model_fields.get(name)
     if field is None:
         return None
-    low = high = None
-    low_open = high_open = False
-    for m in field.metadata:
-        if getattr(m, "ge", None) is not None:
-            low = m.ge
-        elif getattr(m, "gt", None) is not None:
-            low, low_open = m.gt, True
-        elif getattr(m, "le", None) is not None:
-            high = m.le
-        elif getattr(m, "lt", None) is not None:
-            high, high_open = m.lt, True
-    if low is None and high is None:
-        return None
-    left = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
-    right = "" if high is None else (f"< {high:g}" if high_open else f"<= {high:g}")
-    return " and ".join(p for p in (left, right) if p)
+    parts = []
+    for kind, op in _BOUND_OPS:  # the low end first
+        found = [astuple(m)[0] for m in field.metadata if isinstance(m, kind)]
+        parts += [f"{op} {found[-1]:g}"] if found else []
+    return " and ".join(parts) or None
+
+
+_BOUND_OPS = ((at.Ge, ">="), (at.Gt, ">"), (at.Le, "<="), (at.Lt, "<"))
 
 
 def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:

@@ -55,7 +55,7 @@ from haic_mj.scenario.limits import (
     MAX_VARIANCE,
     MIN_PHI_STEP_DEG,
 )
-from haic_mj.scenario.tasks import RandomStarts
+from haic_mj.scenario.tasks import RandomStarts, disturbance_entries
 
 # ---------------------------------------------------------------------------- sections
 
@@ -387,21 +387,7 @@ def _component_types(raw: dict) -> list[tuple[registry.Kind, tuple, str]]:
     plant = raw.get("plant")
     if isinstance(plant, dict) and isinstance(plant.get("type"), str):
         out.append(("plants", ("plant", "type"), plant["type"]))
-    for loc, d in _disturbance_items(raw):
+    for loc, d in disturbance_entries(raw):
         if isinstance(d, dict) and isinstance(d.get("type"), str):
             out.append(("disturbances", (*loc, "type"), d["type"]))
     return out
-
-
-def _disturbance_items(raw: dict) -> list[tuple[tuple, Any]]:
-    """``(location, item)`` of every disturbance list item, in the list and the suite."""
-    places: list[tuple[tuple, Any]] = []
-    if isinstance(raw.get("disturbances"), list):
-        places += [(("disturbances", i), d) for i, d in enumerate(raw["disturbances"])]
-    suite = raw.get("suite")
-    if isinstance(suite, dict):
-        for c, levels in suite.items():
-            for lv, ds in levels.items() if isinstance(levels, dict) else ():
-                if isinstance(ds, list):
-                    places += [(("suite", c, lv, i), d) for i, d in enumerate(ds)]
-    return places

@@ -28,7 +28,7 @@ from haic_mj.registry import controller_params
 from haic_mj.scenario.errors import LocatedError, describe
 from haic_mj.scenario.frontier import check_templates
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
-from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, entry_list
+from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, disturbance_entries, entry_list
 
 #: A grid point: ``((key, value), ...)`` in the grid's key order.
 Point = tuple[tuple[str, Any], ...]
@@ -299,11 +299,8 @@ def check_capabilities(model: ScenarioModel) -> None:
     plant_type = model.plant.type
     check_templates(model.frontier, plant_type)
     has = registry.get("plants", plant_type).capabilities
-    places: list[tuple[tuple[str | int, ...], Any]]
-    places = [(("disturbances", i), d) for i, d in enumerate(model.disturbances)]
-    places += [(("suite", c, lv, i), d) for c, levels in model.suite.items()
-               for lv, ds in levels.items() for i, d in enumerate(ds)]  # fmt: skip
-    for loc, d in places:
+    sections = {"disturbances": model.disturbances, "suite": model.suite}
+    for loc, d in disturbance_entries(sections):
         missing = sorted(registry.get("disturbances", d.type).requires - has)
         if missing:
             raise LocatedError(
