@@ -156,8 +156,8 @@ class AttemptMetrics:
         counts = (self.steps, self.theta_streak, self.tol_streak, self.thesis_streak)
         for arr in (self.J_xy, self.J_theta, self.J_u, *counts):
             arr[mask] = 0
-        for arr in (self.c_N, self.z_N, self.z_start, self.z_end):
-            arr[mask] = np.nan
+        for values in (self.c_N, self.z_N, self.z_start, self.z_end):
+            values[mask] = np.nan
         self.N[mask] = -1
 
     def update_tolerance(
@@ -443,9 +443,7 @@ class AttemptRows:
             "run": run,
             "lap": lap,
             "goal": goal,
-            "start_x": m.z_start[i, 0],
-            "start_y": m.z_start[i, 1],
-            "start_theta": m.z_start[i, 2],
+            **_pose_columns("start_{}", m.z_start[i]),
             "reached": reached,
             # When the tolerance streak that counted began (s into the attempt).
             "t_reached": round(float((m.steps[i] - m.tol_streak[i]) * dt), 9) if reached else None,
@@ -457,16 +455,17 @@ class AttemptRows:
             "J_theta": m.J_theta[i],
             "J_u": m.J_u[i],
             "c_N": m.c_N[i],
-            "x_N": m.z_N[i, 0],
-            "y_N": m.z_N[i, 1],
-            "theta_N": m.z_N[i, 2],
+            **_pose_columns("{}_N", m.z_N[i]),
             # Where the attempt ended (the _N values freeze at convergence).
-            "x_end": m.z_end[i, 0],
-            "y_end": m.z_end[i, 1],
-            "theta_end": m.z_end[i, 2],
+            **_pose_columns("{}_end", m.z_end[i]),
             # Only meaningful when attempts run their full duration (not cut at convergence).
             "settled": bool(m.theta_streak[i] >= settle_n) if settle_n else None,
             **{c: own.get(c) for c in self.declared},
             "steps": int(m.steps[i]),
             "status": status,
         }
+
+
+def _pose_columns(name: str, pose: np.ndarray) -> dict[str, Any]:
+    """A pose's three runs.csv cells, ``name`` formatted with ``x``, ``y`` and ``theta``."""
+    return {name.format(k): v for k, v in zip(("x", "y", "theta"), pose, strict=True)}

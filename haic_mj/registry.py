@@ -93,11 +93,6 @@ def names(kind: Kind) -> list[str]:
     return own + sorted(n for n in _entry_points(kind) if n not in _REGISTERED[kind])
 
 
-def is_dotted(name: str) -> bool:
-    """True for ``package.module:Class``."""
-    return ":" in name
-
-
 def is_builtin(kind: Kind, name: str) -> bool:
     """True for a component haic-mj itself registers (its target is under ``haic_mj.``)."""
     target = _REGISTERED[kind].get(name)
@@ -139,7 +134,7 @@ def get(kind: Kind, name: str) -> Any:
     noun = NOUN[kind]
     if name in _REGISTERED[kind]:
         cls = _load(_REGISTERED[kind][name], noun, name)
-    elif is_dotted(name):
+    elif ":" in name:  # a dotted path package.module:Class
         cls = _load(name, noun, name)
     else:
         ep = _entry_points(kind).get(name)

@@ -10,6 +10,7 @@ A leaf module: it imports nothing from ``haic_mj``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -62,18 +63,13 @@ class SignalSpec:
 
     def panels(self) -> tuple[str | None, ...]:
         """The panel of each component (one entry per component of ``shape``)."""
-        n = 1
-        for d in self.shape:
-            n *= d
         if isinstance(self.group, tuple):
             return self.group
-        return (self.group or self.name,) * n
+        return (self.group or self.name,) * math.prod(self.shape)
 
     def series_labels(self) -> tuple[str, ...]:
         """The series name of each component."""
-        n = 1
-        for d in self.shape:
-            n *= d
+        n = math.prod(self.shape)
         if len(self.labels) == n:
             return self.labels
         return (self.name,) if n == 1 else tuple(f"{self.name}[{j}]" for j in range(n))

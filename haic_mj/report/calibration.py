@@ -9,7 +9,8 @@ draws the map (``report.figures: [calibration]``): per ε the share of goals rea
 the grid, the points consistent with the thesis outlined; with a table beside it
 (``calibration.md``). docs/calibration.md is the study.
 
-Imports only :mod:`haic_mj.report.data` (and matplotlib when drawing).
+Imports :mod:`haic_mj.report.data`, :mod:`haic_mj.metrics` (the attempt index) and
+:mod:`haic_mj.plotting` (matplotlib, imported when drawing).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from haic_mj.metrics import attempt_index
 from haic_mj.plotting import pyplot, save
 from haic_mj.report.data import fmt, param, scenario_variants
 
@@ -268,8 +270,7 @@ def attempts_of(rec: Any, name: str, rows: list[dict], traj: int) -> list[Attemp
         if r["variant"] != name or r["goal"] != traj or r["run"] not in runs:
             continue
         i = runs.index(r["run"])
-        index = (r["lap"] - 1) * n_goals + traj - 1  # metrics.attempt_index
-        mask = rec[f"{name}/attempt"][i] == index
+        mask = rec[f"{name}/attempt"][i] == attempt_index(r["lap"], traj, n_goals)
         if not mask.any():
             continue
         t = rec[f"{name}/t"][i][mask]

@@ -22,14 +22,6 @@ from typing import Any
 from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, median_of, rate_cell
 from haic_mj.report.data import by_variant, param
 
-__all__ = [
-    "THESIS_ARENA_PER_TRAJECTORY",
-    "THESIS_ARENA_REACHED",
-    "TrajectoryCount",
-    "arena_table",
-    "per_trajectory",
-]
-
 #: Thesis 5-2, goals reached of 10 laps on the real Cody, traj-1 .. traj-5, per ε.
 #: ε = 0.05: all 50 (Fig. 5-5). ε = 0.005 (Fig. 5-7): traj-3 1 of 10 (θ settles in one
 #: sample only, Fig. 5-9), traj-4 5 of 10 (x converges in five, Fig. 5-10), the other three

@@ -178,14 +178,14 @@ _TYPE_ERRORS = ("int_from_float", "literal_error", "enum", "is_instance_of")
 def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
     """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
     msg = strip_key(describe(err), loc)
+    # The model that holds the key: the union member it is in, else the schema's model.
+    model = _tagged_model(raw_loc, schema) or _descend(schema.model, loc[:-1])
     if err["type"] == "extra_forbidden":
-        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         allowed = f"; allowed: {', '.join(_keys(model))}" if model else ""
         return f"unknown key{allowed}"
     if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
         return "a pose needs exactly 3 numbers [x, y, theta]"
     if err["type"] in _BOUND_ERRORS:
-        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         bounds = _bounds(model, loc[-1]) if model and loc and isinstance(loc[-1], str) else None
         value = f" (got {got(err.get('input'))})"
         return f"{msg}; allowed: {bounds}{value}" if bounds else f"{msg}{value}"
@@ -216,11 +216,6 @@ def _bounds(model: type[BaseModel], name: str) -> str | None:
 
 
 _BOUND_OPS = ((at.Ge, ">="), (at.Gt, ">"), (at.Le, "<="), (at.Lt, "<"))
-
-
-def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
-    """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
-    return _descend(schema.model, loc[:-1])
 
 
 def _descend(model: type[BaseModel] | None, parts: tuple) -> type[BaseModel] | None:

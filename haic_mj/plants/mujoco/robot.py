@@ -106,8 +106,7 @@ class MujocoRobot(Plant):
         self._lockstep = Lockstep(self.model, params.threads)
         self.data: list[mujoco.MjData] = []
         self._diag: dict[str, np.ndarray] = {}
-        self._warn_seen: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
-        self._warn_total: np.ndarray = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
+        self._warn_seen = self._warn_total = np.zeros((0, len(_WARNING_NAMES)), dtype=np.int64)
 
     def check_period(self, T: float) -> None:
         """ValueError unless ``T`` is a whole number of physics steps."""
