@@ -36,6 +36,7 @@ from pydantic import (
     ValidationInfo,
     model_validator,
 )
+from pydantic.json_schema import JsonDict
 
 from haic_mj.expr import parse_number
 
@@ -71,6 +72,8 @@ def _bounded(value: float) -> float:
 #: later, mid-run.
 Num = Annotated[float, BeforeValidator(parse_number), AllowInfNan(False), AfterValidator(_bounded)]
 Pose = tuple[Num, Num, Num]
+#: The unit of a :data:`Pose` parameter (an offset, a goal, a bias), as ``Field`` declares it.
+POSE_UNIT: JsonDict = {"unit": "m, m, rad"}
 
 
 class StrictModel(BaseModel):

@@ -44,11 +44,7 @@ KINDS: tuple[Kind, ...] = ("controllers", "plants", "disturbances")
 #: Entry-point group of each kind.
 GROUPS: dict[str, str] = {k: f"haic_mj.{k}" for k in KINDS}
 #: Singular noun of each kind, for messages.
-NOUN: dict[str, str] = {
-    "controllers": "controller",
-    "plants": "plant",
-    "disturbances": "disturbance",
-}
+NOUN: dict[str, str] = {k: k.removesuffix("s") for k in KINDS}
 
 
 class ComponentError(ValueError):

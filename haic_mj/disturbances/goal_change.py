@@ -8,18 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
-from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
-from haic_mj.params import Pose
-
-POSE: JsonDict = {"unit": "m, m, rad"}
+from haic_mj.params import POSE_UNIT, Pose
 
 
 class GoalChangeParams(DisturbanceParams):
     """The current attempt's goal moves (both plants)."""
 
-    goal: Pose = Field(description="the new global goal", json_schema_extra=POSE)
+    goal: Pose = Field(description="the new global goal", json_schema_extra=POSE_UNIT)
 
 
 class GoalChange(WorldDisturbance):

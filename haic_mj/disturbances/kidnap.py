@@ -9,23 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
-from pydantic.json_schema import JsonDict
 
 from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
 from haic_mj.frames import wrap_angle
-from haic_mj.params import Pose
-
-POSE: JsonDict = {"unit": "m, m, rad"}
+from haic_mj.params import POSE_UNIT, Pose
 
 
 class KidnapParams(DisturbanceParams):
     """The robot is picked up and put down (both plants)."""
 
     offset: Pose = Field(
-        (0.0, 0.0, 0.0), description="added to the global pose", json_schema_extra=POSE
+        (0.0, 0.0, 0.0), description="added to the global pose", json_schema_extra=POSE_UNIT
     )
     spread: Pose = Field(
-        (0.0, 0.0, 0.0), description="± uniform jitter per run", json_schema_extra=POSE
+        (0.0, 0.0, 0.0), description="± uniform jitter per run", json_schema_extra=POSE_UNIT
     )
 
 

@@ -90,8 +90,8 @@ def from_mapping(
     def error(loc: tuple, msg: str) -> ScenarioError:
         return ScenarioError(f"{source(where_path, lines, loc, overrides)}: {fmt_key(loc)}: {msg}")
 
-    schema = schema_for(raw, lambda loc: source(where_path, lines, loc, overrides))
     try:
+        schema = schema_for(raw)
         drawn = drawn_entries(raw)
     except LocatedError as err:
         raise error(err.loc, err.msg) from None

@@ -20,7 +20,6 @@ from __future__ import annotations
 import functools
 import math
 import typing
-from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -37,7 +36,7 @@ from haic_mj import registry
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
 from haic_mj.registry import typed_params
-from haic_mj.scenario.errors import ScenarioError, fmt_key
+from haic_mj.scenario.errors import LocatedError
 from haic_mj.scenario.frontier import Frontier
 from haic_mj.scenario.limits import (
     DT_MAX,
@@ -355,13 +354,11 @@ class Schema:
         self.dist_tags = set(dists)
 
 
-def schema_for(raw: dict, where: Callable[[tuple], str]) -> Schema:
-    """The schema for the components ``raw`` names; an unknown one fails at its line.
-
-    ``where(loc)`` gives the ``file:line`` (or ``--set``) of a key location.
+def schema_for(raw: dict) -> Schema:
+    """The schema for the components ``raw`` names; an unknown one fails at its key.
 
     Raises:
-        ScenarioError: a ``type`` that names no component, does not import, or names a
+        LocatedError: at a ``type`` that names no component, does not import, or names a
             class that does not meet its kind's contract.
     """
     plants, dists = ["unicycle"], list(registry.names("disturbances"))
@@ -369,7 +366,7 @@ def schema_for(raw: dict, where: Callable[[tuple], str]) -> Schema:
         try:
             typed_params(kind, name)
         except registry.ComponentError as err:
-            raise ScenarioError(f"{where(loc)}: {fmt_key(loc)}: {err}") from None
+            raise LocatedError(loc, str(err)) from None
         names = plants if kind == "plants" else dists
         if name not in names:
             names.append(name)

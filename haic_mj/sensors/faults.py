@@ -23,7 +23,7 @@ from pydantic import Field, model_validator
 
 from haic_mj.disturbances.base import Disturbance, DisturbanceParams
 from haic_mj.frames import wrap_angle
-from haic_mj.params import NOISE_MAX, Num, Pose
+from haic_mj.params import NOISE_MAX, POSE_UNIT, Num, Pose
 from haic_mj.sensors.stream import BlockStream
 
 #: Largest standard deviation of an outlier's jump, m or rad.
@@ -46,9 +46,7 @@ class SensorFaultParams(DisturbanceParams):
         description="extra variance on x, y, θ",
         json_schema_extra={"unit": "m², rad²"},
     )
-    bias: Pose = Field(
-        (0.0, 0.0, 0.0), description="added to x, y, θ", json_schema_extra={"unit": "m, m, rad"}
-    )
+    bias: Pose = Field((0.0, 0.0, 0.0), description="added to x, y, θ", json_schema_extra=POSE_UNIT)
     outlier_prob: Num = Field(0.0, ge=0, le=1, description="per period")
     outlier_size: Num = Field(
         0.0,

@@ -18,12 +18,10 @@ says where a scene file is looked up.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from pydantic import Field, field_validator
 
 from haic_mj import constants as C
@@ -37,27 +35,17 @@ TORQUE_MAX = 10.0
 
 
 def per_wheel(value: Any, low: float, high: float, *, low_open: bool = False):
-    """``value`` as ``None``, a number or a ``(first, second)`` pair, each in range.
+    """``value`` (``None``, a number or a ``(first, second)`` pair, as validated) with each
+    number in ``[low, high]`` (``(low, high]`` with ``low_open``).
 
     Raises:
         ValueError: one line saying what is allowed (the scenario loader adds the key).
     """
-    if value is None:
-        return None
-    pair = isinstance(value, Sequence) and not isinstance(value, str)
-    items = list(value) if pair else [value]
-    if pair and len(items) != 2:
-        raise ValueError(f"a number or a pair [left, right], got {len(items)} values")
-    out = []
-    for x in items:
-        if isinstance(x, bool) or not isinstance(x, int | float) or not np.isfinite(x):
-            raise ValueError(f"must be a finite number, got {x!r}")
-        ok = (low < x if low_open else low <= x) and x <= high
-        if not ok:
+    for x in value if isinstance(value, tuple) else () if value is None else (value,):
+        if not ((low < x if low_open else low <= x) and x <= high):
             bracket = "(" if low_open else "["
             raise ValueError(f"must be in {bracket}{low:g}, {high:g}], got {x!r}")
-        out.append(float(x))
-    return tuple(out) if pair else out[0]
+    return value
 
 
 class MujocoParams(StrictModel):
