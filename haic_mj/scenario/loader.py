@@ -151,7 +151,7 @@ def _extend(path: Path, raw: dict, lines: dict, seen: tuple) -> dict:
     base_name = raw.pop("extends", None)
     if base_name is None:
         return raw
-    at = where(path, _line(lines.get(("extends",))))
+    at = where(path, lines.get(("extends",)))  # a key of this file: its line is a number
     if not isinstance(base_name, str) or not base_name.strip():
         raise ScenarioError(
             f"{at}: extends: must be the path of another scenario file (got {got(base_name)})"
@@ -200,10 +200,6 @@ def _from_base(raw: dict, loc: tuple) -> bool:
             return True
         node = node[part]
     return False
-
-
-def _line(value: Any) -> int | None:
-    return value[1] if isinstance(value, tuple) else value
 
 
 def _deep_merge(base: dict, over: dict) -> dict:

@@ -37,19 +37,16 @@ def read_text(path: Path) -> str:
     """
     try:
         st = os.stat(path)
-    except FileNotFoundError:
-        raise
-    except OSError as err:
-        raise FileProblem(f"cannot read it ({err.strerror or err.__class__.__name__})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise FileProblem("it is a directory, not a scenario file")
-    if not stat.S_ISREG(st.st_mode):
-        raise FileProblem("it is not a regular file (a device, FIFO or socket)")
-    if st.st_size > MAX_FILE_BYTES:
-        raise FileProblem(f"it is {st.st_size} bytes; at most {MAX_FILE_BYTES} are allowed")
-    try:
+        if stat.S_ISDIR(st.st_mode):
+            raise FileProblem("it is a directory, not a scenario file")
+        if not stat.S_ISREG(st.st_mode):
+            raise FileProblem("it is not a regular file (a device, FIFO or socket)")
+        if st.st_size > MAX_FILE_BYTES:
+            raise FileProblem(f"it is {st.st_size} bytes; at most {MAX_FILE_BYTES} are allowed")
         with open(path, "rb") as f:
             data = f.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise
     except OSError as err:
         raise FileProblem(f"cannot read it ({err.strerror or err.__class__.__name__})") from None
     if len(data) > MAX_FILE_BYTES:
