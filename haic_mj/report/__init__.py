@@ -21,7 +21,8 @@ what the components declare, never from the names of controllers or variants:
 
 Imports: ``haic_mj.record`` (reading the files), ``haic_mj.scenario`` (rebuilding the
 variants), ``haic_mj.controllers.base`` and ``haic_mj.registry`` (declared signals and
-reference lines), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
+reference lines), ``haic_mj.metrics`` (declared columns, the attempt index),
+``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
 ``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
 sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two, ``calibration``
 only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures`` also
