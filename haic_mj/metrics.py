@@ -152,17 +152,13 @@ class AttemptMetrics:
         self.z_start[mask] = pose[mask]
 
     def restart(self, mask: np.ndarray) -> None:
-        for arr in (self.J_xy, self.J_theta, self.J_u):
-            arr[mask] = 0.0
-        self.steps[mask] = 0
+        """Start the attempts in ``mask`` afresh: every array back to its initial value."""
+        counts = (self.steps, self.theta_streak, self.tol_streak, self.thesis_streak)
+        for arr in (self.J_xy, self.J_theta, self.J_u, *counts):
+            arr[mask] = 0
+        for values in (self.c_N, self.z_N, self.z_start, self.z_end):
+            values[mask] = np.nan
         self.N[mask] = -1
-        self.c_N[mask] = np.nan
-        self.z_N[mask] = np.nan
-        self.z_start[mask] = np.nan
-        self.z_end[mask] = np.nan
-        self.theta_streak[mask] = 0
-        self.tol_streak[mask] = 0
-        self.thesis_streak[mask] = 0
 
     def update_tolerance(
         self, active: np.ndarray, within: np.ndarray, within_thesis: np.ndarray
@@ -447,9 +443,7 @@ class AttemptRows:
             "run": run,
             "lap": lap,
             "goal": goal,
-            "start_x": m.z_start[i, 0],
-            "start_y": m.z_start[i, 1],
-            "start_theta": m.z_start[i, 2],
+            **_pose_columns("start_{}", m.z_start[i]),
             "reached": reached,
             # When the tolerance streak that counted began (s into the attempt).
             "t_reached": round(float((m.steps[i] - m.tol_streak[i]) * dt), 9) if reached else None,
@@ -461,16 +455,17 @@ class AttemptRows:
             "J_theta": m.J_theta[i],
             "J_u": m.J_u[i],
             "c_N": m.c_N[i],
-            "x_N": m.z_N[i, 0],
-            "y_N": m.z_N[i, 1],
-            "theta_N": m.z_N[i, 2],
+            **_pose_columns("{}_N", m.z_N[i]),
             # Where the attempt ended (the _N values freeze at convergence).
-            "x_end": m.z_end[i, 0],
-            "y_end": m.z_end[i, 1],
-            "theta_end": m.z_end[i, 2],
+            **_pose_columns("{}_end", m.z_end[i]),
             # Only meaningful when attempts run their full duration (not cut at convergence).
             "settled": bool(m.theta_streak[i] >= settle_n) if settle_n else None,
             **{c: own.get(c) for c in self.declared},
             "steps": int(m.steps[i]),
             "status": status,
         }
+
+
+def _pose_columns(name: str, pose: np.ndarray) -> dict[str, Any]:
+    """A pose's three runs.csv cells, ``name`` formatted with ``x``, ``y`` and ``theta``."""
+    return {name.format(k): v for k, v in zip(("x", "y", "theta"), pose, strict=True)}

@@ -35,7 +35,6 @@ if TYPE_CHECKING:
     from typing import TypeAlias
 
     from haic_mj.disturbances.base import Disturbance
-    from haic_mj.plants.base import Plant
 
     #: A component class of a kind not known statically (:func:`get` with a ``Kind``).
     ComponentClass: TypeAlias = type[Controller] | type[Plant] | type[Disturbance]
@@ -45,11 +44,7 @@ KINDS: tuple[Kind, ...] = ("controllers", "plants", "disturbances")
 #: Entry-point group of each kind.
 GROUPS: dict[str, str] = {k: f"haic_mj.{k}" for k in KINDS}
 #: Singular noun of each kind, for messages.
-NOUN: dict[str, str] = {
-    "controllers": "controller",
-    "plants": "plant",
-    "disturbances": "disturbance",
-}
+NOUN: dict[str, str] = {k: k.removesuffix("s") for k in KINDS}
 
 
 class ComponentError(ValueError):
@@ -94,11 +89,6 @@ def names(kind: Kind) -> list[str]:
     return own + sorted(n for n in _entry_points(kind) if n not in _REGISTERED[kind])
 
 
-def is_dotted(name: str) -> bool:
-    """True for ``package.module:Class``."""
-    return ":" in name
-
-
 def is_builtin(kind: Kind, name: str) -> bool:
     """True for a component haic-mj itself registers (its target is under ``haic_mj.``)."""
     target = _REGISTERED[kind].get(name)
@@ -140,7 +130,7 @@ def get(kind: Kind, name: str) -> Any:
     noun = NOUN[kind]
     if name in _REGISTERED[kind]:
         cls = _load(_REGISTERED[kind][name], noun, name)
-    elif is_dotted(name):
+    elif ":" in name:  # a dotted path package.module:Class
         cls = _load(name, noun, name)
     else:
         ep = _entry_points(kind).get(name)
@@ -219,6 +209,10 @@ _REQUIRED: dict[str, dict[str, str]] = {
 }
 
 
+#: The base class a kind's components must subclass (its optional attributes' defaults).
+_BASES: dict[str, type] = {"controllers": Controller, "plants": Plant}
+
+
 def check_contract(kind: str, cls: Any, name: str = "") -> None:
     """Raise :class:`ComponentError` naming the first thing ``cls`` lacks for its kind.
 
@@ -233,12 +227,13 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
     for attr, what in _REQUIRED[kind].items():
         if not hasattr(cls, attr):
             raise ComponentError(_lacks(label, cls, noun, attr, what))
+    base = _BASES.get(kind)
+    if base is not None and not issubclass(cls, base):
+        raise ComponentError(
+            f"{label}: {_target(cls)} does not meet the {noun} contract: it does not "
+            f"subclass {base.__module__}.{base.__name__} (see docs/extending.md)"
+        )
     if kind == "controllers":
-        if not issubclass(cls, Controller):
-            raise ComponentError(
-                f"{label}: {_target(cls)} does not meet the controller contract: it does not "
-                f"subclass haic_mj.controllers.base.Controller (see docs/extending.md)"
-            )
         abstract = sorted(cls.__abstractmethods__)  # methods the base only declares
         if abstract:
             raise ComponentError(
@@ -246,11 +241,6 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
             )
         if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
             raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
-    if kind == "plants" and not issubclass(cls, Plant):
-        raise ComponentError(
-            f"{label}: {_target(cls)} does not meet the plant contract: it does not "
-            f"subclass haic_mj.plants.base.Plant (see docs/extending.md)"
-        )
     for attr in ("signal_specs", "diagnostic_specs"):
         if attr in _REQUIRED[kind] and not all(
             isinstance(s, SignalSpec) for s in getattr(cls, attr)

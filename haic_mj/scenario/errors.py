@@ -11,9 +11,11 @@ schema it reads is passed in), so every other scenario module may import it.
 from __future__ import annotations
 
 import typing
+from dataclasses import astuple
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import annotated_types as at
 from pydantic import BaseModel
 
 from haic_mj.params import NUMBER_FOR_BOOL
@@ -176,14 +178,14 @@ _TYPE_ERRORS = ("int_from_float", "literal_error", "enum", "is_instance_of")
 def pydantic_message(err: ErrorDetails, loc: tuple, raw_loc: tuple, schema: Schema) -> str:
     """What is wrong, in words, for one pydantic error at the cleaned location ``loc``."""
     msg = strip_key(describe(err), loc)
+    # The model that holds the key: the union member it is in, else the schema's model.
+    model = _tagged_model(raw_loc, schema) or _descend(schema.model, loc[:-1])
     if err["type"] == "extra_forbidden":
-        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         allowed = f"; allowed: {', '.join(_keys(model))}" if model else ""
         return f"unknown key{allowed}"
     if err["type"] in ("missing", "too_short", "too_long") and loc and isinstance(loc[-1], int):
         return "a pose needs exactly 3 numbers [x, y, theta]"
     if err["type"] in _BOUND_ERRORS:
-        model = _tagged_model(raw_loc, schema) or _submodel(loc, schema)
         bounds = _bounds(model, loc[-1]) if model and loc and isinstance(loc[-1], str) else None
         value = f" (got {got(err.get('input'))})"
         return f"{msg}; allowed: {bounds}{value}" if bounds else f"{msg}{value}"
@@ -206,27 +208,14 @@ def _bounds(model: type[BaseModel], name: str) -> str | None:
     field = model.model_fields.get(name)
     if field is None:
         return None
-    low = high = None
-    low_open = high_open = False
-    for m in field.metadata:
-        if getattr(m, "ge", None) is not None:
-            low = m.ge
-        elif getattr(m, "gt", None) is not None:
-            low, low_open = m.gt, True
-        elif getattr(m, "le", None) is not None:
-            high = m.le
-        elif getattr(m, "lt", None) is not None:
-            high, high_open = m.lt, True
-    if low is None and high is None:
-        return None
-    left = "" if low is None else (f"> {low:g}" if low_open else f">= {low:g}")
-    right = "" if high is None else (f"< {high:g}" if high_open else f"<= {high:g}")
-    return " and ".join(p for p in (left, right) if p)
+    parts = []
+    for kind, op in _BOUND_OPS:  # the low end first
+        found = [astuple(m)[0] for m in field.metadata if isinstance(m, kind)]
+        parts += [f"{op} {found[-1]:g}"] if found else []
+    return " and ".join(parts) or None
 
 
-def _submodel(loc: tuple, schema: Schema) -> type[BaseModel] | None:
-    """The pydantic model that holds the key at ``loc`` (to list its allowed keys)."""
-    return _descend(schema.model, loc[:-1])
+_BOUND_OPS = ((at.Ge, ">="), (at.Gt, ">"), (at.Le, "<="), (at.Lt, "<"))
 
 
 def _descend(model: type[BaseModel] | None, parts: tuple) -> type[BaseModel] | None:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import functools
 import math
 import typing
-from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -37,7 +36,7 @@ from haic_mj import registry
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
 from haic_mj.registry import typed_params
-from haic_mj.scenario.errors import ScenarioError, fmt_key
+from haic_mj.scenario.errors import LocatedError
 from haic_mj.scenario.frontier import Frontier
 from haic_mj.scenario.limits import (
     DT_MAX,
@@ -55,7 +54,7 @@ from haic_mj.scenario.limits import (
     MAX_VARIANCE,
     MIN_PHI_STEP_DEG,
 )
-from haic_mj.scenario.tasks import RandomStarts
+from haic_mj.scenario.tasks import RandomStarts, disturbance_entries
 
 # ---------------------------------------------------------------------------- sections
 
@@ -355,13 +354,11 @@ class Schema:
         self.dist_tags = set(dists)
 
 
-def schema_for(raw: dict, where: Callable[[tuple], str]) -> Schema:
-    """The schema for the components ``raw`` names; an unknown one fails at its line.
-
-    ``where(loc)`` gives the ``file:line`` (or ``--set``) of a key location.
+def schema_for(raw: dict) -> Schema:
+    """The schema for the components ``raw`` names; an unknown one fails at its key.
 
     Raises:
-        ScenarioError: a ``type`` that names no component, does not import, or names a
+        LocatedError: at a ``type`` that names no component, does not import, or names a
             class that does not meet its kind's contract.
     """
     plants, dists = ["unicycle"], list(registry.names("disturbances"))
@@ -369,7 +366,7 @@ def schema_for(raw: dict, where: Callable[[tuple], str]) -> Schema:
         try:
             typed_params(kind, name)
         except registry.ComponentError as err:
-            raise ScenarioError(f"{where(loc)}: {fmt_key(loc)}: {err}") from None
+            raise LocatedError(loc, str(err)) from None
         names = plants if kind == "plants" else dists
         if name not in names:
             names.append(name)
@@ -387,21 +384,7 @@ def _component_types(raw: dict) -> list[tuple[registry.Kind, tuple, str]]:
     plant = raw.get("plant")
     if isinstance(plant, dict) and isinstance(plant.get("type"), str):
         out.append(("plants", ("plant", "type"), plant["type"]))
-    for loc, d in _disturbance_items(raw):
+    for loc, d in disturbance_entries(raw):
         if isinstance(d, dict) and isinstance(d.get("type"), str):
             out.append(("disturbances", (*loc, "type"), d["type"]))
     return out
-
-
-def _disturbance_items(raw: dict) -> list[tuple[tuple, Any]]:
-    """``(location, item)`` of every disturbance list item, in the list and the suite."""
-    places: list[tuple[tuple, Any]] = []
-    if isinstance(raw.get("disturbances"), list):
-        places += [(("disturbances", i), d) for i, d in enumerate(raw["disturbances"])]
-    suite = raw.get("suite")
-    if isinstance(suite, dict):
-        for c, levels in suite.items():
-            for lv, ds in levels.items() if isinstance(levels, dict) else ():
-                if isinstance(ds, list):
-                    places += [(("suite", c, lv, i), d) for i, d in enumerate(ds)]
-    return places
