@@ -12,7 +12,11 @@ what the components declare, never from the names of controllers or variants:
   interval, a median with its bootstrap interval) and the aligned markdown table;
 * ``tables`` — the summary table and the tables of the sweep/compare and noise sets;
 * ``robustness`` — the robustness suite's tables, where a success rate significantly
-  below the row's best (Fisher's exact test, Holm-corrected) is marked;
+  below the row's best (McNemar's exact test on the seeds both ran, Holm-corrected) is
+  marked;
+* ``aggregates`` — the declared primary comparison's paired effect sizes (unit: the seed)
+  and the across-cell views of Agarwal et al. 2021: probability of improvement and the
+  performance profile;
 * ``figures`` — every figure set, with matplotlib (imported on first use);
 * ``thesis`` — the thesis' chapter-5 numbers beside ours (arena table, where it is
   "NOT reproduced"), kept apart from the generic tables;
