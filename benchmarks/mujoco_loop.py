@@ -39,9 +39,8 @@ import numpy as np
 from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR, constants
-from haic_mj.runner import simulate_batch
 from haic_mj.runner.batches import plan_batches
-from haic_mj.runner.loop import make_plant
+from haic_mj.runner.loop import make_plant, simulate_batch
 from haic_mj.scenario import load_scenario
 
 SUBSTEPS = 50  # physics steps per control period (0.1 s / 0.002 s)

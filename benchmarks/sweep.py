@@ -28,7 +28,7 @@ from haic_mj.controllers.haic import HAIC
 from haic_mj.frames import to_goal_frame
 from haic_mj.metrics import AttemptMetrics
 from haic_mj.plants.unicycle import Unicycle
-from haic_mj.runner import simulate_batch
+from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import load_scenario
 
 

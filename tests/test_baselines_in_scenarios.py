@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.runner import run_scenario
+from haic_mj.runner.executors import run_scenario
 from haic_mj.scenario import load_scenario
 from tests.conftest import run_cli
 

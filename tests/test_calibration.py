@@ -185,7 +185,7 @@ def test_shipped_calibration_scenarios_validate():
 def test_calibrated_model_fails_only_traj_4_with_the_small_eps():
     """One lap of thesis_arena_calibrated: ε = 0.05 reaches all five goals with a larger
     |y_N| than ε = 0.005, whose only failure is traj-4 (docs/calibration.md)."""
-    from haic_mj.runner import run_scenario
+    from haic_mj.runner.executors import run_scenario
 
     res = run_scenario(load_scenario(CALIBRATED, ["laps=1", "record.enabled=false"]), workers=2)
     big = [r for r in res.rows if r["variant"] == "haic alg2 eps=0.05"]

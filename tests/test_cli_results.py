@@ -150,7 +150,7 @@ def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path
     """Only runs 5-9 finished; the resumed batch is 0-4 + 10-18: rows must still be 0..18."""
     from haic_mj.api import reopen, run_into
     from haic_mj.record import ResultsWriter
-    from haic_mj.runner import simulate_batch
+    from haic_mj.runner.loop import simulate_batch
     from haic_mj.scenario import load_scenario
 
     sc = load_scenario(SCENARIO_DIR / "thesis_noise.yaml",

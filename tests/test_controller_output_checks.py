@@ -8,7 +8,7 @@ import pytest
 from haic_mj.controllers.base import Controller
 from haic_mj.params import ControllerParams
 from haic_mj.registry import ComponentError
-from haic_mj.runner import simulate_batch
+from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import SignalSpec
 

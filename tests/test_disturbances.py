@@ -12,7 +12,8 @@ from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDist
 from haic_mj.disturbances.schedule import DisturbanceSchedule
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.plants.unicycle import Unicycle
-from haic_mj.runner import run_rng, run_scenario
+from haic_mj.runner.executors import run_scenario
+from haic_mj.runner.rng import run_rng
 from haic_mj.scenario import ScenarioError, from_mapping, load_scenario, typed_params
 from haic_mj.sensors.faults import SensorFaults
 

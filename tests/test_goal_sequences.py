@@ -8,7 +8,9 @@ import pytest
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.frames import to_goal_frame
-from haic_mj.runner import plan_batches, run_scenario, simulate_batch
+from haic_mj.runner.batches import plan_batches
+from haic_mj.runner.executors import run_scenario
+from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import ScenarioError, load_scenario
 
 ARENA = SCENARIO_DIR / "thesis_arena.yaml"

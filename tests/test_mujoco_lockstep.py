@@ -16,7 +16,7 @@ import pytest
 
 from haic_mj import constants as C
 from haic_mj.plants.mujoco.stepping import Lockstep
-from haic_mj.runner import simulate_batch
+from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import from_mapping
 
 N_STEP = 50  # physics steps per 0.1 s control period

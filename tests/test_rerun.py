@@ -262,7 +262,7 @@ stop: {rule: duration, timeout: 10}
 
 def test_disturbances_are_text_events(tmp_path, write_scenario):
     """A kidnap shows in the event log at its time, saved and streamed live alike."""
-    from haic_mj.runner import run_scenario
+    from haic_mj.runner.executors import run_scenario
     from haic_mj.scenario import load_scenario
     from haic_mj.viz.layout import Layout
     from haic_mj.viz.live import LiveObserver
@@ -323,7 +323,7 @@ def test_mujoco_robot_geoms_and_wheel_panels(tmp_path, write_scenario):
 
 def test_a_plugin_controllers_panel_and_events_are_in_the_recording(tmp_path):
     """A controller defined outside haic_mj gets its declared panel and events in the .rrd."""
-    from haic_mj.runner import run_scenario
+    from haic_mj.runner.executors import run_scenario
     from haic_mj.scenario import from_mapping
     from haic_mj.viz.saved import save_recording
     from tests.test_viz_layout import MINE
@@ -345,7 +345,7 @@ def test_live_observer_streams_the_same_periods(tmp_path):
     """The live path (one log call per period) shows what the batch path shows."""
     import rerun as rr  # noqa: F401  (the module under test imports it too)
 
-    from haic_mj.runner import run_scenario
+    from haic_mj.runner.executors import run_scenario
     from haic_mj.scenario import load_scenario
     from haic_mj.viz.layout import Layout
     from haic_mj.viz.live import LiveObserver

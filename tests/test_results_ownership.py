@@ -22,7 +22,7 @@ import pytest
 
 from haic_mj.api import run_into
 from haic_mj.record import ResultsWriter, read_summary
-from haic_mj.runner import simulate_batch
+from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import ScenarioError, load_scenario
 from tests.conftest import REPO, run_cli
 

@@ -19,7 +19,7 @@ from haic_mj.controllers.haic_single import HAICSingle
 from haic_mj.metrics import is_converged, stage_cost
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.registry import controller_class, controller_params
-from haic_mj.runner import run_scenario
+from haic_mj.runner.executors import run_scenario
 from haic_mj.scenario import load_scenario
 
 T = 0.1

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from haic_mj.metrics import AttemptMetrics, is_converged, stage_cost
-from haic_mj.runner import run_rng
+from haic_mj.runner.rng import run_rng
 from haic_mj.sensors.faults import SensorFaults
 from haic_mj.sensors.pose import PoseSensor
 from haic_mj.sensors.stream import BLOCK, BlockStream

@@ -15,7 +15,7 @@ from haic_mj.report.thesis import (
     arena_table,
     per_trajectory,
 )
-from haic_mj.runner import run_scenario
+from haic_mj.runner.executors import run_scenario
 from haic_mj.scenario import load_scenario
 
 

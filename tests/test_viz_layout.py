@@ -18,7 +18,7 @@ from haic_mj.frames import quat_matrix, quat_yaw, xyzw, yaw_quat
 from haic_mj.params import ControllerParams
 from haic_mj.plants.base import Plant
 from haic_mj.registry import controller_class
-from haic_mj.runner import replay
+from haic_mj.runner.loop import replay
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import Panel, SignalSpec
 from haic_mj.viz import slug

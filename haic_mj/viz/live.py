@@ -1,6 +1,6 @@
 """The live stream: each control period logged to a spawned or running viewer.
 
-:class:`LiveObserver` is a :class:`haic_mj.runner.Observer`: ``run_scenario(...,
+:class:`LiveObserver` is a :class:`haic_mj.runner.loop.Observer`: ``run_scenario(...,
 observer=...)`` calls it in-process, period by period, and it only reads the arrays it is
 handed, so results are the same with and without it. It shows the panels, events and
 sweep of a saved recording (:mod:`haic_mj.viz.saved`), one row at a time.

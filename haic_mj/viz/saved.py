@@ -2,7 +2,7 @@
 
 Each entity of each run is one ``send_columns`` call, straight from the arrays that
 record.npz holds. Runs whose series were not kept (``record.enabled: false``) are
-simulated again with :func:`haic_mj.runner.replay`, which is bitwise the run of runs.csv.
+simulated again with :func:`haic_mj.runner.loop.replay`, which is bitwise the run of runs.csv.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from haic_mj.runner import ScenarioResults, replay
+from haic_mj.runner.loop import replay
+from haic_mj.runner.results import ScenarioResults
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import attempt_events, disturbance_events
 from haic_mj.viz.layout import Layout, RunRef
@@ -50,7 +51,7 @@ def series_for(
 
     Returns:
         ``(series, events)``: name -> ``(len(runs), K, ...)``, and run -> ``[(k, text)]``.
-        What the results do not hold is simulated again (:func:`haic_mj.runner.replay`).
+        What the results do not hold is simulated again (:func:`haic_mj.runner.loop.replay`).
     """
     runs = np.asarray(runs, dtype=np.int64)
     variant, dt = results.scenario.variants[vi], results.scenario.model.dt
