@@ -35,7 +35,7 @@ from haic_mj.record import ResultsWriter, read_summary
 from haic_mj.runner.executors import BatchLost
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import ScenarioError, load_scenario
-from haic_mj.viz import RunSpecError, parse_run_spec
+from haic_mj.viz import LiveError, RunSpecError, parse_run_spec
 
 #: The first bytes of a Rerun recording (``RRF`` and a format version digit).
 RRD_MAGIC = b"RRF"
@@ -90,12 +90,9 @@ class Printer(RunObserver):
                              daemon=True).start()  # fmt: skip
         if not self.periods:
             return None
-        try:
-            from haic_mj.viz.live import open_live  # the Rerun SDK: only when streaming
+        from haic_mj.viz.live import open_live  # the Rerun SDK: only when streaming
 
-            self.live, notes = open_live(scenario, self.picked, args.rerun, args.rerun_url)
-        except ConnectionError as err:
-            raise _LiveFailed(err) from err
+        self.live, notes = open_live(scenario, self.picked, args.rerun, args.rerun_url)
         _notes(notes, args.quiet)
         return self.live
 
@@ -104,10 +101,6 @@ class Printer(RunObserver):
 
     def finished(self, results, workers):
         self.results, self.workers = results, workers
-
-
-class _LiveFailed(Exception):
-    """The live Rerun stream could not be opened (its ``ConnectionError`` as the cause)."""
 
 
 def cmd_run(args) -> int:
@@ -155,9 +148,9 @@ def _run(args, printer: Printer) -> int | None:
             scheduler=args.scheduler, observer=printer)  # fmt: skip
     except ScenarioError as err:  # bad input, or the lock: another run writes the directory
         return _fail(str(err))
-    except _LiveFailed as failed:
-        code = _fail(str(failed.__cause__))
-        if getattr(failed.__cause__, "stuck", False):  # a Rerun call still blocks a thread:
+    except LiveError as err:  # no live stream (before OSError: it is a ConnectionError)
+        code = _fail(str(err))
+        if err.stuck:  # a Rerun call still blocks a thread:
             sys.stderr.flush()  # do not wait for it (or for Rerun's flush at exit)
             os._exit(code)
         return code

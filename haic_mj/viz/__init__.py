@@ -71,6 +71,18 @@ ALL_RUNS_UP_TO = 20
 FIRST_RUNS = 10
 
 
+class LiveError(ConnectionError):
+    """No live stream: ``str(err)`` is the one-line message, saying what to do instead.
+
+    ``stuck`` is true when a Rerun call is still blocked in a thread of this process: the
+    caller should end the process (``os._exit``) rather than wait for it at exit.
+    """
+
+    def __init__(self, message: str, stuck: bool = False):
+        super().__init__(message)
+        self.stuck = stuck
+
+
 class RunSpecError(ValueError):
     """A ``--rerun-runs`` value that cannot be used; ``str(err)`` is the one-line message."""
 

@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 
 from haic_mj.scenario import Scenario
-from haic_mj.viz import DEFAULT_URL
+from haic_mj.viz import DEFAULT_URL, LiveError
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import INFO, converged_event, disturbance_events, end_event, goal_text
 from haic_mj.viz.layout import Layout, RunRef
@@ -32,7 +32,6 @@ from haic_mj.viz.scene import (
 from haic_mj.viz.viewer import (
     SPAWN_PORT,
     SPAWN_WAIT_S,
-    LiveError,
     has_display,
     probe,
     spawn_local,

@@ -17,6 +17,8 @@ from urllib.parse import urlsplit
 
 import rerun_bindings
 
+from haic_mj.viz import LiveError
+
 #: How long (s) one probe of a viewer's address may take (``--rerun connect``).
 PROBE_TIMEOUT_S = 5.0
 #: How long (s) ``--rerun spawn`` waits for the spawned viewer to answer.
@@ -30,18 +32,6 @@ SPAWN_PORT = 9876
 #: The longest ``--rerun-url`` accepted.
 MAX_URL_CHARS = 2000
 _SCHEMES = {"rerun://": "https", "rerun+http://": "http", "rerun+https://": "https"}
-
-
-class LiveError(ConnectionError):
-    """No live stream: ``str(err)`` is the one-line message, saying what to do instead.
-
-    ``stuck`` is true when a Rerun call is still blocked in a thread of this process: the
-    caller should end the process (``os._exit``) rather than wait for it at exit.
-    """
-
-    def __init__(self, message: str, stuck: bool = False):
-        super().__init__(message)
-        self.stuck = stuck
 
 
 def check_url(url: str) -> tuple[str, str, int, str]:
