@@ -24,7 +24,6 @@ import asyncio
 import logging
 import re
 import socket
-import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -33,6 +32,7 @@ from haic_mj.runner.executors import (
     BatchLost,
     Executor,
     LocalExecutor,
+    bounded,
     describe_batch,
     sigint_ignored,
 )
@@ -112,20 +112,8 @@ def _handshake(distributed: Any, url: str, flag: str) -> None:
         comm = await asyncio.wait_for(distributed.comm.connect(url, **args), CONNECT_TIMEOUT_S)
         await comm.close()
 
-    failed: list[BaseException] = [TimeoutError()]
-
-    def probe() -> None:
-        try:
-            asyncio.run(hello())
-            failed.clear()
-        except BaseException as err:  # reported below, in the caller's thread
-            failed[:] = [err]
-
-    thread = threading.Thread(target=probe, name="haic-mj-dask-probe", daemon=True)
-    thread.start()
-    thread.join(CONNECT_TIMEOUT_S + 5.0)
-    if failed:
-        err = failed[0]
+    err = bounded(lambda: asyncio.run(hello()), CONNECT_TIMEOUT_S + 5.0, "haic-mj-dask-probe")
+    if err is not None:
         why = "no answer" if isinstance(err, TimeoutError) else f"{type(err).__name__}: {err}"
         raise ScenarioError(
             f"{flag}scheduler {url}: no Dask scheduler answered there within "

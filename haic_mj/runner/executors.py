@@ -186,6 +186,25 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="haic-mj-parent-watchdog", daemon=True).start()
 
 
+def bounded(call: Callable[[], object], seconds: float, name: str) -> BaseException | None:
+    """Run ``call()`` in a daemon thread named ``name`` for at most ``seconds``: None when
+    it returned, else its exception, or a :class:`TimeoutError` when it is still running
+    (the thread is left behind; a blocked network call cannot be cancelled)."""
+    box: list[BaseException | None] = []
+
+    def target() -> None:
+        try:
+            call()
+            box.append(None)
+        except BaseException as err:  # handed to the caller
+            box.append(err)
+
+    thread = threading.Thread(target=target, name=name, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    return box[0] if box else TimeoutError(f"no answer within {seconds:g} s")
+
+
 @contextmanager
 def sigint_ignored() -> Iterator[None]:
     """Ignore SIGINT while the pool starts its processes (they inherit it through exec),

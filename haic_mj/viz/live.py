@@ -9,12 +9,12 @@ sweep of a saved recording (:mod:`haic_mj.viz.saved`), one row at a time.
 from __future__ import annotations
 
 import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
+from haic_mj.runner.executors import bounded
 from haic_mj.scenario import Scenario
 from haic_mj.viz import DEFAULT_URL, LiveError
 from haic_mj.viz.blueprint import make_blueprint
@@ -118,23 +118,6 @@ class LiveObserver:
                 del self._sweep_rows[(self._vi, run)]
 
 
-def _bounded(call, seconds: float) -> BaseException | None:
-    """Run ``call()`` in a daemon thread; its exception, or :class:`TimeoutError`."""
-    box: list[BaseException | None] = []
-
-    def target() -> None:
-        try:
-            call()
-            box.append(None)
-        except BaseException as err:  # handed to the caller
-            box.append(err)
-
-    thread = threading.Thread(target=target, name="haic-mj-live-connect", daemon=True)
-    thread.start()
-    thread.join(seconds)
-    return box[0] if box else TimeoutError(f"no answer within {seconds:g} s")
-
-
 _DO_INSTEAD = (
     "run with --rerun save and open the recording with `haic-mj view DIR` on a machine "
     "with a display"
@@ -194,7 +177,7 @@ def open_live(
         log_scene(rec, layout)
         rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
 
-    failed = _bounded(connect, CONNECT_WAIT_S)
+    failed = bounded(connect, CONNECT_WAIT_S, "haic-mj-live-connect")
     if failed is not None:
         stuck = isinstance(failed, TimeoutError)
         if not stuck:
