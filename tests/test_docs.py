@@ -26,7 +26,7 @@ import pytest
 import yaml
 
 import haic_mj
-from haic_mj.cli_parser import parser
+from haic_mj.cli import parser
 from haic_mj.scenario import frontier, schema, tasks
 from tests.conftest import REPO, run_cli
 
