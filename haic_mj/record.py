@@ -96,27 +96,39 @@ def summarize(results: ScenarioResults, intervals: bool = True) -> dict:
     for variant in results.scenario.variants:
         rows = [r for r in results.rows if r["variant"] == variant.name]
         conv = [r for r in rows if r["converged"]]
+        assessed = [r for r in rows if r["settled"] is not None]
         t = [r["t_conv"] for r in conv]
+        # the rates (successes, trials) and the samples of each median
+        rates = {
+            "reached": (sum(bool(r["reached"]) for r in rows), len(rows)),
+            "converged": (len(conv), len(rows)),
+            "settled": (sum(bool(r["settled"]) for r in assessed), len(assessed)),
+        }
+        spread = {
+            "J_median": [r["J"] for r in rows],
+            "c_N_median": [r["c_N"] for r in rows],
+            "abs_y_N_median": [abs(r["y_N"]) for r in rows],
+        }
         out[variant.name] = {
             "controller": variant.controller,
             "runs": len({r["run"] for r in rows}),
             "attempts": len(rows),
-            "reached": sum(bool(r["reached"]) for r in rows),
+            "reached": rates["reached"][0],
             # The thesis' y-free rule beside it (None under the converged rule).
             "reached_thesis_rule": _count(rows, "reached_thesis_rule"),
             "converged": len(conv),
-            "settled": sum(bool(r["settled"]) for r in rows),
-            "settle_assessed": sum(r["settled"] is not None for r in rows),
+            "settled": rates["settled"][0],
+            "settle_assessed": len(assessed),
             "t_conv_median": _median(t),
             "t_conv_max": max(t) if t else None,
-            "J_median": _median([r["J"] for r in rows]),
-            "c_N_median": _median([r["c_N"] for r in rows]),
-            "abs_y_N_median": _median([abs(r["y_N"]) for r in rows]),
+            **{key: _median(values) for key, values in spread.items()},
             "statuses": dict(sorted(Counter(r["status"] for r in rows).items())),
             **{c: _total(rows, c) for c in counters},
         }
-        if intervals:
-            out[variant.name].update(_intervals(rows, conv))
+        if intervals:  # None where there is nothing to count
+            cis = [(k, wilson(*n)) for k, n in rates.items()]
+            cis += [(k, bootstrap_median(v)) for k, v in {"t_conv_median": t, **spread}.items()]
+            out[variant.name] |= {f"{k}_ci95": None if ci is None else list(ci) for k, ci in cis}
     return out
 
 
@@ -124,24 +136,6 @@ def _count(rows: list[dict], column: str) -> int | None:
     """How many rows hold True in ``column``; None where no row judges it."""
     judged = [r[column] for r in rows if r.get(column) is not None]
     return sum(map(bool, judged)) if judged else None
-
-
-def _intervals(rows: list[dict], conv: list[dict]) -> dict:
-    """The ``*_ci95`` entries of one variant (None where there is nothing to count)."""
-
-    def as_list(ci):
-        return list(ci) if ci is not None else None
-
-    assessed = [r for r in rows if r["settled"] is not None]
-    return {
-        "reached_ci95": as_list(wilson(sum(bool(r["reached"]) for r in rows), len(rows))),
-        "converged_ci95": as_list(wilson(len(conv), len(rows))),
-        "settled_ci95": as_list(wilson(sum(bool(r["settled"]) for r in assessed), len(assessed))),
-        "t_conv_median_ci95": as_list(bootstrap_median([r["t_conv"] for r in conv])),
-        "J_median_ci95": as_list(bootstrap_median([r["J"] for r in rows])),
-        "c_N_median_ci95": as_list(bootstrap_median([r["c_N"] for r in rows])),
-        "abs_y_N_median_ci95": as_list(bootstrap_median([abs(r["y_N"]) for r in rows])),
-    }
 
 
 def _total(rows: list[dict], column: str) -> int | None:
