@@ -226,6 +226,7 @@ def run(
         out = Path("results") / scenario.name
     out = Path(out)
     writer = _resumable(out, scenario, names) if resume else None
+    ex: Executor | None = None
     try:
         scenario = writer.scenario if writer is not None else scenario
         if scenario is None:
@@ -247,11 +248,6 @@ def run(
             raise ScenarioError(f"{names['prefix']}executor {executor}: an observer of every "
                                 "period needs the local executor")  # fmt: skip
         ex = open_executor(executor, 1 if obs.periods else workers, scheduler, names["prefix"])
-    except BaseException:
-        if writer is not None:
-            writer.close(keep=True)
-        raise
-    try:
         live = obs.period_observer(scenario)
         if isinstance(ex, LocalExecutor):  # with obs.periods, the one it is (checked above)
             ex.observer = live
@@ -269,7 +265,8 @@ def run(
             writer.close(keep=True)
         raise
     finally:
-        ex.close()  # a local Dask cluster stops with its workers
+        if ex is not None:
+            ex.close()  # a local Dask cluster stops with its workers
     obs.finished(results, ex.workers)
     return Results(out)
 
