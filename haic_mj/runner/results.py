@@ -95,18 +95,10 @@ def _merge_series(mine: list[BatchResult]) -> tuple[dict[str, np.ndarray], np.nd
 
 def _timing(mine: list[BatchResult]) -> dict:
     """timing.csv's statistics of one variant: controller time per step and robot, µs."""
-    per_robot_us = np.concatenate([1e6 * p.step_s / max(1, len(p.runs)) for p in mine])
-    stats = (
-        (np.median(per_robot_us), np.percentile(per_robot_us, 95), per_robot_us.max())
-        if per_robot_us.size
-        else (0.0, 0.0, 0.0)
-    )
-    return {
-        "step_us_median": float(stats[0]),
-        "step_us_p95": float(stats[1]),
-        "step_us_max": float(stats[2]),
-        "steps": int(per_robot_us.size),
-    }
+    us = np.concatenate([1e6 * p.step_s / max(1, len(p.runs)) for p in mine])
+    stats = (np.median(us), np.percentile(us, 95), us.max()) if us.size else (0.0, 0.0, 0.0)
+    names = ("step_us_median", "step_us_p95", "step_us_max")
+    return {**{k: float(v) for k, v in zip(names, stats, strict=True)}, "steps": int(us.size)}
 
 
 def _pad(arr: np.ndarray, k: int) -> np.ndarray:
