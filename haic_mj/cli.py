@@ -130,9 +130,7 @@ def cmd_run(args) -> int:
         code = _run(args, printer)
     finally:
         if printer.live is not None:
-            from haic_mj.viz.live import close_live
-
-            close_live(printer.live)
+            printer.live.close()
     if code is not None or printer.nothing_to_do:
         return code or 0
     out, results = printer.out, printer.results

@@ -14,7 +14,7 @@ Modules, by concern, and what each imports from haic-mj and beyond numpy:
 * ``saved``: the ``.rrd`` of finished results (``send_columns``), replaying unrecorded
   runs with ``runner.replay``; **rerun**, ``runner``;
 * ``viewer``: a local ``rerun`` viewer process, started and probed; **rerun**;
-* ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``, ``close_live``;
+* ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``;
   **rerun**, ``viewer``;
 * ``screenshot``: a PNG of a recording from a headless viewer; **rerun**, ``viewer``.
 

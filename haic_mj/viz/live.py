@@ -63,6 +63,15 @@ class LiveObserver:
             for vi in range(len(layout.slugs)):
                 log_sweep_names(rec, layout, vi)
 
+    def close(self) -> None:
+        """Flush what is still buffered and close the stream."""
+        try:
+            self.rec.flush(timeout_sec=30.0)
+        except RuntimeError:
+            pass  # the viewer went away; the results directory is written regardless
+        finally:
+            self.rec.disconnect()
+
     def on_batch(self, scenario: Scenario, vi: int, runs: np.ndarray) -> None:
         """Start a batch: remember which of its rows are picked runs."""
         self._vi = vi
@@ -187,13 +196,3 @@ def open_live(
             stuck=stuck,
         ) from None
     return LiveObserver(rec, layout), layout.notes
-
-
-def close_live(observer: LiveObserver) -> None:
-    """Flush what is still buffered and close the stream."""
-    try:
-        observer.rec.flush(timeout_sec=30.0)
-    except RuntimeError:
-        pass  # the viewer went away; the results directory is written regardless
-    finally:
-        observer.rec.disconnect()
