@@ -182,7 +182,6 @@ def open_live(
 
     def connect() -> None:
         rec.connect_grpc(url, default_blueprint=blueprint)
-        rec.send_recording_name(scenario.name)
         log_scene(rec, layout)
         rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
 

@@ -145,7 +145,6 @@ def save_recording(path: str | Path, results: ScenarioResults, picked: np.ndarra
     t_end = max((float(np.nanmax(s["t"])) for s in series.values() if s), default=None)
     rec.save(str(path), default_blueprint=make_blueprint(layout, t_end))
     try:
-        rec.send_recording_name(results.scenario.name)
         log_scene(rec, layout)
         for vi, refs in mine.items():
             for j, ref in enumerate(refs):

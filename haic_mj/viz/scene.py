@@ -92,8 +92,10 @@ def _arrow(origin: list, vector: list, colour: Any, label: str, show: bool) -> r
 
 
 def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
-    """Log what never moves, once: arena, goals, starts, and the scenario as text."""
+    """Log what never moves, once: the recording's name (the scenario's), arena, goals,
+    starts, and the scenario as text."""
     sc = layout.scenario
+    rec.send_recording_name(sc.name)
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     arena = shapes(layout.world_geoms, "world")
     for s in arena:
