@@ -298,12 +298,7 @@ def cmd_init(args) -> int:
 
 
 def cmd_components(args) -> int:
-    print(components_text(args.kind), end="")
-    return 0
-
-
-def components_text(kind: str | None = None) -> str:
-    """Every registered component of ``kind`` (default: all kinds), with its parameters.
+    """Every registered component of ``args.kind`` (default: all kinds), with its parameters.
 
     Built-ins and the entry points of installed plugins alike: name, where it comes from
     (``registry.source``), its class, what it is (the first line of its docstring), a
@@ -313,7 +308,7 @@ def components_text(kind: str | None = None) -> str:
     """
     lines: list[str] = []
     for k in registry.KINDS:
-        if kind is not None and k != kind:
+        if args.kind is not None and k != args.kind:
             continue
         lines.append(f"{k}:")
         for name in registry.names(k):
@@ -326,7 +321,8 @@ def components_text(kind: str | None = None) -> str:
             lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")
             lines += _component_lines(k, cls)
         lines.append("")
-    return "\n".join(lines)
+    print("\n".join(lines), end="")
+    return 0
 
 
 def _component_lines(kind: str, cls: Any) -> list[str]:

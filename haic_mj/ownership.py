@@ -163,15 +163,11 @@ class Lock:
             self.path.unlink(missing_ok=True)
 
 
-def umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def private_to_umask(path: Path, directory: bool = False) -> None:
     """Give a mkstemp file (0600) or mkdtemp folder (0700) the mode the umask asks for."""
-    os.chmod(path, (0o777 if directory else 0o666) & ~umask())
+    mask = os.umask(0o022)  # the umask is read by setting it: put it back at once
+    os.umask(mask)
+    os.chmod(path, (0o777 if directory else 0o666) & ~mask)
 
 
 def swap_in(new: Path, out: Path) -> None:

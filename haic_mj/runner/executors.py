@@ -102,7 +102,7 @@ class LocalExecutor:
             )
         try:
             with sigint_ignored():  # the workers start with it ignored, even before importing
-                futures = [self._pool.submit(_worker, (scenario, vi, r)) for vi, r in batches]
+                futures = [self._pool.submit(simulate_batch, scenario, vi, r) for vi, r in batches]
             unwritten = dict(zip(futures, batches, strict=True))
             for fut in as_completed(futures):
                 try:
@@ -147,11 +147,6 @@ def _pool_broken(scenario: Scenario, unfinished: list[tuple[int, np.ndarray]]) -
     return (f"a worker process of the local pool died (killed by a signal, or by the "
             f"out-of-memory killer) with {describe_batch(scenario, *unfinished[0])}{more} "
             f"unfinished")  # fmt: skip
-
-
-def _worker(args):
-    scenario, vi, runs = args
-    return simulate_batch(scenario, vi, runs)
 
 
 #: How often (s) a pool worker's watchdog checks that the process that started it lives.

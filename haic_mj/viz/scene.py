@@ -36,11 +36,6 @@ def new_stream() -> rr.RecordingStream:
     return rec
 
 
-def yaw_quats(theta: np.ndarray | float) -> np.ndarray:
-    """Quaternions in Rerun's order (x, y, z, w) of rotations by θ about z."""
-    return xyzw(yaw_quat(theta))
-
-
 def time_columns(k: np.ndarray, dt: float) -> list[rr.TimeColumn]:
     """The ``sim_time`` and ``step`` columns of the samples at periods ``k``."""
     return [rr.TimeColumn(SIM_TIME, duration=k * dt), rr.TimeColumn(STEP, sequence=k)]
@@ -211,8 +206,8 @@ def send_samples(
     dt, plots = layout.scenario.model.dt, layout.plots[ref.vi]
     pose, at = d["pose"], time_columns(k, dt)
     flat = np.c_[pose[:, :2], np.zeros(len(k))]
-    quats = yaw_quats(pose[:, 2])
-    robot = rr.Transform3D.columns(translation=flat, quaternion=quats)
+    # quaternions in Rerun's order (x, y, z, w) of rotations by θ about z
+    robot = rr.Transform3D.columns(translation=flat, quaternion=xyzw(yaw_quat(pose[:, 2])))
     rec.send_columns(f"{ref.path}/robot", indexes=at, columns=robot)
     for p in plots.panels:
         values = scalar_rows(p.values(d, len(k)))
@@ -233,7 +228,7 @@ def send_samples(
             indexes=time_columns(k[change], dt),
             columns=rr.Transform3D.columns(
                 translation=np.c_[goal[change, :2], np.zeros(int(change.sum()))],
-                quaternion=yaw_quats(goal[change, 2]),
+                quaternion=xyzw(yaw_quat(goal[change, 2])),
             ),
         )
     return change_events(k, d, plots.events, plots.event_group)
