@@ -102,7 +102,7 @@ class LocalExecutor:
             )
         try:
             with sigint_ignored():  # the workers start with it ignored, even before importing
-                futures = [self._pool.submit(_worker, (scenario, vi, r)) for vi, r in batches]
+                futures = [self._pool.submit(simulate_batch, scenario, vi, r) for vi, r in batches]
             unwritten = dict(zip(futures, batches, strict=True))
             for fut in as_completed(futures):
                 try:
@@ -149,11 +149,6 @@ def _pool_broken(scenario: Scenario, unfinished: list[tuple[int, np.ndarray]]) -
             f"unfinished")  # fmt: skip
 
 
-def _worker(args):
-    scenario, vi, runs = args
-    return simulate_batch(scenario, vi, runs)
-
-
 #: How often (s) a pool worker's watchdog checks that the process that started it lives.
 PARENT_POLL_S = 0.5
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
@@ -184,6 +179,25 @@ def _die_with_parent(parent: int) -> None:
     if os.getppid() != parent:  # it died before the kernel was told
         os._exit(1)
     threading.Thread(target=watch, name="haic-mj-parent-watchdog", daemon=True).start()
+
+
+def bounded(call: Callable[[], object], seconds: float, name: str) -> BaseException | None:
+    """Run ``call()`` in a daemon thread named ``name`` for at most ``seconds``: None when
+    it returned, else its exception, or a :class:`TimeoutError` when it is still running
+    (the thread is left behind; a blocked network call cannot be cancelled)."""
+    box: list[BaseException | None] = []
+
+    def target() -> None:
+        try:
+            call()
+            box.append(None)
+        except BaseException as err:  # handed to the caller
+            box.append(err)
+
+    thread = threading.Thread(target=target, name=name, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    return box[0] if box else TimeoutError(f"no answer within {seconds:g} s")
 
 
 @contextmanager

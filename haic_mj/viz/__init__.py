@@ -14,7 +14,7 @@ Modules, by concern, and what each imports from haic-mj and beyond numpy:
 * ``saved``: the ``.rrd`` of finished results (``send_columns``), replaying unrecorded
   runs with ``runner.replay``; **rerun**, ``runner``;
 * ``viewer``: a local ``rerun`` viewer process, started and probed; **rerun**;
-* ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``, ``close_live``;
+* ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``;
   **rerun**, ``viewer``;
 * ``screenshot``: a PNG of a recording from a headless viewer; **rerun**, ``viewer``.
 
@@ -69,6 +69,18 @@ DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 ALL_RUNS_UP_TO = 20
 #: ... and beyond it only the first this many do (a 1801-start sweep stays small).
 FIRST_RUNS = 10
+
+
+class LiveError(ConnectionError):
+    """No live stream: ``str(err)`` is the one-line message, saying what to do instead.
+
+    ``stuck`` is true when a Rerun call is still blocked in a thread of this process: the
+    caller should end the process (``os._exit``) rather than wait for it at exit.
+    """
+
+    def __init__(self, message: str, stuck: bool = False):
+        super().__init__(message)
+        self.stuck = stuck
 
 
 class RunSpecError(ValueError):

@@ -1,6 +1,6 @@
 """The live stream: each control period logged to a spawned or running viewer.
 
-:class:`LiveObserver` is a :class:`haic_mj.runner.Observer`: ``run_scenario(...,
+:class:`LiveObserver` is a :class:`haic_mj.runner.loop.Observer`: ``run_scenario(...,
 observer=...)`` calls it in-process, period by period, and it only reads the arrays it is
 handed, so results are the same with and without it. It shows the panels, events and
 sweep of a saved recording (:mod:`haic_mj.viz.saved`), one row at a time.
@@ -9,14 +9,14 @@ sweep of a saved recording (:mod:`haic_mj.viz.saved`), one row at a time.
 from __future__ import annotations
 
 import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
+from haic_mj.runner.executors import bounded
 from haic_mj.scenario import Scenario
-from haic_mj.viz import DEFAULT_URL
+from haic_mj.viz import DEFAULT_URL, LiveError
 from haic_mj.viz.blueprint import make_blueprint
 from haic_mj.viz.events import INFO, converged_event, disturbance_events, end_event, goal_text
 from haic_mj.viz.layout import Layout, RunRef
@@ -32,7 +32,6 @@ from haic_mj.viz.scene import (
 from haic_mj.viz.viewer import (
     SPAWN_PORT,
     SPAWN_WAIT_S,
-    LiveError,
     has_display,
     probe,
     spawn_local,
@@ -63,6 +62,15 @@ class LiveObserver:
         if layout.n_runs > 1:
             for vi in range(len(layout.slugs)):
                 log_sweep_names(rec, layout, vi)
+
+    def close(self) -> None:
+        """Flush what is still buffered and close the stream."""
+        try:
+            self.rec.flush(timeout_sec=30.0)
+        except RuntimeError:
+            pass  # the viewer went away; the results directory is written regardless
+        finally:
+            self.rec.disconnect()
 
     def on_batch(self, scenario: Scenario, vi: int, runs: np.ndarray) -> None:
         """Start a batch: remember which of its rows are picked runs."""
@@ -117,23 +125,6 @@ class LiveObserver:
             if len(mine) == self.layout.n_attempts or row["status"] != "ok":
                 send_sweep(self.rec, self.layout, self._vi, {run: mine})
                 del self._sweep_rows[(self._vi, run)]
-
-
-def _bounded(call, seconds: float) -> BaseException | None:
-    """Run ``call()`` in a daemon thread; its exception, or :class:`TimeoutError`."""
-    box: list[BaseException | None] = []
-
-    def target() -> None:
-        try:
-            call()
-            box.append(None)
-        except BaseException as err:  # handed to the caller
-            box.append(err)
-
-    thread = threading.Thread(target=target, name="haic-mj-live-connect", daemon=True)
-    thread.start()
-    thread.join(seconds)
-    return box[0] if box else TimeoutError(f"no answer within {seconds:g} s")
 
 
 _DO_INSTEAD = (
@@ -191,11 +182,10 @@ def open_live(
 
     def connect() -> None:
         rec.connect_grpc(url, default_blueprint=blueprint)
-        rec.send_recording_name(scenario.name)
         log_scene(rec, layout)
         rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
 
-    failed = _bounded(connect, CONNECT_WAIT_S)
+    failed = bounded(connect, CONNECT_WAIT_S, "haic-mj-live-connect")
     if failed is not None:
         stuck = isinstance(failed, TimeoutError)
         if not stuck:
@@ -205,13 +195,3 @@ def open_live(
             stuck=stuck,
         ) from None
     return LiveObserver(rec, layout), layout.notes
-
-
-def close_live(observer: LiveObserver) -> None:
-    """Flush what is still buffered and close the stream."""
-    try:
-        observer.rec.flush(timeout_sec=30.0)
-    except RuntimeError:
-        pass  # the viewer went away; the results directory is written regardless
-    finally:
-        observer.rec.disconnect()
