@@ -12,7 +12,7 @@ Modules, by concern, and what each imports from haic-mj and beyond numpy:
 * ``scene``: the stream, the static scene and each run's static parts; **rerun**;
 * ``blueprint``: the viewer's views and tabs; **rerun**;
 * ``saved``: the ``.rrd`` of finished results (``send_columns``), replaying unrecorded
-  runs with ``runner.replay``; **rerun**, ``runner``;
+  runs with ``runner.loop.replay``; **rerun**, ``runner``;
 * ``viewer``: a local ``rerun`` viewer process, started and probed; **rerun**;
 * ``live``: :class:`~haic_mj.viz.live.LiveObserver`, ``open_live``;
   **rerun**, ``viewer``;
