@@ -158,6 +158,13 @@ CASES = {
         ":6: plant.type:",
         "does not meet the plant contract: it has no 'Params'",
     ),
+    # found by the property test: a null class beside a drawn entry reached the end copy
+    "suite_class_null_beside_a_distribution": (
+        OK + "suite:\n  a:\n    b: [{type: kidnap, at: {uniform: [1, 2]}, offset: [0.1, 0, 0]}]\n"
+        "  c: null\n",
+        ":9: suite.c:",
+        "valid dictionary",
+    ),
     "primary_not_a_controller": (
         OK + "report: {primary: [haic, polar]}\n",
         ":6: report.primary[1]: 'polar' is not a controller",

@@ -277,9 +277,15 @@ def drawn_entries(raw: dict) -> dict[tuple, dict]:
 def at_one_end(raw: dict, entries: dict[tuple, dict], end: int) -> dict:
     """``raw`` with the distributions of ``entries`` at the low (0) or high (1) end."""
     out = dict(raw)
-    out["disturbances"] = list(raw.get("disturbances") or [])
-    out["suite"] = {c: {lv: list(ds) for lv, ds in levels.items()}
-                    for c, levels in (raw.get("suite") or {}).items()}  # fmt: skip
+    given = raw.get("disturbances")
+    out["disturbances"] = list(given) if isinstance(given, list) else given
+    # Copied only where shaped as the schema wants (a class of levels, a level a list);
+    # anything else stays as written, for the schema to refuse at its own key.
+    suite = raw.get("suite")
+    out["suite"] = suite if not isinstance(suite, dict) else {
+        c: levels if not isinstance(levels, dict) else {
+            lv: list(ds) if isinstance(ds, list) else ds for lv, ds in levels.items()}
+        for c, levels in suite.items()}  # fmt: skip
     for loc, entry in entries.items():
         entry_list(out, loc)[loc[-1]] = at_ends(entry)[end]
     if "disturbances" not in raw:
