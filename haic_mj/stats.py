@@ -66,12 +66,16 @@ def bootstrap_median(
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
 ) -> tuple[float, float] | None:
-    """The 95 % percentile-bootstrap interval of the median; None without values.
+    """The 95 % percentile-bootstrap interval of the median; None with fewer than 2 values.
 
-    NaN and None are left out. Deterministic: the generator is seeded with ``seed`` only.
+    NaN and None are left out. One value has no interval: every resample of it is that
+    value, and the zero-width [x, x] would read as an outcome shown to be deterministic
+    (several equal values still give [x, x]: that one is). Deterministic: the generator
+    is seeded with ``seed`` only.
     """
     x = np.asarray([v for v in values if v is not None], dtype=float)
-    return _bootstrap(x[np.isfinite(x)], np.median, resamples, seed)
+    x = x[np.isfinite(x)]
+    return _bootstrap(x, np.median, resamples, seed) if x.size >= 2 else None
 
 
 def _bootstrap(

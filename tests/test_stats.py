@@ -62,6 +62,7 @@ def test_bootstrap_median_is_deterministic_and_brackets_the_median():
 def test_bootstrap_median_leaves_out_missing_values():
     assert bootstrap_median([None, float("nan")]) is None
     assert bootstrap_median([2.0, None, 2.0, float("nan")]) == (2.0, 2.0)
+    assert bootstrap_median([2.0, None, float("nan")]) is None  # one value: no interval
 
 
 def test_a_finished_summary_has_an_interval_on_every_rate_and_median(tmp_path):
@@ -80,8 +81,11 @@ def test_a_finished_summary_has_an_interval_on_every_rate_and_median(tmp_path):
             assert lo <= v["settled"] / v["settle_assessed"] <= hi
         else:
             assert v["settled_ci95"] is None
-        lo, hi = v["J_median_ci95"]
-        assert lo <= v["J_median"] <= hi
+        if v["attempts"] == 1:  # one value has no interval (stats.bootstrap_median)
+            assert v["J_median_ci95"] is None and v["J_median"] is not None
+        else:
+            lo, hi = v["J_median_ci95"]
+            assert lo <= v["J_median"] <= hi
 
 
 @pytest.mark.parametrize(

@@ -21,7 +21,8 @@ from haic_mj.stats import bootstrap_median, wilson
 #: What the brackets mean, said once under every table that has them.
 INTERVAL_LEGEND = (
     "[a, b]: 95 % interval; Wilson score interval (in %) on a rate, percentile bootstrap "
-    "(2000 resamples, fixed seed) on a median"
+    "(2000 resamples, fixed seed) on a median; a median shown without one rests on a "
+    "single run"
 )
 
 
