@@ -237,6 +237,10 @@ def test_markdown_tables_are_aligned_and_escape_pipes():
         (2.31e-6, (1.85e-6, 4.1e-6), "2.31e-06 [1.85e-06, 4.10e-06]"),
         (0.5, None, "0.500"),
         (None, None, "-"),
+        (113.0, (112.96, 113.02), "113.00 [112.96, 113.02]"),  # bounds that differ read apart
+        (1.0, (0.99999, 1.00001), "1.00000 [0.99999, 1.00001]"),
+        (1.0, (0.9999999, 1.0000001), "1.00000 [1.00000, 1.00000]"),  # three more digits at most
+        (2.0, (2.0, 2.0), "2.00 [2.00, 2.00]"),  # equal values: a deterministic outcome
     ],
 )
 def test_a_median_and_its_interval_share_one_format(value, ci, text):

@@ -43,14 +43,29 @@ def median_cell(value: float | None, ci: Sequence[float] | None, spec: str | Non
     """``0.130 [0.121, 0.142]``; the bare median where there is no interval; ``-`` for none.
 
     The median and its bounds share one format, ``spec`` or else :func:`number_format`'s
-    choice for the median, so that the three read alike (``7.90 [7.70, 8.00]``).
+    choice for the median, so that the three read alike (``7.90 [7.70, 8.00]``). Bounds
+    that differ get up to three more digits rather than print alike: ``[0.008, 0.008]``
+    would claim an outcome shown to be deterministic.
     """
     if value is None:
         return "-"
     spec = spec or number_format(value)
     if ci is None:
         return fmt(value, spec)
+    spec = _apart(ci[0], ci[1], spec)
     return f"{fmt(value, spec)} [{fmt(ci[0], spec)}, {fmt(ci[1], spec)}]"
+
+
+def _apart(lo: float, hi: float, spec: str) -> str:
+    """``spec`` with up to three more decimals, until ``lo`` and ``hi`` read apart."""
+    kind, digits = spec[-1], spec[1:-1]
+    if lo == hi or kind not in "fe" or not digits.isdigit():
+        return spec
+    for more in range(4):
+        wider = f".{int(digits) + more}{kind}"
+        if fmt(lo, wider) != fmt(hi, wider):
+            return wider
+    return wider
 
 
 def number_format(value: float) -> str:

@@ -29,6 +29,9 @@ def table(summary: dict) -> str:
     rows = []
     for name, s in summary["variants"].items():
         ci = s.get
+        # one converged run has no interval (a summary written before
+        # stats.bootstrap_median said so holds a zero-width one)
+        t_conv_ci = ci("t_conv_median_ci95") if s["converged"] > 1 else None
         status = ", ".join(f"{k}:{v}" for k, v in s.get("statuses", {}).items())
         rows.append((
             name,
@@ -36,7 +39,7 @@ def table(summary: dict) -> str:
             rate_cell(s["converged"], s["attempts"], ci("converged_ci95"), counts=True),
             rate_cell(s["settled"], s["settle_assessed"], ci("settled_ci95"), counts=True)
             if s["settle_assessed"] else "-",
-            median_cell(s["t_conv_median"], ci("t_conv_median_ci95")), fmt(s["t_conv_max"]),
+            median_cell(s["t_conv_median"], t_conv_ci), fmt(s["t_conv_max"]),
             median_cell(s["J_median"], ci("J_median_ci95")),
             median_cell(s["c_N_median"], ci("c_N_median_ci95")),
             median_cell(s["abs_y_N_median"], ci("abs_y_N_median_ci95")), status,
