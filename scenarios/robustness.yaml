@@ -1,7 +1,7 @@
 # Robustness suite (thesis 5-2, 5-3: "not robust against large sudden value changes"):
 # every disturbance class at three levels, in the manner of the Real-World RL suite's
 # mild / medium / hard, for thesis HAIC (Algorithm 2 at both of the robot's epsilons, and
-# Algorithm 3), robust HAIC, the deployable MPC (its goal region: docs/mpc-deployable.md)
+# Algorithm 3), robust HAIC, the deployable MPC (its goal region: docs/tuning.md)
 # and polar, on MuJoCo Cody with the motion-capture sensor of thesis_arena.yaml.
 #
 # The paper's MPC (type: mpc) is left out: undisturbed it held the tolerance in none of
@@ -37,7 +37,10 @@ controllers:
     params: {eps: 0.05, reset_on_goal: true}
   - type: robust_haic
     params: {eps: 0.05}
-  - type: mpc_deployable     # the same MPC, stopped by a 5 mm goal region (docs/mpc-deployable.md)
+  - type: mpc_deployable     # the same MPC, stopped by a goal region (docs/mpc-deployable.md)
+    # 2 mm: the tuning protocol's pick on seed 1000 (docs/tuning.md), not the class
+    # default 5 mm, which was chosen on reported scenarios before the protocol existed
+    params: {rho_stop: 0.002}
   - type: polar
     # At the goal, noise makes the polar angle undefined and the pure law spins the robot
     # (controllers/polar.py); a 1 cm goal region, inside which it only turns to θ = 0.
