@@ -315,6 +315,7 @@ for _name, _target_path in (
     ("mpc", "haic_mj.controllers.mpc:MPC"),
     ("mpc_deployable", "haic_mj.controllers.mpc_deployable:MPCDeployable"),
     ("polar", "haic_mj.controllers.polar:Polar"),
+    ("policy", "haic_mj.controllers.policy:Policy"),
 ):
     register("controllers", _name, _target_path)
 for _name, _target_path in (

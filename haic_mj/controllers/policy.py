@@ -1,0 +1,215 @@
+"""Any learned policy as a controller: a Python callable ``obs → action``, or an ONNX file.
+
+A policy trained anywhere (stable-baselines3, CleanRL, JAX, the CMA-ES example under
+``examples/``) then runs in every scenario, the robustness suite and its frontiers,
+beside HAIC, on the same seeds. It sees exactly what the Gymnasium environment
+``haic_mj/CodyPose-v0`` (:mod:`haic_mj.envs`) gives a learner, so a policy trained there
+runs here unchanged:
+
+    obs = (x, y, cos θ, sin θ)                                              (L1)
+
+the observed pose in the current goal's frame (the goal is the origin, heading 0), θ as
+its cosine and sine so the observation has no jump at θ = ±π. The action is
+``a = (v, ω)``; what the plant gets is ``a`` clipped to the robot's limits
+
+    |v| ≤ V_MAX = r ω_wheel = 1 m/s,   |ω| ≤ OMEGA_MAX = 2 r ω_wheel / b ≈ 7.41 rad/s   (L2)
+
+(wheel radius r = 0.05 m, track b = 0.27 m, wheel-speed command range ±20 rad/s:
+models/cody/README.md), the bounds of the environment's action space.
+
+Batched or not, detected once, at the first step: the callable is given the whole batch
+``(B, 4)``; if it returns an array of shape ``(B, 2)`` it is batched from then on, else
+(it raised, or returned another shape) it is called once per run with one observation
+``(4,)`` and must return ``(2,)``. A batched callable must not mix runs: a matrix
+product over the batch (``obs @ W.T``) may round differently with the batch size, which
+breaks the rule that a run is bitwise the same in any batch (docs/extending.md); write
+the sums out, or leave the policy unbatched.
+
+An ONNX file (``onnx: policy.onnx``) runs through ``onnxruntime``, the optional extra
+``pip install "haic-mj[onnx]"``: its first input takes float32 ``(n, 4)``, its first
+output is ``(n, 2)``. onnxruntime is imported only when such a controller is built.
+
+Signals (after each :meth:`Policy.step`, leading axis B):
+
+===========  ==========================================================  ===========
+name         meaning                                                     source
+===========  ==========================================================  ===========
+observation  what the policy saw, (x, y, cos θ, sin θ)                    (L1)
+action       what it returned, before the clip to the robot's limits      (L2)
+===========  ==========================================================  ===========
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, ClassVar
+
+import numpy as np
+from pydantic import model_validator
+
+from haic_mj.controllers.base import Controller, Observation, checked_pose
+from haic_mj.params import ControllerParams, rule
+from haic_mj.signals import Panel, SignalSpec
+
+#: (L2): the wheel-speed command range, rad/s, the wheel radius and the track, m.
+WHEEL_SPEED_MAX, WHEEL_RADIUS, TRACK = 20.0, 0.05, 0.27
+V_MAX = WHEEL_RADIUS * WHEEL_SPEED_MAX
+OMEGA_MAX = 2.0 * WHEEL_RADIUS * WHEEL_SPEED_MAX / TRACK
+#: The bounds of an action (v, ω), (L2).
+ACTION_LOW, ACTION_HIGH = np.array([-V_MAX, -OMEGA_MAX]), np.array([V_MAX, OMEGA_MAX])
+OBS_DIM = 4
+#: Longest dotted path or file name a scenario may give.
+_MAX_NAME = 1000
+
+
+def observation(pose: np.ndarray) -> np.ndarray:
+    """(L1) of goal-frame poses ``(B, 3)``: ``(B, 4)`` = (x, y, cos θ, sin θ)."""
+    x, y, th = pose[:, 0], pose[:, 1], pose[:, 2]
+    return np.stack([x, y, np.cos(th), np.sin(th)], axis=1)
+
+
+def _dotted(value: str) -> bool:
+    module, sep, attr = value.partition(":")
+    names = [*module.split("."), *attr.split(".")]
+    return bool(sep) and len(value) <= _MAX_NAME and all(n.isidentifier() for n in names)
+
+
+def resolve(path: str) -> Callable[[np.ndarray], Any]:
+    """The callable a dotted path ``package.module:name`` names, imported.
+
+    Raises:
+        ValueError: one line, when it does not import or is not callable.
+    """
+    module, _, attr = path.partition(":")
+    try:
+        obj: Any = importlib.import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except Exception as err:
+        raise ValueError(f"cannot import {path!r} ({type(err).__name__}: {err})") from None
+    if not callable(obj):
+        raise ValueError(f"{path!r} is not callable")
+    return obj
+
+
+def stand_still(obs: np.ndarray) -> np.ndarray:
+    """The zero action for every observation, batched or not."""
+    return np.zeros((*np.shape(obs)[:-1], 2))
+
+
+def _onnx_file(value: str) -> bool:
+    return len(value) <= _MAX_NAME and value.endswith(".onnx") and Path(value).is_file()
+
+
+class PolicyParams(ControllerParams):
+    """Where the policy comes from: at most one of ``callable`` and ``onnx``; neither is
+    :func:`stand_still`, the zero action, the floor a learned policy must beat.
+
+    Attributes:
+        T: control period in s; the policy is static and does not use it.
+        callable: a dotted path ``package.module:name`` to a callable obs → action,
+            importable from the interpreter (a module beside the scenario: run with
+            ``PYTHONPATH=.``); it is imported when the scenario is validated.
+        onnx: an existing ``.onnx`` file (relative to the working directory), run with
+            onnxruntime (the extra ``haic-mj[onnx]``).
+    """
+
+    callable: Annotated[
+        str, rule(_dotted, "must be a dotted path 'package.module:name', got {value!r}")
+    ] | None = None  # fmt: skip
+    onnx: Annotated[
+        str, rule(_onnx_file, "must be an existing .onnx file, got {value!r}")
+    ] | None = None  # fmt: skip
+
+    @model_validator(mode="after")
+    def _one_source(self) -> PolicyParams:
+        if self.callable is not None and self.onnx is not None:
+            raise ValueError("PolicyParams: give one of 'callable' and 'onnx', not both")
+        if self.callable is not None:
+            resolve(self.callable)
+        elif self.onnx is not None and importlib.util.find_spec("onnxruntime") is None:
+            raise ValueError('onnx needs onnxruntime: pip install "haic-mj[onnx]"')
+        return self
+
+
+def onnx_policy(path: str) -> Callable[[np.ndarray], np.ndarray]:
+    """The ONNX model at ``path`` as a callable ``(n, 4) → (n, 2)``, float64 out."""
+    import onnxruntime  # type: ignore[import-not-found, unused-ignore]  # the extra, when named
+
+    session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
+    name = session.get_inputs()[0].name
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        batch = np.atleast_2d(obs).astype(np.float32)
+        out = np.asarray(session.run(None, {name: batch})[0], dtype=float)
+        return out.reshape(*np.shape(obs)[:-1], 2)
+
+    return act
+
+
+class Policy(Controller):
+    """A callable or ONNX policy over a batch of runs (see module docstring)."""
+
+    Params: ClassVar[type[PolicyParams]] = PolicyParams
+    batched: ClassVar[bool] = True
+    signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
+        SignalSpec("observation", shape=(OBS_DIM,), group="policy obs",
+                   labels=("x", "y", "cos θ", "sin θ"), doc="what the policy saw, (L1)"),
+        SignalSpec("action", shape=(2,), unit="m/s, rad/s", group="policy action",
+                   labels=("v", "ω"), doc="what it returned, before the clip, (L2)"),
+    )  # fmt: skip
+    panels: ClassVar[tuple[Panel, ...]] = (
+        Panel("policy obs", "policy observation (x, y, cos θ, sin θ) — (L1)"),
+        Panel("policy action", "policy action (v, ω) before the clip — (L2)"),
+    )
+
+    def __init__(self, params: PolicyParams) -> None:
+        self.params = params
+        if params.onnx is not None:
+            self.fn = onnx_policy(params.onnx)
+        else:
+            self.fn = resolve(params.callable) if params.callable else stand_still
+        self.batch = 0
+        self.per_run: bool | None = None  # decided at the first step
+
+    def reset(self, obs: Observation) -> None:
+        self.batch = checked_pose(obs).shape[0]
+        self.per_run = None
+        self.obs = np.zeros((self.batch, OBS_DIM))
+        self.action = np.zeros((self.batch, 2))
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """(L1) → the policy → (L2): ``u = (v, ω)``, (B, 2), clipped to the limits."""
+        self.obs = observation(checked_pose(obs, self.batch))
+        out = None if self.per_run else self._batch_call()
+        self.per_run = out is None
+        self.action = self._per_run_call() if out is None else out
+        return np.clip(self.action, ACTION_LOW, ACTION_HIGH)
+
+    def _batch_call(self) -> np.ndarray | None:
+        """The batch's actions, or None at the first step when the callable does not take
+        a batch (the detection of the module docstring)."""
+        if self.per_run is False:
+            return np.asarray(self.fn(self.obs.copy()), dtype=float)
+        try:
+            out = np.asarray(self.fn(self.obs.copy()), dtype=float)
+        except Exception:  # an unbatched policy may fail on a batch in any way
+            return None
+        return out if out.shape == (self.batch, 2) else None
+
+    def _per_run_call(self) -> np.ndarray:
+        rows = [np.asarray(self.fn(o.copy()), dtype=float) for o in self.obs]
+        bad = [r.shape for r in rows if r.shape != (2,)]
+        if bad:
+            source = self.params.onnx or self.params.callable
+            raise ValueError(
+                f"policy {source}: returned shape {bad[0]} for one observation "
+                f"({OBS_DIM},) and no ({self.batch}, 2) for the batch; expected (2,)"
+            )
+        return np.stack(rows)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"observation": self.obs.copy(), "action": self.action.copy()}
