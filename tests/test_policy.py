@@ -88,7 +88,19 @@ def test_bad_policy_sources_are_one_line_errors(tmp_path):
     assert "existing .onnx file" in error(f"{{onnx: '{tmp_path}'}}")  # a directory
     (tmp_path / "p.onnx").write_bytes(b"")
     both = f"{{callable: 'tests.test_policy:linear', onnx: '{tmp_path / 'p.onnx'}'}}"
-    assert "not both" in error(both)
+    assert "not callable and onnx" in error(both)
+    assert "must be in [-10000, 10000]" in error("{linear: [[0, 0, 0, 0, 1e9], [0, 0, 0, 0, 0]]}")
+    assert "at most 5 items" in error("{linear: [[0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0]]}")
+
+
+def test_linear_weights_are_the_linear_policy():
+    weights = np.column_stack([W, BIAS])
+    ctrl = Policy(PolicyParams(T=0.1, linear=weights.tolist()))
+    obs = haic_mj.controllers.base.Observation.first(np.array([[0.3, -0.2, 1.0], [1, 2, -3]]))
+    ctrl.reset(obs)
+    u = ctrl.step(obs)
+    np.testing.assert_array_equal(ctrl.signals()["action"], linear(ctrl.signals()["observation"]))
+    assert (np.abs(u) <= ACTION_HIGH).all()
 
 
 def test_unbatched_policy_with_a_wrong_shape_is_named():

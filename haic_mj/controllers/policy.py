@@ -51,7 +51,7 @@ import numpy as np
 from pydantic import model_validator
 
 from haic_mj.controllers.base import Controller, Observation, checked_pose
-from haic_mj.params import ControllerParams, rule
+from haic_mj.params import GAIN_MAX, ControllerParams, Real, in_range, rule
 from haic_mj.signals import Panel, SignalSpec
 
 #: (L2): the wheel-speed command range, rad/s, the wheel radius and the track, m.
@@ -104,9 +104,25 @@ def _onnx_file(value: str) -> bool:
     return len(value) <= _MAX_NAME and value.endswith(".onnx") and Path(value).is_file()
 
 
+#: A weight of a linear policy: finite, at most GAIN_MAX; a row holds one per input.
+Weight = Annotated[Real, in_range(-GAIN_MAX, GAIN_MAX)]
+Weights = tuple[Weight, Weight, Weight, Weight, Weight]
+
+
+def linear_policy(weights: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """``a = W (obs, 1)`` for ``(…, 4)`` observations, the sums written out (batch-safe)."""
+    W = np.array(weights, dtype=float)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        rows = [sum(W[i, j] * obs[..., j] for j in range(OBS_DIM)) + W[i, OBS_DIM] for i in (0, 1)]
+        return np.stack(rows, axis=-1)
+
+    return act
+
+
 class PolicyParams(ControllerParams):
-    """Where the policy comes from: at most one of ``callable`` and ``onnx``; neither is
-    :func:`stand_still`, the zero action, the floor a learned policy must beat.
+    """Where the policy comes from: at most one of ``callable``, ``onnx`` and ``linear``;
+    none is :func:`stand_still`, the zero action, the floor a learned policy must beat.
 
     Attributes:
         T: control period in s; the policy is static and does not use it.
@@ -115,6 +131,9 @@ class PolicyParams(ControllerParams):
             ``PYTHONPATH=.``); it is imported when the scenario is validated.
         onnx: an existing ``.onnx`` file (relative to the working directory), run with
             onnxruntime (the extra ``haic-mj[onnx]``).
+        linear: the weights ``W`` of a linear policy ``a = W (x, y, cos θ, sin θ, 1)``,
+            two rows (v, ω) of five numbers: a small policy written into the scenario
+            itself (:func:`linear_policy`; ``examples/train_cma.py`` trains one).
     """
 
     callable: Annotated[
@@ -123,11 +142,14 @@ class PolicyParams(ControllerParams):
     onnx: Annotated[
         str, rule(_onnx_file, "must be an existing .onnx file, got {value!r}")
     ] | None = None  # fmt: skip
+    linear: tuple[Weights, Weights] | None = None
 
     @model_validator(mode="after")
     def _one_source(self) -> PolicyParams:
-        if self.callable is not None and self.onnx is not None:
-            raise ValueError("PolicyParams: give one of 'callable' and 'onnx', not both")
+        given = [k for k in ("callable", "onnx", "linear") if getattr(self, k) is not None]
+        if len(given) > 1:
+            raise ValueError(f"PolicyParams: give one of 'callable', 'onnx' and 'linear', "
+                             f"not {' and '.join(given)}")  # fmt: skip
         if self.callable is not None:
             resolve(self.callable)
         elif self.onnx is not None and importlib.util.find_spec("onnxruntime") is None:
@@ -170,6 +192,8 @@ class Policy(Controller):
         self.params = params
         if params.onnx is not None:
             self.fn = onnx_policy(params.onnx)
+        elif params.linear is not None:
+            self.fn = linear_policy(params.linear)
         else:
             self.fn = resolve(params.callable) if params.callable else stand_still
         self.batch = 0
