@@ -48,10 +48,10 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import field_validator, model_validator
 
 from haic_mj.controllers.base import Controller, Observation, checked_pose
-from haic_mj.params import GAIN_MAX, ControllerParams, Real, in_range, rule
+from haic_mj.params import GAIN_MAX, ControllerParams, Real, in_range
 from haic_mj.signals import Panel, SignalSpec
 
 #: (L2): the wheel-speed command range, rad/s, the wheel radius and the track, m.
@@ -136,13 +136,23 @@ class PolicyParams(ControllerParams):
             itself (:func:`linear_policy`; ``examples/train_cma.py`` trains one).
     """
 
-    callable: Annotated[
-        str, rule(_dotted, "must be a dotted path 'package.module:name', got {value!r}")
-    ] | None = None  # fmt: skip
-    onnx: Annotated[
-        str, rule(_onnx_file, "must be an existing .onnx file, got {value!r}")
-    ] | None = None  # fmt: skip
+    callable: str | None = None
+    onnx: str | None = None
     linear: tuple[Weights, Weights] | None = None
+
+    @field_validator("callable")
+    @classmethod
+    def _dotted_path(cls, value: str | None) -> str | None:
+        if value is not None and not _dotted(value):
+            raise ValueError(f"must be a dotted path 'package.module:name', got {value!r}")
+        return value
+
+    @field_validator("onnx")
+    @classmethod
+    def _existing_file(cls, value: str | None) -> str | None:
+        if value is not None and not _onnx_file(value):
+            raise ValueError(f"must be an existing .onnx file, got {value!r}")
+        return value
 
     @model_validator(mode="after")
     def _one_source(self) -> PolicyParams:
