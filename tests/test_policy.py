@@ -129,7 +129,8 @@ def test_onnx_policy_runs_when_the_extra_is_installed(tmp_path):
          numpy_helper.from_array(BIAS.astype(np.float32), "b")],
     )  # fmt: skip
     path = tmp_path / "linear.onnx"
-    onnx.save(helper.make_model(graph), str(path))
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=8)
+    onnx.save(model, str(path))  # a released opset and IR version, as exporters write
     ctrl = Policy(PolicyParams(T=0.1, onnx=str(path)))
     obs = haic_mj.controllers.base.Observation.first(np.array([[0.3, -0.2, 1.0]]))
     ctrl.reset(obs)
