@@ -242,7 +242,7 @@ class CodyPoseEnv(gymnasium.Env):
         self.loop = StepLoop(self.scenario, [_run(seed, self.np_random)])
         return self.loop.observe_now()[0], {"run": int(self.loop.runs[0])}
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         reward, terminated, truncated = self.loop.finish(np.reshape(action, (1, 2)))
         obs = self.loop.observe_now()[0]
         info: dict[str, Any] = {"run": int(self.loop.runs[0])}
