@@ -299,3 +299,69 @@ def test_a_world_disturbance_from_a_dotted_path_fires_through_a_scenario():
 def test_a_dotted_world_disturbance_needing_a_missing_capability_is_rejected():
     with pytest.raises(ScenarioError, match="needs the plant capability 'wind'"):
         from_mapping(_mapping({"type": f"{__name__}:Windy"}))
+
+
+def _fired_texts(plant, *specs, periods=3):
+    """The event texts of one run under ``specs``, in firing order."""
+    sched, texts = schedule(*specs), []
+    for k in range(periods):
+        _, evs = sched.before_period(k, plant, np.zeros((1, 3)), ALL)
+        texts += [text for _, text in evs]
+        plant.apply(np.zeros((1, 2)), DT)
+    return texts
+
+
+def test_event_texts_are_plain_numbers_with_units():
+    """events.csv says each disturbance in numbers and units, never a numpy repr."""
+    plant = MujocoRobot()
+    plant.reset(np.array([[0.5, 0.5, np.pi / 2]]))
+    texts = _fired_texts(
+        plant,
+        Kidnap(type="kidnap", at=0.0, offset=(0.3, 0.0, 0.0)),
+        Push(type="push", at=0.0, force=(25.0, 0.0), duration=0.2, frame="robot"),
+        Friction(type="friction", at=0.1, scale=0.5,
+                 patches=[{"center": (1.0, 0.0), "radius": 0.3, "friction": 0.1}]),
+        Drivetrain(type="drivetrain", at=0.2, frictionloss=(0.5, 0.5)),
+        Caster(type="caster", at=0.2, friction=0.5),
+    )  # fmt: skip
+    assert texts == [
+        "kidnapped from (0.5 m, 0.5 m, 1.571 rad) to (0.8 m, 0.5 m, 1.571 rad)",
+        "push (0, 25) N for 0.2 s",
+        "friction: floor μ × 0.5, patch μ 0.1 within 0.3 m of (1, 0) m",
+        "drivetrain: deadband (0.5, 0.5) N·m",
+        "caster: front caster blocked, μ 0.5",
+    ]
+    assert not any("np." in t or "float64" in t for t in texts)
+
+
+def test_components_declare_their_marks():
+    """Each disturbance says what a viewer draws of it, from the run's track alone."""
+    from haic_mj import registry
+    from haic_mj.disturbances.base import Track
+
+    k = np.arange(6)
+    pose = np.zeros((6, 3))
+    pose[:, 0] = np.where(k >= 3, 0.8, 0.1 * k)  # kidnapped at period 3
+    pose[:, 2] = np.pi / 2
+    track = Track(k, pose, pose)
+
+    def marks(spec):
+        return registry.get("disturbances", spec.type)(spec, DT).marks(track)
+
+    (push,) = marks(Push(type="push", at=0.1, force=(25.0, 0.0), duration=0.2, frame="robot"))
+    assert (push.kind, push.label, push.k0, push.k1) == ("arrow", "push 25 N", 1, 3)
+    assert np.allclose(push.vector, (0.0, 25.0))  # robot frame, heading π/2
+    (jump,) = marks(Kidnap(type="kidnap", at=0.3, offset=(0.3, 0.0, 0.0)))
+    assert jump.kind == "jump" and np.allclose(jump.points, [(0.2, 0.0), (0.8, 0.0)])
+    assert jump.label == "kidnap 0.6 m"
+    patch = {"center": (1.0, 0.0), "radius": 0.3, "friction": 0.1}
+    disc, floor, tyres = marks(Friction(type="friction", patches=[patch], scale=0.5,
+                                        wheels=(0.3, None)))  # fmt: skip
+    assert (disc.kind, disc.label, disc.radius, disc.points) == ("disc", "μ 0.1", 0.3, ((1, 0),))
+    assert (floor.kind, floor.label) == ("floor", "floor μ × 0.5")
+    assert (tyres.kind, tyres.label) == ("badge", "tyre μ (0.3, unchanged)")
+    (badge,) = marks(Drivetrain(type="drivetrain", at=0.2, gain=(1.0, 0.5)))
+    assert (badge.kind, badge.label, badge.k0) == ("badge", "drivetrain: gain × (1, 0.5)", 2)
+    (trace,) = marks(SensorFault(type="sensor", at=0.4, noise=0.01))
+    assert trace.kind == "trace" and trace.k0 == 4 and "noise 0.01" in trace.label
+    assert marks(Kidnap(type="kidnap", at=9.0)) == []  # the run ended before it fired

@@ -9,7 +9,13 @@ derived from :class:`Disturbance`, which gives each declaration its default:
   default); the scenario loader rejects it on a plant that lacks one;
 * ``stage`` — ``"world"`` (the default: acts on the plant or the goal before a control
   period) or ``"sensor"`` (acts on the observation; the sensor model owns those, see
-  :mod:`haic_mj.sensors.faults`).
+  :mod:`haic_mj.sensors.faults`);
+* ``describe()`` — the entry in a few words, plain numbers with units (events.csv and the
+  viewers' labels); by default its parameters but ``at``;
+* ``marks(track)`` — what a viewer draws of it in one run (:class:`Mark`, plain data, from
+  the run's :class:`Track`); by default a badge on the robot (world stage) or markers on
+  the observed pose (sensor stage) from the first period it is on. A viewer draws the
+  marks of every component alike and knows none by name.
 
 A world disturbance derives from :class:`WorldDisturbance`: the schedule builds one
 instance per scenario entry, calls :meth:`~WorldDisturbance.fire` once, in the first
@@ -24,6 +30,7 @@ This module imports only :mod:`haic_mj.params`; every disturbance module imports
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -44,12 +51,100 @@ class DisturbanceParams(StrictModel):
     )
 
 
+def num(x: float, unit: str = "") -> str:
+    """A number as events.csv and the viewers print it: ``0.472``, ``25 N``."""
+    return f"{float(x):.4g} {unit}".strip()
+
+
+def nums(xs, unit: str = "") -> str:
+    """Numbers (``None``: unchanged) as one tuple with its unit: ``(0.472, 25) N``."""
+    inner = ", ".join("unchanged" if x is None else num(x) for x in xs)
+    return f"({inner}) {unit}".strip()
+
+
+def pose_text(pose) -> str:
+    """A global pose with its units: ``(0.8 m, 0.5 m, 0 rad)``."""
+    x, y, th = (float(v) for v in pose)
+    return f"({num(x, 'm')}, {num(y, 'm')}, {num(th, 'rad')})"
+
+
+@dataclass(frozen=True)
+class Track:
+    """One run as a viewer holds it, what the marks are drawn from.
+
+    Attributes:
+        k: the control period of each sample ``(N,)``, increasing.
+        pose: the true global pose at each sample ``(N, 3)`` (after the world
+            disturbances of its period: a kidnap's landing pose).
+        obs: the observed global pose at each sample ``(N, 3)``.
+    """
+
+    k: np.ndarray
+    pose: np.ndarray
+    obs: np.ndarray
+
+    def at(self, k: int) -> int | None:
+        """The index of the first sample at or after period ``k``; None if there is none."""
+        j = int(np.searchsorted(self.k, k))
+        return j if j < len(self.k) else None
+
+
+@dataclass(frozen=True)
+class Mark:
+    """One thing a viewer draws of a disturbance in one run, from period ``k0`` on.
+
+    Attributes:
+        kind: ``arrow`` (a force at the robot: ``vector`` in N, world frame), ``jump``
+            (from ``points[0]`` to ``points[1]``, global x, y), ``disc`` (a floor region:
+            ``points[0]`` its centre, ``radius``), ``floor`` (the whole floor), ``badge``
+            (text on the robot), ``trace`` (markers on the observed pose).
+        label: its text, plain numbers with units.
+        k0: the first period it is drawn in.
+        k1: the period after its last; None: to the run's end.
+    """
+
+    kind: str
+    label: str
+    k0: int
+    k1: int | None = None
+    vector: tuple[float, float] = (0.0, 0.0)
+    points: tuple[tuple[float, float], ...] = ()
+    radius: float = 0.0
+
+
 class Disturbance:
-    """Base class of every disturbance: its declarations, with defaults (module docstring)."""
+    """Base class of every disturbance: its declarations, with defaults (module docstring).
+
+    Args:
+        params: this entry's validated ``Params``.
+        dt: the control period in seconds.
+    """
 
     Params: ClassVar[type[DisturbanceParams]] = DisturbanceParams
     requires: ClassVar[frozenset[str]] = frozenset()
     stage: ClassVar[str] = "world"
+
+    def __init__(self, params: DisturbanceParams, dt: float) -> None:
+        self.params = params
+        self.dt = dt
+
+    @property
+    def k0(self) -> int:
+        """The period it fires in: the first with ``k * dt + AT_TOL >= at``."""
+        return max(0, math.ceil((self.params.at - AT_TOL) / self.dt))
+
+    def describe(self) -> str:
+        """The entry in a few words: its parameters but ``at``, as ``name value``."""
+        values = self.params.model_dump(exclude={"at"})
+        return ", ".join(f"{k} {v}" for k, v in values.items() if v)
+
+    def marks(self, track: Track) -> list[Mark]:
+        """What a viewer draws of this entry in the run ``track``: a badge on the robot, or
+        for a sensor fault markers on the observed pose, from the firing period on."""
+        if track.at(self.k0) is None:
+            return []
+        kind = "trace" if self.stage == "sensor" else "badge"
+        return [Mark(kind, f"{type(self).__name__.lower()}: {self.describe()}", self.k0)]
 
 
 @dataclass
@@ -94,14 +189,9 @@ class WorldContext:
 class WorldDisturbance(Disturbance):
     """Base class of the world-stage disturbances: subclass it and write :meth:`fire`.
 
-    Args:
-        params: this entry's validated ``Params``.
-        dt: the control period in seconds.
-    """
+    Built, as every :class:`Disturbance`, from its ``params`` and the control period ``dt``.
 
-    def __init__(self, params: DisturbanceParams, dt: float) -> None:
-        self.params = params
-        self.dt = dt
+    """
 
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
         """Act once, in the first period with ``t + AT_TOL >= at``, on the active rows ``idx``."""

@@ -7,7 +7,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance, num
 from haic_mj.params import FRICTION_MAX, Num
 
 
@@ -31,4 +31,8 @@ class Caster(WorldDisturbance):
         for i in idx:
             ctx.plant.block_caster(int(i), s.which, s.friction)
         for i in idx:
-            ctx.event(i, f"{s.which} caster blocked (mu={s.friction})")
+            ctx.event(i, f"caster: {self.describe()}")
+
+    def describe(self) -> str:
+        """Which caster, and its friction (a badge on the robot in the viewers)."""
+        return f"{self.params.which} caster blocked, μ {num(self.params.friction)}"

@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.json_schema import JsonDict
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance, nums
 from haic_mj.params import FORCE_MAX, Num
 
 #: Largest servo gain scale.
@@ -45,13 +45,13 @@ class DrivetrainParams(DisturbanceParams):
         return self
 
     def describe(self) -> str:
-        """The change in a few words, for events.csv."""
+        """The change in a few words, per wheel (left, right), for events.csv."""
         items = (
-            ("frictionloss", self.frictionloss),
-            ("torque_limit", self.torque_limit),
-            ("gain", self.gain),
+            ("deadband", self.frictionloss, "N·m"),
+            ("torque limit", self.torque_limit, "N·m"),
+            ("gain ×", self.gain, ""),
         )
-        return ", ".join(f"{k} {v}" for k, v in items if v)
+        return ", ".join(f"{k} {nums(v, unit)}" for k, v, unit in items if v)
 
 
 class Drivetrain(WorldDisturbance):
@@ -67,4 +67,8 @@ class Drivetrain(WorldDisturbance):
         for i in idx:
             ctx.plant.set_drivetrain(int(i), s.frictionloss, s.torque_limit, s.gain)
         for i in idx:
-            ctx.event(i, f"drivetrain: {s.describe()}")
+            ctx.event(i, f"drivetrain: {self.describe()}")
+
+    def describe(self) -> str:
+        """Its change, as its parameters say it (a badge on the robot in the viewers)."""
+        return self.params.describe()

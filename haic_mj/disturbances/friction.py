@@ -10,7 +10,15 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import (
+    DisturbanceParams,
+    Mark,
+    Track,
+    WorldContext,
+    WorldDisturbance,
+    num,
+    nums,
+)
 from haic_mj.params import FRICTION_MAX, Num, StrictModel
 
 #: Largest radius of a friction patch, m.
@@ -38,17 +46,6 @@ class FrictionParams(DisturbanceParams):
         default_factory=list, description="discs {center, radius, friction} of the floor"
     )
 
-    def describe(self) -> str:
-        """The change in a few words, for events.csv."""
-        parts = []
-        if self.scale:
-            parts.append(f"scale {self.scale}")
-        if self.wheels:
-            parts.append(f"wheels {self.wheels}")
-        if self.patches:
-            parts.append(f"{len(self.patches)} patch(es)")
-        return ", ".join(parts)
-
 
 class Friction(WorldDisturbance):
     """Changes the floor and tyre friction of each active run."""
@@ -69,4 +66,31 @@ class Friction(WorldDisturbance):
                 patches = [(*p.center, p.radius, p.friction) for p in s.patches]
                 plant.set_friction_patches(int(i), patches)
         for i in idx:
-            ctx.event(i, f"friction: {s.describe()}")
+            ctx.event(i, f"friction: {self.describe()}")
+
+    def _patch(self, p: Patch) -> str:
+        x, y = p.center
+        return f"patch μ {num(p.friction)} within {num(p.radius, 'm')} of ({num(x)}, {num(y)}) m"
+
+    def describe(self) -> str:
+        """The change in a few words (friction coefficients are dimensionless)."""
+        s, parts = self.params, []
+        if s.scale is not None:
+            parts.append(f"floor μ × {num(s.scale)}")
+        if s.wheels is not None:
+            parts.append(f"tyre μ (left, right) {nums(s.wheels)}")
+        return ", ".join(parts + [self._patch(p) for p in s.patches])
+
+    def marks(self, track: Track) -> list[Mark]:
+        """Each patch as a floor disc, a floor change over the whole floor, new tyres as a
+        badge; each labelled with its friction."""
+        s, k0 = self.params, self.k0
+        if track.at(k0) is None:
+            return []
+        out = [Mark("disc", f"μ {num(p.friction)}", k0, points=(p.center,),
+                    radius=p.radius) for p in s.patches]  # fmt: skip
+        if s.scale is not None:
+            out.append(Mark("floor", f"floor μ × {num(s.scale)}", k0))
+        if s.wheels is not None:
+            out.append(Mark("badge", f"tyre μ {nums(s.wheels)}", k0))
+        return out

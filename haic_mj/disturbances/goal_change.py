@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance, pose_text
 from haic_mj.params import POSE_UNIT, Pose
 
 
@@ -30,4 +30,8 @@ class GoalChange(WorldDisturbance):
         goal = self.params.goal
         ctx.goal[idx] = np.asarray(goal, dtype=float)
         for i in idx:
-            ctx.event(i, f"goal changed to {tuple(goal)}")
+            ctx.event(i, f"goal changed: {self.describe()}")
+
+    def describe(self) -> str:
+        """The new goal with its units (a badge on the robot in the viewers)."""
+        return f"new goal {pose_text(self.params.goal)}"

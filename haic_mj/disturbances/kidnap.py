@@ -10,7 +10,15 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import (
+    DisturbanceParams,
+    Mark,
+    Track,
+    WorldContext,
+    WorldDisturbance,
+    num,
+    pose_text,
+)
 from haic_mj.frames import wrap_angle
 from haic_mj.params import POSE_UNIT, Pose
 
@@ -39,9 +47,19 @@ class Kidnap(WorldDisturbance):
         spread = np.asarray(s.spread, dtype=float)
         for i in idx:
             jitter = (2.0 * ctx.rngs[i].random(3) - 1.0) * spread
+            was = pose_text(pose[i])
             pose[i] = pose[i] + np.asarray(s.offset, dtype=float) + jitter
             pose[i, 2] = wrap_angle(pose[i, 2])
-            ctx.event(i, f"kidnapped to ({pose[i, 0]:.3f}, {pose[i, 1]:.3f}, {pose[i, 2]:.3f})")
+            ctx.event(i, f"kidnapped from {was} to {pose_text(pose[i])}")
         mask = np.zeros(len(pose), dtype=bool)
         mask[idx] = True
         ctx.plant.set_pose(mask, pose)
+
+    def marks(self, track: Track) -> list[Mark]:
+        """The jump: from the last sample before the kidnap to where the robot landed."""
+        j = track.at(self.k0)
+        if j is None or j == 0:
+            return []
+        a, b = track.pose[j - 1, :2], track.pose[j, :2]
+        label = f"kidnap {num(np.hypot(*(b - a)), 'm')}"
+        return [Mark("jump", label, self.k0, points=(tuple(a), tuple(b)))]

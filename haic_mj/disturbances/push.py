@@ -12,7 +12,15 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from haic_mj.disturbances.base import DisturbanceParams, WorldContext, WorldDisturbance
+from haic_mj.disturbances.base import (
+    DisturbanceParams,
+    Mark,
+    Track,
+    WorldContext,
+    WorldDisturbance,
+    num,
+    nums,
+)
 from haic_mj.params import FORCE_MAX, Num
 
 
@@ -60,23 +68,40 @@ class Push(WorldDisturbance):
         self._until_k = 0
         self._runs: np.ndarray | None = None  # the pushed rows, until the push ends
 
+    @property
+    def periods(self) -> int:
+        """How many control periods the push lasts (at least one)."""
+        return max(1, round(self.params.duration / self.dt))
+
+    def force(self, heading: float) -> tuple[float, float]:
+        """The world-frame force (N) on a robot heading ``heading`` (rad) when it fires."""
+        s = self.params
+        if s.force is not None:
+            f = np.asarray(s.force, dtype=float)
+        else:
+            f = np.asarray(s.impulse, dtype=float) / (self.periods * self.dt)
+        if s.frame == "robot":
+            c, sn = np.cos(heading), np.sin(heading)
+            f = np.array([c * f[0] - sn * f[1], sn * f[0] + c * f[1]])
+        return float(f[0]), float(f[1])
+
     def fire(self, ctx: WorldContext, idx: np.ndarray) -> None:
         """Start the push on rows ``idx``; one event per run with its world-frame force."""
-        s = self.params
-        periods = max(1, round(s.duration / self.dt))
-        if s.force is not None:
-            force = np.asarray(s.force, dtype=float)
-        else:
-            force = np.asarray(s.impulse, dtype=float) / (periods * self.dt)
         heading = ctx.plant.pose[:, 2]
         for i in idx:
-            f = force
-            if s.frame == "robot":
-                c, sn = np.cos(heading[i]), np.sin(heading[i])
-                f = np.array([c * force[0] - sn * force[1], sn * force[0] + c * force[1]])
-            ctx.plant.push(int(i), (float(f[0]), float(f[1])), float(s.torque))
-            ctx.event(i, f"push {tuple(np.round(f, 3))} N for {periods * self.dt:g} s")
-        self._until_k, self._runs = ctx.k + periods, idx
+            f = self.force(heading[i])
+            ctx.plant.push(int(i), f, float(self.params.torque))
+            ctx.event(i, f"push {nums(np.round(f, 3), 'N')} for {num(self.periods * self.dt, 's')}")
+        self._until_k, self._runs = ctx.k + self.periods, idx
+
+    def marks(self, track: Track) -> list[Mark]:
+        """A force arrow at the robot while the push lasts, labelled with its size in N."""
+        j = track.at(self.k0)
+        if j is None:
+            return []
+        f = self.force(track.pose[j, 2])
+        label = f"push {num(np.hypot(*f), 'N')}"
+        return [Mark("arrow", label, self.k0, self.k0 + self.periods, vector=f)]
 
     def tick(self, ctx: WorldContext) -> None:
         """End the push once its periods are over (on every pushed run, active or not)."""
