@@ -61,9 +61,16 @@ def sort_by_step(ent: dict) -> dict:
     return {key: [vals[i] for i in order] for key, vals in ent.items() if key != "static"}
 
 
+def legend(data: dict, entity: str) -> list[str]:
+    """The legend names of a plot entity (its static ``SeriesLines``)."""
+    (names,) = [row["SeriesLines:names"][0] for row in data[entity]["static"]
+                if "SeriesLines:names" in row]  # fmt: skip
+    return names
+
+
 def series_named(data: dict, entity: str, name: str) -> np.ndarray:
-    """The values of the series ``name`` of a plot entity, in step order."""
-    names = data[entity]["static"][0]["SeriesLines:names"][0]
+    """The values of the series labelled ``name`` (its legend adds the unit), in step order."""
+    names = [n.split(" (")[0] for n in legend(data, entity)]
     return np.array(sort_by_step(data[entity])["Scalars:scalars"])[:, names.index(name)]
 
 
@@ -168,8 +175,9 @@ def test_recording_matches_record_npz(aic_limit_dirs):
     def column(group: str, name: str) -> np.ndarray:
         return series_named(data, f"{haic}/plots/{group}", name)
 
-    names = data[f"{haic}/plots/mu_x"]["static"][0]["SeriesLines:names"][0]
-    assert sorted(names) == sorted(["μ_x", "μ'_x", "μ''_x", "o_x", "o'_x"])
+    names = legend(data, f"{haic}/plots/mu_x")  # every series name carries its unit
+    assert sorted(names) == sorted(["μ_x (m)", "μ'_x (m/s)", "μ''_x (m/s²)", "o_x (m)",
+                                    "o'_x (m/s)"])  # fmt: skip
     np.testing.assert_array_equal(column("mu_x", "μ_x"), rec["haic/ctrl.mu"][0, :n, 0])
     np.testing.assert_array_equal(column("mu_x", "o_x"), rec["haic/obs_goal_frame"][0, :n, 0])
     np.testing.assert_array_equal(column("mu_x", "o'_x"), rec["haic/ctrl.o_p"][0, :n, 0])
@@ -314,8 +322,8 @@ def test_mujoco_robot_geoms_and_wheel_panels(tmp_path, write_scenario):
     assert "runs/haic/0/robot/left_tire_visual" in robot
     assert "runs/haic/0/robot/chassis" not in robot  # collision geoms are left out
     assert "world/arena/border_north" in data and "world/arena/floor" not in data
-    names = data["runs/haic/0/plots/wheels"]["static"][0]["SeriesLines:names"][0]
-    assert names == ["left", "right"]
+    assert legend(data, "runs/haic/0/plots/wheels") == ["left (rad/s)", "right (rad/s)"]
+    assert not any(e.startswith("world/arena/goal_") for e in data)  # the scenario's goals only
     rec = np.load(out / "record.npz")
     wheels = np.array(sort_by_step(data["runs/haic/0/plots/wheels"])["Scalars:scalars"])
     np.testing.assert_array_equal(wheels[:, 1], rec["haic/plant.wheel_speed_right"][0])
@@ -400,3 +408,57 @@ def test_connect_streams_to_a_running_server(tmp_path):
     finally:
         os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=10)
+
+
+DISTURBED = """
+description: "a push, a patch and a kidnap on Cody"
+plant: {type: mujoco}
+dt: 0.1
+controllers:
+  - type: haic
+    params: {eps: 0.05}
+starts:
+  type: poses
+  poses: [[0.6, 0.4, 1.0]]
+goals: [[0, 0, 0]]
+disturbances:
+  - {type: push, at: 1.0, force: [0, 25], duration: 0.3}
+  - {type: friction, at: 0.5, patches: [{center: [0.3, 0.2], radius: 0.2, friction: 0.1}]}
+  - {type: kidnap, at: 2, offset: [0.3, -0.2, 0]}
+  - {type: drivetrain, at: 1.5, frictionloss: [0.02, 0.02]}
+stop: {rule: duration, timeout: 3}
+"""
+
+
+def test_disturbances_are_drawn_where_they_happen(tmp_path, write_scenario):
+    """A push is an arrow at the robot while it acts, a patch a floor disc, a kidnap a
+    dashed jump instead of a trajectory segment, a deadband a badge; each labelled, the
+    timeline has their "active" series and the run's log opens with its seed and draws."""
+    out = tmp_path / "disturbed"
+    proc = run_cli("run", str(write_scenario(DISTURBED)), "--out", str(out), "--quiet",
+                   "--rerun", "save")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    data = read_rrd(out / "recording.rrd")
+    base = "runs/haic/0"
+    arrow = sort_by_step(data[f"{base}/disturbances/arrow"])
+    assert arrow["step"] == [10, 11, 12]  # 0.3 s from t = 1 s
+    assert {text for row in arrow["Arrows3D:labels"] for text in row} == {"push 25 N"}
+    robot = sort_by_step(data[f"{base}/robot"])
+    at = robot["step"].index(10)
+    where = np.array(robot["Transform3D:translation"])[at, 0, :2]
+    np.testing.assert_allclose(np.array(arrow["Arrows3D:origins"])[0, 0, :2], where, atol=1e-6)
+    (disc,) = [e for e in data if e.startswith(f"{base}/disturbances/floor/")]
+    assert data[disc]["Cylinders3D:labels"] == [["μ 0.1"]] and data[disc]["step"] == [5]
+    (jump,) = [
+        e for e in data if e.startswith(f"{base}/disturbances/jump/") and e.endswith("/ends")
+    ]
+    assert data[jump]["Points3D:labels"][0][1].startswith("kidnap ")
+    assert 20 not in data[f"{base}/trajectory"]["step"]  # no segment across the jump
+    (badge,) = [e for e in data if e.startswith(f"{base}/robot/badges/")]
+    assert data[badge]["Points3D:labels"] == [["drivetrain: deadband (0.02, 0.02) N·m"]]
+    assert len(legend(data, f"{base}/disturbances/active")) == 4
+    on = series_named(data, f"{base}/disturbances/active", "1: push")
+    assert on.sum() == 3
+    events = [text for row in data[f"{base}/events"]["TextLog:text"] for text in row]
+    assert events[0].startswith("haic · run 0 · seed ") and "push at 1 s: " in events[0]
+    assert not any("np." in e for e in events)

@@ -41,9 +41,15 @@ def by_group(panels) -> dict:
 def test_haic_on_mujoco_has_the_thesis_panels():
     haic = controller_class("haic")
     panels = build_panels(haic, haic.Params(eps=0.02), registry.get("plants", "mujoco"))
+    # the slip ratios and the lateral speed (m/s) are on panels of their own (issue 24)
     assert groups(panels) == ["pose", "input", "cost", "mu_x", "mu_y", "mu_theta", "top", "n",
-                              "switch", "free_energy", "wheels", "slip", "plant"]  # fmt: skip
+                              "switch", "free_energy", "wheels", "slip", "slip_m_s", "plant",
+                              "plant_m_s"]  # fmt: skip
     p = by_group(panels)
+    assert p["slip"].names == ["slip_left", "slip_right"]
+    assert p["slip_m_s"].legend == ["lateral_slip (m/s)"] and "[m/s]" in p["slip_m_s"].title
+    assert p["input"].legend == ["v (m/s)", "ω (rad/s)"]
+    assert p["pose"].legend == ["x (m)", "y (m)", "θ (rad)"]
     assert [s.source for s in panels].count("loop") == 3  # no obs: overlaid beside μ
     assert p["n"].names[-1] == "ε" and p["n"].lines[0].value == 0.02  # reference_lines()
     assert {"θ", "μ_r", "o_T"} <= set(p["top"].names)  # θ overlaid from the loop's pose

@@ -100,7 +100,9 @@ class Mark:
             (text on the robot), ``trace`` (markers on the observed pose).
         label: its text, plain numbers with units.
         k0: the first period it is drawn in.
-        k1: the period after its last; None: to the run's end.
+        k1: the period after the last it acts in (None: to the run's end): the span of
+            an arrow or a trace and of the timeline's "disturbance active" series; what
+            was drawn stays in the 3D view afterwards, as the trajectory does.
     """
 
     kind: str

@@ -62,4 +62,4 @@ class Kidnap(WorldDisturbance):
             return []
         a, b = track.pose[j - 1, :2], track.pose[j, :2]
         label = f"kidnap {num(np.hypot(*(b - a)), 'm')}"
-        return [Mark("jump", label, self.k0, points=(tuple(a), tuple(b)))]
+        return [Mark("jump", label, self.k0, self.k0 + 1, points=(tuple(a), tuple(b)))]

@@ -12,6 +12,12 @@ level name (:data:`INFO`, ...) and one line. They come from three places:
   changes, naming each one's old and new value, prefixed with the first one's plot group;
 * disturbances — the runner's events (events.csv).
 
+A run's log opens with the run itself: its seed and the disturbances as drawn for it
+(:func:`run_event`). What the 3D view and the timeline draw of each disturbance is
+what its component declares (``marks``, :mod:`haic_mj.disturbances.base`):
+:func:`run_disturbances` builds a run's entries as the runner does, with their drawn
+parameters, and :func:`active` says when each is on.
+
 No Rerun import: the levels are the names Rerun's ``TextLogLevel`` accepts.
 """
 
@@ -22,6 +28,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from haic_mj import registry
+from haic_mj.disturbances.base import Disturbance, Mark, Track
+from haic_mj.runner.loop import split_disturbances
+from haic_mj.scenario import Scenario
 from haic_mj.viz.layout import Series, attempt_of
 
 INFO, WARN, ERROR, DEBUG = "INFO", "WARN", "ERROR", "DEBUG"
@@ -115,3 +125,33 @@ def change_events(
 def disturbance_events(fired: Iterable[tuple[int, str]]) -> list[Event]:
     """The disturbances that fired in a run, from its ``(k, text)`` pairs."""
     return [(int(k), WARN, f"disturbance: {text}") for k, text in fired]
+
+
+def run_disturbances(scenario: Scenario, vi: int, run: int) -> list[Disturbance]:
+    """Run ``run``'s disturbance entries of variant ``vi``, world then sensor, each built
+    from the parameters drawn for that run (the runner's own split and draw)."""
+    world, faults = split_disturbances(scenario.variants[vi].disturbances, scenario.model.seed,
+                                       np.array([run]))  # fmt: skip
+    specs = [s[0] if isinstance(s, list) else s for s in world + faults]
+    return [registry.get("disturbances", s.type)(s, scenario.model.dt) for s in specs]
+
+
+def run_event(label: str, entries: Sequence[Disturbance]) -> Event:
+    """The first line of a run's log: which run it is and what its disturbances drew."""
+    drawn = "; ".join(f"{type(d).__name__.lower()} at {d.params.at:g} s: {d.describe()}"
+                      for d in entries)  # fmt: skip
+    return (0, INFO, f"{label}; disturbances: {drawn or 'none'}")
+
+
+def marks_of(entries: Sequence[Disturbance], track: Track) -> list[list[Mark]]:
+    """Each entry's marks in the run ``track``."""
+    return [d.marks(track) for d in entries]
+
+
+def active(marks: Sequence[Sequence[Mark]], k: np.ndarray) -> np.ndarray:
+    """``(len(k), entries)``: 1 where one of an entry's marks is on at period ``k``, else 0."""
+    out = np.zeros((len(k), len(marks)))
+    for j, ms in enumerate(marks):
+        for m in ms:
+            out[:, j] += (k >= m.k0) & (k < (m.k1 if m.k1 is not None else np.inf))
+    return np.minimum(out, 1.0)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from haic_mj import registry
+from haic_mj.constants import GOAL_MARKER_PREFIX
 from haic_mj.frames import quat_matrix, xyzw
 from haic_mj.viz import slug
 
@@ -107,10 +108,13 @@ def shapes(geoms: list[dict] | None, frame: str) -> list[Shape]:
     """The drawable shapes among ``geoms`` described in ``frame`` (``world`` or ``robot``).
 
     Collision copies (:data:`COLLISION_GROUP`) are left out: the visual geoms show the same.
+    So are the model's own goal markers (thesis 5-1): a recording draws the scenario's
+    goals, which need not be the model's.
     """
     out = []
     for i, g in enumerate(geoms or ()):
-        if g["frame"] != frame or g["group"] == COLLISION_GROUP:
+        marker = str(g["name"] or "").startswith(GOAL_MARKER_PREFIX)
+        if g["frame"] != frame or g["group"] == COLLISION_GROUP or marker:
             continue
         s = shape(g, slug(g["name"]) if g["name"] else f"geom_{i}")
         if s is not None:

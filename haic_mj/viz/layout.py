@@ -19,6 +19,9 @@ default panel: AIC's observation is drawn axis by axis beside the beliefs, so th
 no separate ``obs`` panel; an overlay of some components (HAIC's θ beside μ_r) keeps it.
 Within a source, declared panels come first in declared order, then undeclared groups in
 the order their signals appear; a group that an earlier source already has is shared.
+Every legend name carries its declared unit (``v (m/s)``), each quantity (label) has one
+colour in every panel, and a group of mostly dimensionless series gives its dimensional
+ones a panel per unit, so no axis holds a slip ratio beside a speed.
 
 A controller may also list, in a class attribute ``event_signals``, the names of scalar
 signals whose every change is an event of the run's text log (HAIC: the two precisions
@@ -32,6 +35,7 @@ a simulator beyond what the registry imports to read a class's declarations.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -86,6 +90,10 @@ PALETTE = np.array(
 )  # fmt: skip
 
 
+#: Colours of the plotted quantities (tab10, then its light half): one per label.
+QUANTITY_COLOURS = np.vstack([PALETTE, (PALETTE.astype(int) + 255) // 2]).astype(np.uint8)
+
+
 def _rgb(row: np.ndarray) -> tuple[int, int, int]:
     """A :data:`PALETTE` row as Python ints."""
     return int(row[0]), int(row[1]), int(row[2])
@@ -98,6 +106,12 @@ class Series:
     key: str
     column: int
     label: str
+    unit: str = ""
+
+    @property
+    def legend(self) -> str:
+        """Its legend name: the label with its unit, ``v (m/s)``."""
+        return f"{self.label} ({self.unit})" if self.unit else self.label
 
 
 @dataclass(frozen=True)
@@ -120,8 +134,16 @@ class PlotPanel:
 
     @property
     def names(self) -> list[str]:
-        """The legend names, one per column of :meth:`values`."""
+        """The series' labels, one per column of :meth:`values`."""
         return [s.label for s in self.series] + [line.label for line in self.lines]
+
+    @property
+    def legend(self) -> list[str]:
+        """The legend names, with units: a reference line has its series' unit."""
+        unit = self.series[0].unit if self.series else ""
+        return [s.legend for s in self.series] + [
+            Series("", 0, line.label, unit).legend for line in self.lines
+        ]
 
     def values(self, d: dict[str, np.ndarray], n: int) -> np.ndarray:
         """The panel's ``(n, m)`` float array from record.npz-like arrays with n rows.
@@ -153,12 +175,35 @@ class _Groups:
                 f"signal {spec.name!r}: group names {len(groups)} panels for its "
                 f"{len(labels)} components"
             )
+        units = [u.strip() for u in spec.unit.split(",")]
+        if len(units) != len(labels):  # one unit for every component
+            units = [spec.unit.strip()] * len(labels)
         for j, (group, label) in enumerate(zip(groups, labels, strict=True)):
             if group is None:
                 continue
             if group not in self.series:
                 self.series[group], self.source[group] = [], source
-            self.series[group].append(Series(key, j, label))
+            self.series[group].append(Series(key, j, label, units[j]))
+
+    def split_dimensions(self, order: list[str], titles: dict[str, str]) -> list[str]:
+        """Give the dimensional series of a group of mostly dimensionless ones a group per
+        unit (``slip`` keeps the slip ratios, ``slip_m_s`` gets the lateral speed), so a
+        speed is not read on the axis of ratios; the new groups' order. A group of mostly
+        dimensional series keeps its flags (polar's ``reversing`` beside ρ, α, β)."""
+        out = []
+        for g in order:
+            out.append(g)
+            units = [s.unit for s in self.series[g]]
+            if 2 * units.count("") <= len(units) or "" not in units:
+                continue
+            for u in sorted(set(units) - {""}):
+                new = f"{g}_{slug(u)}"
+                self.series[new] = [s for s in self.series[g] if s.unit == u]
+                self.source[new] = self.source[g]
+                titles[new] = f"{titles.get(g, g)} [{u}]"
+                out.append(new)
+            self.series[g] = [s for s in self.series[g] if not s.unit]
+        return out
 
 
 def build_panels(
@@ -200,6 +245,7 @@ def build_panels(
         mine = [g for g, s in groups.source.items() if s == source and g not in order]
         declared = [p.group for p in decl if p.group in mine]
         order += declared + [g for g in mine if g not in declared]
+    order = groups.split_dimensions(order, titles)
     lines: dict[str, list[ReferenceLine]] = {}
     for line in controller.reference_lines(params) if params is not None else ():
         lines.setdefault(line.group, []).append(line)
@@ -245,13 +291,14 @@ def variant_plots(variant: Any) -> VariantPlots:
 
 @dataclass(frozen=True)
 class RunRef:
-    """One run that has its own entity subtree."""
+    """One run that has its own entity subtree; ``label`` names it in 3D and on its tab."""
 
     vi: int
     run: int
     variant: str
     path: str
     colour: tuple[int, int, int]
+    label: str = ""
 
 
 @dataclass
@@ -271,6 +318,7 @@ class Layout:
         plots: per variant, its panels and event signals (:func:`variant_plots`).
         geoms: per variant, the scene geoms of its plant (None: draw a box).
         notes: one-line messages for the user (geoms that could not be read).
+        colours: per plotted quantity (series label), its colour in every panel.
     """
 
     scenario: Scenario
@@ -280,6 +328,7 @@ class Layout:
     plots: list[VariantPlots] = field(init=False)
     geoms: list[list[dict] | None] = field(init=False)
     notes: list[str] = field(init=False)
+    colours: dict[str, tuple[int, int, int]] = field(init=False)
 
     def __post_init__(self) -> None:
         self.picked = np.asarray(self.picked, dtype=np.int64)
@@ -301,13 +350,36 @@ class Layout:
             s = slug(v.name)
             seen[s] = seen.get(s, 0) + 1
             self.slugs.append(s if seen[s] == 1 else f"{s}_{seen[s]}")
+        seed = self.scenario.model.seed
         self.refs = [
             RunRef(vi, int(r), v.name, f"runs/{self.slugs[vi]}/{int(r)}",
-                   _rgb(PALETTE[vi % len(PALETTE)]))
+                   _rgb(PALETTE[vi % len(PALETTE)]), f"{v.name} · run {r} · seed {seed}")
             for vi, v in enumerate(variants)
             for r in self.picked
             if r % v.runs_every == 0
         ]  # fmt: skip
+        labels = dict.fromkeys(s.label for vp in self.plots for p in vp.panels for s in p.series)
+        rows = QUANTITY_COLOURS[np.arange(len(labels)) % len(QUANTITY_COLOURS)]
+        self.colours = {label: _rgb(row) for label, row in zip(labels, rows, strict=True)}
+
+    def panel_colours(self, panel: PlotPanel) -> list[tuple[int, int, int]]:
+        """One colour per legend name of ``panel``: its quantity's, the same in every panel
+        (reference lines grey)."""
+        return [self.colours[s.label] for s in panel.series] + [(128, 128, 128)] * len(panel.lines)
+
+    def frame(self, tracks: Sequence[np.ndarray] = ()) -> tuple[float, float, float]:
+        """Centre ``(x, y)`` and half side (m) of a square holding every start, goal and
+        track point (``(N, 2)`` arrays): what the camera fits, not the arena's border."""
+        sc = self.scenario
+        pts = np.vstack([sc.start_poses()[:, :2], sc.goal_sequence()[:, :2],
+                         *[np.reshape(t, (-1, 2)) for t in tracks]])  # fmt: skip
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        return (
+            float((lo[0] + hi[0]) / 2),
+            float((lo[1] + hi[1]) / 2),
+            max(0.4, float(np.max(hi - lo)) / 2 + 0.2),
+        )
 
     @property
     def world_geoms(self) -> list[dict] | None:

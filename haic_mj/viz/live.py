@@ -14,11 +14,21 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
+from haic_mj.disturbances.base import Disturbance
 from haic_mj.runner.executors import bounded
 from haic_mj.scenario import Scenario
 from haic_mj.viz import DEFAULT_URL, LiveError
 from haic_mj.viz.blueprint import make_blueprint
-from haic_mj.viz.events import INFO, converged_event, disturbance_events, end_event, goal_text
+from haic_mj.viz.events import (
+    INFO,
+    converged_event,
+    disturbance_events,
+    end_event,
+    goal_text,
+    marks_of,
+    run_disturbances,
+    run_event,
+)
 from haic_mj.viz.layout import Layout, RunRef
 from haic_mj.viz.scene import (
     log_run_static,
@@ -26,8 +36,10 @@ from haic_mj.viz.scene import (
     log_sweep_names,
     new_stream,
     send_events,
+    send_marks,
     send_samples,
     send_sweep,
+    track_of,
 )
 from haic_mj.viz.viewer import (
     SPAWN_PORT,
@@ -54,6 +66,7 @@ class LiveObserver:
         self.rec, self.layout = rec, layout
         self._refs = {(ref.vi, ref.run): ref for ref in layout.refs}
         self._sel: list[tuple[int, RunRef]] = []  # (row in the batch, run) of picked runs
+        self._entries: dict[int, list[Disturbance]] = {}  # row -> its disturbances
         self._vi = 0
         self._k = 0
         self._prev: dict[int, dict[str, np.ndarray]] = {}
@@ -80,24 +93,35 @@ class LiveObserver:
         ]
         self._prev = {}
         self._attempt_start = {}
+        self._entries = {i: run_disturbances(scenario, vi, ref.run) for i, ref in self._sel}
 
     def on_period(self, k: int, frame: dict[str, np.ndarray], active: np.ndarray) -> None:
         """Log period ``k`` of every active picked run: one sample of :func:`send_samples`."""
         self._k = k
-        n_goals = len(self.layout.scenario.model.goals)
+        n_goals, dt = len(self.layout.scenario.model.goals), self.layout.scenario.model.dt
         for i, ref in self._sel:
             if not active[i]:
                 continue
             now = {key: np.asarray(v)[i] for key, v in frame.items()}
-            prev = self._prev.get(i)
+            prev, entries = self._prev.get(i), self._entries[i]
             if prev is None:
-                log_run_static(self.rec, self.layout, ref)
+                log_run_static(self.rec, self.layout, ref, entries)
+            # the marks of what acts now, from this period and the one before
+            two = [now] if prev is None else [prev, now]
+            both = {
+                key: np.stack([s[key] for s in two]) for key in ("pose", "goal", "obs_goal_frame")
+            }
+            track = track_of(np.arange(k + 1 - len(two), k + 1), both)
+            marks = marks_of(entries, track)
             one = {key: v[None] for key, v in now.items()}
-            events = send_samples(self.rec, self.layout, ref, np.array([k]), one, prev)
+            events = send_samples(self.rec, self.layout, ref, np.array([k]), one, prev, marks)
+            send_marks(self.rec, ref, marks, track, dt, since=k)
             if prev is None or prev["attempt"] != now["attempt"]:
                 self._attempt_start[ref.run] = k
                 events.insert(0, (k, INFO, goal_text(int(now["attempt"]), n_goals, now["goal"])))
-            send_events(self.rec, f"{ref.path}/events", events, self.layout.scenario.model.dt)
+            if prev is None:
+                events.insert(0, run_event(ref.label, entries))
+            send_events(self.rec, f"{ref.path}/events", events, dt)
             self._prev[i] = now
 
     def on_event(self, k: int, run: int, text: str) -> None:

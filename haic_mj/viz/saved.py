@@ -13,10 +13,17 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
+from haic_mj.disturbances.base import Disturbance
 from haic_mj.runner.loop import replay
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.viz.blueprint import make_blueprint
-from haic_mj.viz.events import attempt_events, disturbance_events
+from haic_mj.viz.events import (
+    attempt_events,
+    disturbance_events,
+    marks_of,
+    run_disturbances,
+    run_event,
+)
 from haic_mj.viz.layout import Layout, RunRef
 from haic_mj.viz.scene import (
     log_run_static,
@@ -24,8 +31,10 @@ from haic_mj.viz.scene import (
     log_sweep_names,
     new_stream,
     send_events,
+    send_marks,
     send_samples,
     send_sweep,
+    track_of,
 )
 
 Fired = dict[int, list[tuple[int, str]]]
@@ -80,6 +89,7 @@ def log_run_series(
     d: dict[str, np.ndarray],
     rows: list[dict],
     fired: Iterable[tuple[int, str]] = (),
+    entries: Sequence[Disturbance] = (),
 ) -> None:
     """Send one finished run in columns: one ``send_columns`` call per entity.
 
@@ -91,6 +101,8 @@ def log_run_series(
             samples after the run's end (NaN ``t``) are dropped.
         rows: the run's runs.csv rows (for goal-change and attempt-end events).
         fired: the run's disturbance events, ``(k, text)``.
+        entries: the run's disturbances (:func:`~haic_mj.viz.events.run_disturbances`),
+            whose marks are drawn.
     """
     sc, dt = layout.scenario, layout.scenario.model.dt
     valid = np.isfinite(d["t"])
@@ -98,9 +110,13 @@ def log_run_series(
     if not valid.any():
         return
     k = np.rint(d["t"] / dt).astype(np.int64)
-    changes = send_samples(rec, layout, ref, k, d)
+    track = track_of(k, d)
+    marks = marks_of(entries, track)
+    changes = send_samples(rec, layout, ref, k, d, marks=marks)
+    send_marks(rec, ref, marks, track, dt)
     goals = sc.goal_sequence()
-    events = attempt_events(rows, goals, len(sc.model.goals), dt) + changes
+    events = [run_event(ref.label, entries)]
+    events += attempt_events(rows, goals, len(sc.model.goals), dt) + changes
     send_events(rec, f"{ref.path}/events", events + disturbance_events(fired), dt)
 
 
@@ -143,16 +159,19 @@ def save_recording(path: str | Path, results: ScenarioResults, picked: np.ndarra
         rows.setdefault((row["variant"], row["run"]), []).append(row)
     rec = new_stream()
     t_end = max((float(np.nanmax(s["t"])) for s in series.values() if s), default=None)
-    rec.save(str(path), default_blueprint=make_blueprint(layout, t_end))
+    tracks = {ref.path: series[vi]["pose"][j, :, :2] for vi, refs in mine.items() if series[vi]
+              for j, ref in enumerate(refs)}  # fmt: skip
+    rec.save(str(path), default_blueprint=make_blueprint(layout, t_end, tracks))
     try:
         log_scene(rec, layout)
         for vi, refs in mine.items():
             for j, ref in enumerate(refs):
-                log_run_static(rec, layout, ref)
+                entries = run_disturbances(results.scenario, vi, ref.run)
+                log_run_static(rec, layout, ref, entries)
                 if series[vi]:
                     run_d = {key: v[j] for key, v in series[vi].items()}
                     log_run_series(rec, layout, ref, run_d, rows.get((ref.variant, ref.run), []),
-                                   fired[vi].get(ref.run, ()))  # fmt: skip
+                                   fired[vi].get(ref.run, ()), entries)  # fmt: skip
         log_sweep(rec, layout, rows)
         rec.flush()
     finally:

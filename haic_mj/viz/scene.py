@@ -2,26 +2,38 @@
 
 A stream of its own (never Rerun's global one), the static scene (arena, goals, starts,
 the scenario text), each run's static parts (the robot's body, its goal frame's axes,
-the legend names of its panels), and the event-log writer both recordings share.
+the legend names of its panels), the event-log writer both recordings share, and the
+drawing of the marks the disturbances declare (:func:`send_marks`), which knows kinds of
+marks, never a disturbance.
 """
 
 from __future__ import annotations
 
 import math
 import uuid
+from collections.abc import Sequence
 from typing import Any, cast
 
 import numpy as np
 import rerun as rr
 import yaml
 
-from haic_mj.frames import xyzw, yaw_quat
-from haic_mj.viz.events import Event, change_events
+from haic_mj.disturbances.base import Disturbance, Mark, Track
+from haic_mj.frames import to_global_frame, xyzw, yaw_quat
+from haic_mj.viz.events import Event, active, change_events
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
 from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
 
 APP_ID = "haic_mj"
 _GOAL_COLOUR = (40, 110, 255)
+#: Disturbances: red forces and jumps, magenta observed-pose markers, translucent floors.
+_MARK_COLOUR = (230, 30, 30)
+_TRACE_COLOUR = (220, 0, 220)
+_FLOOR_COLOUR = (60, 160, 255, 70)
+#: Length (m) of a push arrow per newton: 25 N is 0.5 m.
+ARROW_M_PER_N = 0.02
+#: Dashes of a kidnap's jump (the SDK draws no dashed lines).
+DASHES = 12
 
 
 def new_stream() -> rr.RecordingStream:
@@ -122,8 +134,11 @@ def log_scene(rec: rr.RecordingStream, layout: Layout) -> None:
     rec.log("scenario", rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
 
 
-def log_run_static(rec: rr.RecordingStream, layout: Layout, ref: RunRef) -> None:
-    """Log one run's unchanging parts: the robot's body, goal axes, the series' names."""
+def log_run_static(
+    rec: rr.RecordingStream, layout: Layout, ref: RunRef, entries: Sequence[Disturbance] = ()
+) -> None:
+    """Log one run's unchanging parts: the robot's body and its label, goal axes, the
+    series' names and colours, one "active" series per disturbance entry."""
     base = ref.path
     body = shapes(layout.geoms[ref.vi], "robot")
     for s in body:
@@ -136,8 +151,7 @@ def log_run_static(rec: rr.RecordingStream, layout: Layout, ref: RunRef) -> None
             static=True,
         )  # fmt: skip
     z = 0.16 if body else 0.045  # above a described robot's markers
-    label = f"{ref.variant} · run {ref.run}"
-    heading = _arrow([0, 0, z], [0.16, 0, 0], ref.colour, label, show=False)
+    heading = _arrow([0, 0, z], [0.16, 0, 0], ref.colour, ref.label, show=True)
     rec.log(f"{base}/robot/heading", heading, static=True)
     rec.log(
         f"{base}/trajectory",
@@ -146,7 +160,11 @@ def log_run_static(rec: rr.RecordingStream, layout: Layout, ref: RunRef) -> None
     )
     rec.log(f"{base}/goal", rr.TransformAxes3D(0.12), static=True)
     for p in layout.plots[ref.vi].panels:
-        rec.log(f"{base}/plots/{p.group}", rr.SeriesLines(names=p.names), static=True)
+        lines = rr.SeriesLines(names=p.legend, colors=layout.panel_colours(p))
+        rec.log(f"{base}/plots/{p.group}", lines, static=True)
+    if entries:
+        names = [f"{j + 1}: {type(d).__name__.lower()} (1 = acting)" for j, d in enumerate(entries)]
+        rec.log(f"{base}/disturbances/active", rr.SeriesLines(names=names), static=True)
 
 
 def send_events(rec: rr.RecordingStream, path: str, events: list[Event], dt: float) -> None:
@@ -190,6 +208,7 @@ def send_samples(
     k: np.ndarray,
     d: dict[str, np.ndarray],
     before: dict[str, np.ndarray] | None = None,
+    marks: Sequence[Sequence[Mark]] = (),
 ) -> list[Event]:
     """Send samples ``k`` of one run in columns: the robot, the segment driven into each
     sample, the goal where it changes and every panel; return the declared signals' changes.
@@ -202,6 +221,8 @@ def send_samples(
         d: the run's series at ``k`` (samples on the first axis).
         before: the sample before ``k[0]`` (the live stream's previous period), or None
             from the run's start; segments, goal changes and signal changes start there.
+        marks: the run's disturbance marks: no segment is driven into a jump's period
+            (the jump is drawn dashed instead).
     """
     dt, plots = layout.scenario.model.dt, layout.plots[ref.vi]
     pose, at = d["pose"], time_columns(k, dt)
@@ -217,9 +238,11 @@ def send_samples(
         d = {key: np.r_[before[key][None], v] for key, v in d.items()}
     if len(k) > 1:
         lifted = np.c_[d["pose"][:, :2], np.full(len(k), Z_LINE)]
-        segments = np.stack([lifted[:-1], lifted[1:]], axis=1)
-        rec.send_columns(f"{ref.path}/trajectory", indexes=time_columns(k[1:], dt),
-                         columns=rr.LineStrips3D.columns(strips=segments))  # fmt: skip
+        jumps = [m.k0 for ms in marks for m in ms if m.kind == "jump"]
+        keep = ~np.isin(k[1:], jumps)
+        segments = np.stack([lifted[:-1], lifted[1:]], axis=1)[keep]
+        send_columns(rec, f"{ref.path}/trajectory", k[1:][keep], dt,
+                     rr.LineStrips3D.columns(strips=segments))  # fmt: skip
     goal = d["goal"]
     change = np.r_[before is None, np.any(goal[1:] != goal[:-1], axis=1)]
     if change.any():
@@ -232,3 +255,80 @@ def send_samples(
             ),
         )
     return change_events(k, d, plots.events, plots.event_group)
+
+
+def track_of(k: np.ndarray, d: dict[str, np.ndarray]) -> Track:
+    """A run's :class:`Track` from its samples ``k`` and series ``d`` (``pose``, ``goal``,
+    ``obs_goal_frame``)."""
+    return Track(k, d["pose"], to_global_frame(d["obs_goal_frame"], d["goal"]))
+
+
+def send_marks(
+    rec: rr.RecordingStream,
+    ref: RunRef,
+    marks: list[list[Mark]],
+    track: Track,
+    dt: float,
+    since: int = 0,
+) -> None:
+    """Draw one run's disturbance marks (one list per entry) and their "active" series.
+
+    Under ``<run>/disturbances``: ``arrow`` a force at the robot per sample while it acts,
+    ``jump`` a dashed segment with its ends, ``disc`` / ``floor`` translucent floor,
+    ``observed`` markers on the observed pose; badges are labels on the robot
+    (``<run>/robot/badges/<i>``); ``active`` is 1 while an entry acts, per sample.
+    Only samples and marks from period ``since`` on are sent (the live stream's
+    period; its earlier ones were sent before).
+    """
+    base, ks = f"{ref.path}/disturbances", track.k
+    new = ks >= since
+    send_columns(rec, f"{base}/active", ks[new], dt, scalar_rows(active(marks, ks[new])))
+    flat = [m for ms in marks for m in ms]
+    for n, m in enumerate(flat):
+        span = new & (ks >= m.k0) & (ks < (m.k1 if m.k1 is not None else np.inf))
+        if m.kind == "arrow" and span.any():
+            rows = int(span.sum())
+            origins = np.c_[track.pose[span, :2], np.full(rows, 0.12)]
+            vector = np.tile([*np.multiply(m.vector, ARROW_M_PER_N), 0.0], (rows, 1))
+            cols = rr.Arrows3D.columns(origins=origins, vectors=vector, labels=[m.label] * rows,
+                                       colors=[_MARK_COLOUR] * rows, radii=[0.012] * rows,
+                                       show_labels=[True] * rows)  # fmt: skip
+            send_columns(rec, f"{base}/arrow", ks[span], dt, cols)
+        elif m.kind == "trace" and span.any():
+            obs = np.c_[track.obs[span, :2], np.full(int(span.sum()), 2 * Z_LINE)]
+            cols = rr.Points3D.columns(positions=obs, colors=[_TRACE_COLOUR] * len(obs))
+            send_columns(rec, f"{base}/observed", ks[span], dt, cols)
+        elif m.kind not in ("arrow", "trace") and m.k0 >= since:
+            _send_once(rec, ref, n, m, m.k0, dt)
+
+
+def _send_once(rec: rr.RecordingStream, ref: RunRef, n: int, m: Mark, k: int, dt: float):
+    """A mark drawn once, at its first period ``k``: a jump, a floor region or a badge."""
+    base = f"{ref.path}/disturbances"
+    rec.set_time(SIM_TIME, duration=k * dt)
+    rec.set_time(STEP, sequence=k)
+    if m.kind == "jump":
+        (ax, ay), (bx, by) = m.points
+        s = np.linspace(0.0, 1.0, 2 * DASHES)[:, None]
+        ends = np.c_[ax + s * (bx - ax), ay + s * (by - ay), np.full(len(s), 3 * Z_LINE)]
+        dashes = rr.LineStrips3D(ends.reshape(DASHES, 2, 3), colors=[_MARK_COLOUR], radii=[-2.0])
+        rec.log(f"{base}/jump/{n}", dashes)
+        rec.log(f"{base}/jump/{n}/ends", rr.Points3D([ends[0], ends[-1]], labels=["", m.label],
+                colors=[_MARK_COLOUR], radii=[-6.0], show_labels=True))  # fmt: skip
+    elif m.kind in ("disc", "floor"):
+        (cx, cy), r = m.points[0] if m.points else (0.0, 0.0), m.radius or 10.0
+        disc = rr.Cylinders3D(lengths=[0.002], radii=[r], centers=[[cx, cy, 0.001]],
+                              colors=[_FLOOR_COLOUR], labels=[m.label],
+                              show_labels=True)  # fmt: skip
+        rec.log(f"{base}/floor/{n}", disc)
+    else:  # a badge, and any kind this viewer does not know: a label on the robot
+        badge = rr.Points3D([[0.0, 0.0, 0.3 + 0.06 * n]], labels=[m.label], colors=[_MARK_COLOUR],
+                            radii=[-3.0], show_labels=True)  # fmt: skip
+        rec.log(f"{ref.path}/robot/badges/{n}", badge)
+    rec.reset_time()
+
+
+def send_columns(rec: rr.RecordingStream, path: str, k: np.ndarray, dt: float, columns) -> None:
+    """``send_columns`` at periods ``k`` on both timelines (nothing when ``k`` is empty)."""
+    if len(k):
+        rec.send_columns(path, indexes=time_columns(k, dt), columns=columns)
