@@ -18,8 +18,6 @@ import importlib
 import ipaddress
 import math
 import os
-import shutil
-import subprocess
 import sys
 import tempfile
 import threading
@@ -371,17 +369,19 @@ def cmd_view(args) -> int:
         except Exception as err:  # the viewer process: crashed, timed out
             return _fail(f"--screenshot: the headless Rerun viewer failed ({err})")
         return 0
-    from haic_mj.viz.viewer import has_display  # imports the Rerun SDK
+    from haic_mj.viz.viewer import has_display, run_viewer  # imports the Rerun SDK
 
+    instead = (
+        f"render a picture with haic-mj view {args.dir} --screenshot PNG, or copy {rrd} to a "
+        "machine with a display and open it there"
+    )
     if not has_display():
-        return _fail(
-            "view: no display here (DISPLAY and WAYLAND_DISPLAY are unset); render a picture "
-            f"with haic-mj view {args.dir} --screenshot PNG, or copy {rrd} to a machine with "
-            "a display and open it there"
-        )
-    exe = shutil.which("rerun")
-    cmd = [exe] if exe else [sys.executable, "-m", "rerun_cli"]
-    return subprocess.call([*cmd, "--bind", args.bind, str(rrd)])
+        return _fail(f"view: no display here (DISPLAY and WAYLAND_DISPLAY are unset); {instead}")
+    failed = run_viewer(rrd, args.bind, args.verbose)
+    if failed:
+        display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        return _fail(f"view: the viewer could not open a window on {display} ({failed}); {instead}")
+    return 0
 
 
 def _view_problem(args) -> str | None:
@@ -531,6 +531,7 @@ def parser() -> argparse.ArgumentParser:
         help=f"IP address the viewer's server listens on (default {VIEW_BIND}: this machine "
         "only; 0.0.0.0 opens it to the network)",
     )
+    view.add_argument("--verbose", action="store_true", help="show the viewer's own log")
 
     rep = sub.add_parser("report", help="print tables and write figures for a results dir")
     rep.add_argument("dir", type=Path)

@@ -340,12 +340,41 @@ def test_spawned_viewers_listen_on_localhost_only(tmp_path, monkeypatch):
 def test_view_passes_bind_to_the_viewer(tmp_path, monkeypatch):
     """``haic-mj view`` runs ``rerun --bind 127.0.0.1 DIR/recording.rrd`` (default)."""
     from haic_mj import cli
+    from haic_mj.viz import viewer
 
     d = _results(tmp_path)
     calls = []
     monkeypatch.setenv("DISPLAY", ":0")
-    monkeypatch.setattr(cli.subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    monkeypatch.setattr(viewer.subprocess, "call", lambda cmd: calls.append(cmd) or 0)
     assert cli.main(["view", str(d)]) == 0
     assert calls[0][-3:] == ["--bind", "127.0.0.1", str(d / "recording.rrd")]
     assert cli.main(["view", str(d), "--bind", "0.0.0.0"]) == 0
     assert calls[1][-3:-1] == ["--bind", "0.0.0.0"]
+
+
+def test_the_viewer_beside_this_python_comes_first(tmp_path, monkeypatch):
+    """A venv's ``rerun`` is found though its bin is not on PATH (issue 24)."""
+    import sys
+
+    from haic_mj.viz.viewer import rerun_command
+
+    monkeypatch.setenv("PATH", str(tmp_path))
+    beside = Path(sys.executable).with_name("rerun")
+    if not beside.is_file():
+        pytest.skip("no rerun beside this Python")
+    assert rerun_command() == [str(beside)]
+
+
+def test_view_with_a_dead_display_is_one_line(tmp_path, monkeypatch):
+    """A DISPLAY that names no X server: one line naming the display, exit 2, no Rust log."""
+    from haic_mj.viz.viewer import rerun_command
+
+    if not Path(rerun_command()[0]).is_file() or Path("/tmp/.X11-unix/X97").exists():
+        pytest.skip("no rerun executable, or an X server on :97")
+    _no_display(monkeypatch)
+    monkeypatch.setenv("DISPLAY", ":97")
+    d = _results(tmp_path)
+    proc, before = _view(tmp_path, str(d))
+    assert_refused(proc, "view: the viewer could not open a window on :97", before, tmp_path)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "WARN" not in proc.stderr and "INFO" not in proc.stderr

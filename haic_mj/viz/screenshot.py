@@ -77,6 +77,10 @@ def screenshot(
                 full = Path(log).read_text(errors="replace")
             except OSError:
                 full = ""
+            # only its errors: a working software driver's WARN lines name Vulkan too
+            full = "\n".join(
+                line for line in full.splitlines() if "ERROR" in line or "rror:" in line
+            )
             if _NO_ADAPTER.search(text) or _NO_ADAPTER.search(full) or not has_vulkan():
                 return ScreenshotError(
                     "--screenshot: the headless Rerun viewer found no graphics adapter (no "

@@ -1,9 +1,11 @@
 """A Rerun viewer process on this machine: start one, and ask whether one answers.
 
-The live stream (:mod:`haic_mj.viz.live`) and the headless screenshot
-(:mod:`haic_mj.viz.screenshot`) both start a ``rerun`` viewer that listens on this
-machine only (:data:`LOCAL_BIND`), with its stderr in a log of its own, and wait for it
-to answer at its address, each wait bounded.
+The live stream (:mod:`haic_mj.viz.live`), the headless screenshot
+(:mod:`haic_mj.viz.screenshot`) and ``haic-mj view`` all start the ``rerun`` viewer
+installed beside this Python (:func:`rerun_command`), listening on this machine only
+(:data:`LOCAL_BIND`), with its output in a log of its own (:func:`quiet`), so its Rust
+log never reaches the terminal and a viewer left running holds none of the run's output
+pipes; every wait for it is bounded.
 """
 
 from __future__ import annotations
@@ -11,8 +13,14 @@ from __future__ import annotations
 import http.client
 import os
 import re
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from urllib.parse import urlsplit
 
 import rerun_bindings
@@ -95,6 +103,36 @@ def has_display() -> bool:
     return any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"))
 
 
+def rerun_command() -> list[str]:
+    """How to start the viewer: the ``rerun`` beside ``sys.executable`` (a venv's, found
+    whether or not its ``bin`` is on PATH), else the one on PATH, else ``python -m
+    rerun_cli``."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return [str(beside)]
+    exe = shutil.which("rerun")
+    return [exe] if exe else [sys.executable, "-m", "rerun_cli"]
+
+
+@contextmanager
+def quiet(log: str | None) -> Iterator[None]:
+    """This process's stdout and stderr (file descriptors 1 and 2, so also those of what
+    it starts meanwhile) into the file ``log`` (default: discarded), restored after."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(log or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+    saved = [os.dup(1), os.dup(2)]
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    try:
+        yield
+    finally:
+        for target, old in zip((1, 2), saved, strict=True):
+            os.dup2(old, target)
+            os.close(old)
+        os.close(fd)
+
+
 def spawn_local(
     port: int, *, headless: bool = False, log: str | None = None, extra: list[str] | None = None
 ) -> int | None:
@@ -102,13 +140,12 @@ def spawn_local(
 
     ``rr.spawn`` and ``ViewerClient.spawn`` start one that listens on every interface
     (``rerun``'s ``--bind`` defaults to 0.0.0.0); this passes ``--bind``. The viewer's
-    stderr (and the SDK's while it waits) goes to the file ``log`` (default: discarded),
-    so a viewer that cannot start prints no Rust panic into the user's terminal.
+    stdout and stderr (and the SDK's while it waits) go to the file ``log`` (default:
+    discarded), so a viewer that cannot start prints no Rust panic into the user's
+    terminal, and one that outlives the run keeps none of its output pipes open.
     """
-    fd = os.open(log or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
-    saved = os.dup(2)
-    os.dup2(fd, 2)
-    try:
+    cmd = rerun_command()
+    with quiet(log):
         return rerun_bindings.spawn(
             port=port,
             memory_limit="75%",
@@ -116,15 +153,27 @@ def spawn_local(
             hide_welcome_screen=headless,
             detach_process=not headless,
             executable_name="rerun",
-            executable_path=None,
+            executable_path=cmd[0] if len(cmd) == 1 else None,
             extra_args=["--bind", LOCAL_BIND, *(extra or [])],
             extra_env=[("RERUN_APP_ONLY", "true")],
             headless=headless,
         )
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(fd)
+
+
+def run_viewer(rrd: str | Path, bind: str, verbose: bool = False) -> str | None:
+    """Open ``rrd`` in a viewer window until it is closed; why it failed, in one line
+    (None: it ran). Its own log goes to the terminal only when ``verbose``."""
+    cmd = [*rerun_command(), "--bind", bind, str(rrd)]
+    if verbose:
+        status = subprocess.call(cmd)
+        return None if status == 0 else f"the viewer exited with status {status}"
+    with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
+        log = str(Path(tmp) / "viewer.log")
+        with quiet(log):
+            status = subprocess.call(cmd)
+        if status == 0:
+            return None
+        return last_error(log) or f"the viewer exited with status {status}"
 
 
 def wait_for(url: str, seconds: float, log: str | None = None) -> str | None:
