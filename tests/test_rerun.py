@@ -447,8 +447,10 @@ def test_disturbances_are_drawn_where_they_happen(tmp_path, write_scenario):
     at = robot["step"].index(10)
     where = np.array(robot["Transform3D:translation"])[at, 0, :2]
     np.testing.assert_allclose(np.array(arrow["Arrows3D:origins"])[0, 0, :2], where, atol=1e-6)
-    (disc,) = [e for e in data if e.startswith(f"{base}/disturbances/floor/")]
-    assert data[disc]["Cylinders3D:labels"] == [["μ 0.1"]] and data[disc]["step"] == [5]
+    (disc,) = [e for e in data if e.startswith(f"{base}/disturbances/floor/")
+               and not e.endswith("/label")]  # fmt: skip
+    assert np.allclose(data[disc]["Cylinders3D:radii"], 0.2) and data[disc]["step"] == [5]
+    assert data[f"{disc}/label"]["Points3D:labels"] == [["μ 0.1"]]
     (jump,) = [
         e for e in data if e.startswith(f"{base}/disturbances/jump/") and e.endswith("/ends")
     ]

@@ -9,7 +9,8 @@ log and its disturbances' "active" series, beside its panels (:mod:`haic_mj.viz.
 in rows of at most :data:`ROW` — the loop's, the controller's and the plant's panels each
 start a row — then a sweep tab (J, t_conv, c_N against φ or the run index) and the
 scenario text. The tab open at first is the run whose variant has the most panels
-(:meth:`Layout.tabs`). The side panels start collapsed, so the plots get the room.
+(:meth:`Layout.tabs`). The side panels and the time panel's stream tree start collapsed,
+so the plots get the room.
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def _spatial(
         ),
         overrides={f"/{ref.path}/disturbances/arrow": arrow for ref in refs},
         eye_controls=rrb.EyeControls3D(
-            position=(cx, cy - 0.5 * h, 2.3 * h), look_target=(cx, cy, 0.0), eye_up=(0.0, 0.0, 1.0)
+            position=(cx, cy - 0.6 * h, 2.8 * h), look_target=(cx, cy, 0.0), eye_up=(0.0, 0.0, 1.0)
         ),
         line_grid=rrb.LineGrid3D(visible=True, spacing=0.25),
     )
@@ -149,5 +150,5 @@ def make_blueprint(
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline=SIM_TIME),
+        rrb.TimePanel(timeline=SIM_TIME, state="collapsed"),
     )

@@ -378,7 +378,7 @@ class Layout:
         return (
             float((lo[0] + hi[0]) / 2),
             float((lo[1] + hi[1]) / 2),
-            max(0.4, float(np.max(hi - lo)) / 2 + 0.2),
+            max(0.6, float(np.max(hi - lo)) / 2 + 0.35),
         )
 
     @property

@@ -318,9 +318,11 @@ def _send_once(rec: rr.RecordingStream, ref: RunRef, n: int, m: Mark, k: int, dt
     elif m.kind in ("disc", "floor"):
         (cx, cy), r = m.points[0] if m.points else (0.0, 0.0), m.radius or 10.0
         disc = rr.Cylinders3D(lengths=[0.002], radii=[r], centers=[[cx, cy, 0.001]],
-                              colors=[_FLOOR_COLOUR], labels=[m.label],
-                              show_labels=True)  # fmt: skip
+                              colors=[_FLOOR_COLOUR])  # fmt: skip
         rec.log(f"{base}/floor/{n}", disc)
+        edge = rr.Points3D([[cx, cy - 0.9 * min(r, 1.0), 0.01]], labels=[m.label],
+                           colors=[_FLOOR_COLOUR[:3]], radii=[-2.0], show_labels=True)  # fmt: skip
+        rec.log(f"{base}/floor/{n}/label", edge)  # at its rim: robots cover the centre
     else:  # a badge, and any kind this viewer does not know: a label on the robot
         badge = rr.Points3D([[0.0, 0.0, 0.3 + 0.06 * n]], labels=[m.label], colors=[_MARK_COLOUR],
                             radii=[-3.0], show_labels=True)  # fmt: skip
