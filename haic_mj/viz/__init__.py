@@ -37,7 +37,7 @@ entity                                    content
 ``world/starts``                          static: every start position
 ``runs/<v>/<r>/robot``                    Transform3D per period: x, y, yaw θ
 ``runs/<v>/<r>/robot/...``                static: the plant's geoms, or a box and an
-                                          arrow
+                                          arrow; its label; disturbance badges
 ``runs/<v>/<r>/trajectory``               LineStrips3D: the segment driven in each
                                           period (the 3D view shows them all up to
                                           the time cursor)
@@ -48,6 +48,8 @@ entity                                    content
                                           switch), disturbances
 ``runs/<v>/<r>/plots/<group>``            one Scalars entity per panel, SeriesLines
                                           names per series (:mod:`.layout`)
+``runs/<v>/<r>/disturbances/...``         what each disturbance's ``marks`` declare
+                                          (arrow, jump, floor, observed) and ``active``
 ``sweep/<v>/{J,t_conv,c_N}``              one row per run on the ``phi`` timeline
                                           (arc starts: φ in 0.01°), else ``run``
 ========================================= ============================================
