@@ -20,9 +20,10 @@ other way round. Bad input raises
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ from tqdm import tqdm
 
 from haic_mj.data import SCENARIO_DIR
 from haic_mj.frontier.run import run_frontier
-from haic_mj.ownership import API_NAMES, CLI_NAMES, check_out
+from haic_mj.ownership import API_NAMES, check_out
 from haic_mj.record import ResultsWriter, read_runs, read_summary, source
 from haic_mj.runner.batches import check_budget, default_workers, plan_batches
 from haic_mj.runner.dask_executor import open_executor
@@ -90,7 +91,7 @@ def load(
             return source
         source = source.raw
     if isinstance(source, Mapping):
-        raw = _plain(dict(source), _Budget())
+        raw = _plain(dict(source), itertools.count())
         for item in overrides:
             apply_override(raw, item)
         if raw.get("name") is None:  # as a file's name is its stem: scenario.yaml keeps it
@@ -99,40 +100,29 @@ def load(
     return load_scenario(scenario_path(source), list(overrides))
 
 
-class _Budget:
-    """How much of a mapping :func:`_plain` has copied, against the YAML file limits."""
-
-    def __init__(self) -> None:
-        self.nodes = 0
-
-    def take(self, depth: int) -> None:
-        self.nodes += 1
-        if depth > MAX_YAML_DEPTH:
-            raise ScenarioError(
-                f"<mapping>: nested deeper than {MAX_YAML_DEPTH} levels (the limit of a "
-                "scenario file)"
-            )
-        if self.nodes > MAX_YAML_NODES:
-            raise ScenarioError(
-                f"<mapping>: more than {MAX_YAML_NODES} values (the limit of a scenario file)"
-            )
-
-
-def _plain(node: Any, budget: _Budget, depth: int = 0) -> Any:
+def _plain(node: Any, seen: Iterator[int], depth: int = 0) -> Any:
     """A plain copy: tuples to lists and numpy scalars to Python numbers, as YAML would
-    have given them, within the size and depth limits of a scenario file.
+    have given them, within the size and depth limits of a scenario file (``seen`` counts
+    the values copied).
 
     The scenario is written to its results directory as YAML (scenario.yaml), which
     ``yaml.safe_dump`` can only do for plain types; the limits keep a mapping from code
     (or a cycle in it) from ending in a RecursionError instead of one line.
     """
-    budget.take(depth)
+    if depth > MAX_YAML_DEPTH:
+        raise ScenarioError(
+            f"<mapping>: nested deeper than {MAX_YAML_DEPTH} levels (the limit of a scenario file)"
+        )
+    if next(seen) >= MAX_YAML_NODES:
+        raise ScenarioError(
+            f"<mapping>: more than {MAX_YAML_NODES} values (the limit of a scenario file)"
+        )
     if isinstance(node, Mapping):
-        return {k: _plain(v, budget, depth + 1) for k, v in node.items()}
+        return {k: _plain(v, seen, depth + 1) for k, v in node.items()}
     if isinstance(node, list | tuple):
-        return [_plain(v, budget, depth + 1) for v in node]
+        return [_plain(v, seen, depth + 1) for v in node]
     if isinstance(node, np.ndarray):
-        return _plain(node.tolist(), budget, depth)
+        return _plain(node.tolist(), seen, depth)
     if isinstance(node, np.generic):
         return node.item()
     return node
@@ -227,6 +217,7 @@ def run(
     out = Path(out)
     writer = _resumable(out, scenario, names) if resume else None
     ex: Executor | None = None
+    bar: Progress | None = None
     try:
         scenario = writer.scenario if writer is not None else scenario
         if scenario is None:
@@ -255,16 +246,14 @@ def run(
             writer = ResultsWriter.create(out, scenario, overwrite=overwrite, names=names)
         obs.writing(writer)
         bar = Progress(writer.scenario, len(writer.done())) if progress else None
-        try:
-            results = run_into(writer, progress=bar, executor=ex)
-        finally:
-            if bar is not None:
-                bar.close()
+        results = run_into(writer, ex, bar)
     except BaseException:
         if writer is not None:  # resumed and not run (run_into closes what it ran)
             writer.close(keep=True)
         raise
     finally:
+        if bar is not None:
+            bar.close()
         if ex is not None:
             ex.close()  # a local Dask cluster stops with its workers
     obs.finished(results, ex.workers)
@@ -273,22 +262,20 @@ def run(
 
 def run_into(
     writer: ResultsWriter,
-    workers: int = 1,
-    progress: Callable[[int], None] | None = None,
-    observer: Observer | None = None,
     executor: Executor | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> ScenarioResults:
     """:func:`run`'s last step: run the batches missing from ``writer``'s directory (new,
-    or :func:`reopen`-ed) on ``executor`` (kept open; default a local one of ``workers``),
-    writing each as it finishes; a frontier search runs its rounds through here, on the
-    same executor. An interruption (Ctrl-C, a lost batch) leaves the directory
+    or resumed) on ``executor`` (kept open; default this process, which holds nothing to
+    close), writing each as it finishes; a frontier search runs its rounds through here,
+    on the same executor. An interruption (Ctrl-C, a lost batch) leaves the directory
     resumable; a failed write leaves what was there as it was. Returns the whole
     scenario's results."""
-    ex = LocalExecutor(workers, observer) if executor is None else executor
+    ex = LocalExecutor() if executor is None else executor
     t0 = time.perf_counter()
     try:
         if writer.scenario.model.frontier is not None:  # a search: rounds of runs
-            run_frontier(writer, lambda w, bar: run_into(w, progress=bar, executor=ex), progress)
+            run_frontier(writer, lambda w, bar: run_into(w, ex, bar), progress)
         else:
             batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
             ex.map(writer.scenario, batches, progress, writer.add)
@@ -300,28 +287,21 @@ def run_into(
     except BaseException:
         writer.close(keep=False)  # a failed write: results that were there stay as they were
         raise
-    finally:
-        if executor is None:
-            ex.close()
     return writer.results()
 
 
-def reopen(out: str | Path, names: dict[str, str] = CLI_NAMES) -> ResultsWriter:
-    """The writer of the interrupted run in ``out``, on the scenario its scenario.yaml holds.
+def _resumable(out: Path, scenario: Scenario | None, names: dict[str, str]):
+    """The writer of the interrupted run in ``out``, on the scenario its scenario.yaml
+    holds, or None where a scenario is given and ``out`` holds nothing to resume.
 
     Raises:
-        ScenarioError: ``out`` is not a results directory to resume, or its scenario.yaml
-            does not load (:meth:`haic_mj.record.ResultsWriter.resume` for the rest).
+        ScenarioError: ``out`` is not a results directory to resume, its scenario.yaml
+            does not load, or it holds another scenario than ``scenario``
+            (:meth:`haic_mj.record.ResultsWriter.resume` for the rest).
     """
-    return ResultsWriter.resume(Path(out), load_scenario(source(Path(out))), names)
-
-
-def _resumable(out: Path, scenario: Scenario | None, names: dict[str, str]):
-    """The writer of an interrupted run in ``out``, or None where a scenario is given and
-    ``out`` holds nothing to resume."""
     if scenario is not None and not (out / "summary.json").exists():
         return None
-    writer = reopen(out, names)
+    writer = ResultsWriter.resume(out, load_scenario(source(out)), names)
     if scenario is not None and writer.scenario.resolved() != scenario.resolved():
         writer.close(keep=True)
         raise ScenarioError(

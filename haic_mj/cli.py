@@ -21,7 +21,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any, NoReturn
@@ -29,9 +28,9 @@ from typing import Any, NoReturn
 from haic_mj import registry, report
 from haic_mj.api import DEFAULT_SCENARIO, RunObserver, load, run, scenario_path, shipped_scenarios
 from haic_mj.data import DATA_DIR
-from haic_mj.ownership import CLI_NAMES, private_to_umask
+from haic_mj.ownership import CLI_NAMES
 from haic_mj.params import describe
-from haic_mj.record import ResultsWriter, read_summary
+from haic_mj.record import ResultsWriter, atomic_path, read_summary
 from haic_mj.runner.dask_executor import EXECUTORS
 from haic_mj.runner.executors import BatchLost
 from haic_mj.runner.results import ScenarioResults
@@ -81,7 +80,6 @@ class Printer(RunObserver):
         self.live = None  # the live Rerun stream, closed by cmd_run
         self.results: ScenarioResults | None = None
         self.workers = 0
-        self.nothing_to_do = False
 
     def scenario(self, scenario, out):
         self.out = out
@@ -89,7 +87,6 @@ class Printer(RunObserver):
             raise ScenarioError(_rerun_frontier(self.args.rerun, out))
 
     def complete(self, out):
-        self.nothing_to_do = True
         print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
 
     def checked(self, scenario):
@@ -131,7 +128,7 @@ def cmd_run(args) -> int:
     finally:
         if printer.live is not None:
             printer.live.close()
-    if code is not None or printer.nothing_to_do:
+    if code is not None or printer.results is None:  # stopped, or complete: nothing ran
         return code or 0
     out, results = printer.out, printer.results
     assert out is not None and results is not None
@@ -248,21 +245,14 @@ def _rerun_runs(args, scenario):
 def _save_recording(out: Path, results, picked) -> list[str]:
     """Write ``out/recording.rrd`` beside the finished results.
 
-    The recording goes to a hidden temporary file in ``out`` and is renamed into place,
-    so a crash leaves either no recording or a whole one, never a truncated file.
+    The recording goes to a hidden temporary file in ``out`` and is renamed into place
+    (:func:`haic_mj.record.atomic_path`), so a crash leaves either no recording or a
+    whole one, never a truncated file.
     """
     from haic_mj.viz.saved import save_recording  # the Rerun SDK: only for a recording
 
-    fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
-    os.close(fd)
-    try:
-        notes = save_recording(tmp, results, picked)
-        private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
-        os.replace(tmp, out / "recording.rrd")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return notes
+    with atomic_path(out / "recording.rrd") as tmp:
+        return save_recording(tmp, results, picked)
 
 
 def _notes(notes: list[str], quiet: bool) -> None:

@@ -33,6 +33,8 @@ import os
 import shutil
 import tempfile
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -149,8 +151,10 @@ PARTS = "parts"
 SOURCE = "scenario.yaml"
 
 
-def atomic_write(path: Path, data: bytes | str) -> None:
-    """Write ``path`` through a temp file in the same directory and rename it into place.
+@contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temp file in ``path``'s directory for the block to write, renamed into place
+    when the block ends (and removed when it raises).
 
     Why atomic: a results file is read by others while a run may be stopped at any
     moment (Ctrl-C, a killed job, a full disk). ``--resume`` trusts every part it finds
@@ -159,17 +163,24 @@ def atomic_write(path: Path, data: bytes | str) -> None:
     directory is atomic on POSIX, so a reader sees the old file or the new one, never a
     mix, and a failed write (a full disk, no permission) leaves the old file as it was.
     The file gets the mode the umask asks for (mkstemp would leave it 0600). Every file
-    of a results directory, the frontier's included, is written through here.
+    of a results directory, the frontier's and the Rerun recording included, is written
+    through here.
     """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
+        yield Path(tmp)
         private_to_umask(Path(tmp))
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def atomic_write(path: Path, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
 
 
 def source(out: Path) -> Path:
@@ -188,25 +199,6 @@ def scenario_digest(resolved: Any) -> str:
     """A digest of a scenario as resolved: what a part and summary.json are checked against."""
     text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
-
-
-def _write_tables(
-    out: Path, res: ScenarioResults, complete: bool, progress: dict | None = None
-) -> None:
-    """runs.csv, timing.csv and summary.json of ``res`` into ``out``, each atomically."""
-    atomic_write(out / "runs.csv", csv_text(run_columns(res.scenario), res.rows))
-    atomic_write(out / "timing.csv", csv_text(TIMING_COLUMNS, res.timing))
-    atomic_write(out / "events.csv", csv_text(EVENT_COLUMNS, res.events))
-    summary = {
-        "haic_mj_version": __version__,
-        "scenario": res.scenario.name,
-        "complete": complete,
-        **(progress or {}),
-        "variants": summarize(res, intervals=complete),
-        "wall_s": round(res.wall_s, 3),
-        "resolved": res.scenario.resolved(),
-    }
-    atomic_write(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 def _write_record(out: Path, res: ScenarioResults) -> None:
@@ -244,13 +236,13 @@ class ResultsWriter:
     self-contained ``scenario.yaml``, so a resumed run rebuilds exactly the same scenario.
     """
 
-    def __init__(self, out: Path, scenario, parts: list | None = None, directory=None, lock=None):
+    def __init__(self, out: Path, scenario, directory=None, lock=None):
         self.out = Path(out)
         #: where the files go while the scenario runs: ``out``, or a sibling that replaces it
         self.dir = Path(directory) if directory is not None else self.out
         self.scenario = scenario
         self.digest = scenario_digest(scenario.resolved())
-        self.parts = list(parts or [])
+        self.parts: list[BatchResult] = []
         self.wall_s = 0.0
         self.complete = False
         #: True once a failed run dropped its sibling: ``out`` holds what it held before
@@ -349,8 +341,23 @@ class ResultsWriter:
         return merge(self.scenario, self.parts, self.wall_s)
 
     def _refresh(self, complete: bool) -> None:
-        progress = {"runs_done": len(self.done()), "runs_expected": self.scenario.run_count()}
-        _write_tables(self.dir, self.results(), complete, progress)
+        """runs.csv, timing.csv, events.csv and summary.json of the parts so far, each
+        atomically."""
+        res = self.results()
+        atomic_write(self.dir / "runs.csv", csv_text(run_columns(res.scenario), res.rows))
+        atomic_write(self.dir / "timing.csv", csv_text(TIMING_COLUMNS, res.timing))
+        atomic_write(self.dir / "events.csv", csv_text(EVENT_COLUMNS, res.events))
+        summary = {
+            "haic_mj_version": __version__,
+            "scenario": res.scenario.name,
+            "complete": complete,
+            "runs_done": len(self.done()),
+            "runs_expected": self.scenario.run_count(),
+            "variants": summarize(res, intervals=complete),
+            "wall_s": round(res.wall_s, 3),
+            "resolved": res.scenario.resolved(),
+        }
+        atomic_write(self.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
 
     def missing(self) -> str | None:
         """What keeps the directory from being complete: a (variant, run) absent or twice."""

@@ -148,7 +148,7 @@ def test_killed_run_resumes_to_the_same_runs_csv(tmp_path):
 
 def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path):
     """Only runs 5-9 finished; the resumed batch is 0-4 + 10-18: rows must still be 0..18."""
-    from haic_mj.api import reopen, run_into
+    from haic_mj.api import run, run_into
     from haic_mj.record import ResultsWriter
     from haic_mj.runner.loop import simulate_batch
     from haic_mj.scenario import load_scenario
@@ -157,11 +157,11 @@ def test_resume_with_interleaved_batches_keeps_record_rows_in_run_order(tmp_path
                        ["repeats=19", "stop.timeout=5", "grid.sensor.sigma_n=[1.0e-4]",
                         "controllers.0.grid.eps=[0.01]"])  # fmt: skip
     whole = tmp_path / "whole"
-    run_into(ResultsWriter.create(whole, sc), workers=1)
+    run_into(ResultsWriter.create(whole, sc))
     cut = tmp_path / "cut"
     writer = ResultsWriter.create(cut, sc)
     writer.add(simulate_batch(sc, 0, np.arange(5, 10)))
-    run_into(reopen(cut), workers=1)
+    run(out=cut, resume=True, workers=1)
     a, b = np.load(whole / "record.npz"), np.load(cut / "record.npz")
     name = sc.variants[0].name
     assert b[f"{name}/run"].tolist() == list(range(19))

@@ -55,7 +55,7 @@ def scenario_file(tmp_path) -> Path:
 def local_csv(scenario_file, tmp_path) -> bytes:
     """runs.csv of the scenario run in this process (the local executor, one worker)."""
     out = tmp_path / "local"
-    run_into(ResultsWriter.create(out, load_scenario(scenario_file)), workers=1)
+    run_into(ResultsWriter.create(out, load_scenario(scenario_file)))
     return (out / "runs.csv").read_bytes()
 
 

@@ -169,9 +169,9 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     tmp_path, write_scenario, monkeypatch
 ):
     from haic_mj import record
-    from haic_mj.api import reopen, run_into
+    from haic_mj.api import run
     from haic_mj.frontier.tables import read_frontier_csv
-    from haic_mj.record import ResultsWriter, read_runs
+    from haic_mj.record import read_runs
     from haic_mj.report import extra_tables, figures
 
     path = write_scenario(UNICYCLE, "uni_frontier.yaml")
@@ -225,12 +225,11 @@ def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
                 raise KeyboardInterrupt
 
         monkeypatch.setattr(record.ResultsWriter, "add", add)
-        writer = reopen(cut) if cut.exists() else ResultsWriter.create(cut, sc)
         with pytest.raises(KeyboardInterrupt):
-            run_into(writer, workers=1)
+            run(sc, cut, workers=1, resume=True)  # a new directory, then resumed
         assert not json.loads((cut / "summary.json").read_text())["complete"]
     monkeypatch.setattr(record.ResultsWriter, "add", original_add)
-    run_into(reopen(cut), workers=1)
+    run(out=cut, resume=True, workers=1)
     assert _files(cut) == _files(whole)
     if importlib.util.find_spec("distributed") is not None:  # every round on one cluster
         on_dask = tmp_path / "dask"

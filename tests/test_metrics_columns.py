@@ -95,7 +95,7 @@ def results(tmp_path_factory):
     path.write_text(SCENARIO)
     sc = load_scenario(path)
     out = tmp / "res"
-    res = run_into(ResultsWriter.create(out, sc), workers=1)
+    res = run_into(ResultsWriter.create(out, sc))
     return sc, res, out
 
 

@@ -72,7 +72,7 @@ def _results(tmp_path: Path, name: str = "res") -> Path:
     """A complete results directory of TINY, written in this process (fast)."""
     sc = load_scenario(tmp_path / "tiny.yaml")
     out = tmp_path / name
-    run_into(ResultsWriter.create(out, sc), workers=1)
+    run_into(ResultsWriter.create(out, sc))
     return out
 
 

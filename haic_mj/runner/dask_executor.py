@@ -121,7 +121,7 @@ def _handshake(distributed: Any, url: str, flag: str) -> None:
         )
 
 
-class DaskExecutor:
+class DaskExecutor(Executor):
     """Runs batches as Dask tasks on a cluster it started (closed by :meth:`close`) or one
     it connected to; several rounds of batches may run on it before it is closed.
 
@@ -221,12 +221,6 @@ class DaskExecutor:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
-
-    def __enter__(self) -> DaskExecutor:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def lost_batch(scenario: Scenario, vi: int, runs: np.ndarray, err: Any) -> str:

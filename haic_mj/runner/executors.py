@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from multiprocessing import get_context
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 import numpy as np
 
@@ -32,6 +32,8 @@ from haic_mj.runner.results import BatchResult, ScenarioResults, merge
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario
+
+_E = TypeVar("_E", bound="Executor")
 
 
 class BatchLost(RuntimeError):
@@ -47,7 +49,8 @@ class BatchLost(RuntimeError):
 
 
 class Executor(Protocol):
-    """Where batches run. ``workers`` is the parallelism batches are planned for."""
+    """Where batches run. ``workers`` is the parallelism batches are planned for; used in
+    a ``with`` block, an executor is closed at its end."""
 
     workers: int
 
@@ -63,8 +66,14 @@ class Executor(Protocol):
     def close(self) -> None:
         """Release what the executor holds (processes, a cluster, a connection)."""
 
+    def __enter__(self: _E) -> _E:
+        return self
 
-class LocalExecutor:
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class LocalExecutor(Executor):
     """This process, or a local process pool that it starts on the first batches that
     need one and keeps for the next rounds until :meth:`close`.
 
@@ -124,12 +133,6 @@ class LocalExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-
-    def __enter__(self) -> LocalExecutor:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def describe_batch(scenario: Scenario, vi: int, runs: np.ndarray) -> str:
@@ -227,10 +230,7 @@ def _stop_pool(ex: ProcessPoolExecutor) -> None:
 
 
 def run_scenario(
-    scenario: Scenario,
-    workers: int = 1,
-    progress: Callable[[int], None] | None = None,
-    observer: Observer | None = None,
+    scenario: Scenario, workers: int = 1, observer: Observer | None = None
 ) -> ScenarioResults:
     """Run every variant and run of ``scenario`` in memory, on a :class:`LocalExecutor`;
     results are independent of ``workers``.
@@ -240,5 +240,5 @@ def run_scenario(
     t0 = time.perf_counter()
     parts: list[BatchResult] = []
     with LocalExecutor(workers, observer) as ex:
-        ex.map(scenario, plan_batches(scenario, workers), progress, parts.append)
+        ex.map(scenario, plan_batches(scenario, workers), None, parts.append)
     return merge(scenario, parts, time.perf_counter() - t0)
