@@ -129,18 +129,25 @@ def _plain(node: Any, seen: Iterator[int], depth: int = 0) -> Any:
 
 
 class RunObserver:
-    """What a caller of :func:`run` is told as the run goes (each step does nothing here;
-    ``haic-mj run`` prints through a subclass), and how its error lines name the options.
+    """What a caller of :func:`run` is told as the run goes (the base keeps it, for what a
+    caller says after the run or an error; ``haic-mj run`` prints through a subclass), and
+    how its error lines name the options.
     """
 
     #: how error lines name the options (:data:`haic_mj.ownership.API_NAMES`)
     names: dict[str, str] = API_NAMES
     #: True: :meth:`period_observer` watches every period, so batches run in this process
     periods: bool = False
+    #: what it was told: the results directory, its writer, the results and the workers
+    out: Path | None = None
+    writer: ResultsWriter | None = None
+    results: ScenarioResults | None = None
+    workers: int = 0
 
     def scenario(self, scenario: Scenario, out: Path) -> None:
         """The scenario and its directory are known, before any check; raising
         :class:`~haic_mj.scenario.ScenarioError` refuses the run."""
+        self.out = out
 
     def complete(self, out: Path) -> None:
         """``resume`` found ``out`` complete: nothing runs."""
@@ -154,9 +161,11 @@ class RunObserver:
 
     def writing(self, writer: ResultsWriter) -> None:
         """The results directory is open (new, or resumed) and the batches start."""
+        self.writer = writer
 
     def finished(self, results: ScenarioResults, workers: int) -> None:
         """Every batch is written: the results in memory, and the executor's workers."""
+        self.results, self.workers = results, workers
 
 
 def run(

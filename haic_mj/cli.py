@@ -30,10 +30,9 @@ from haic_mj.api import DEFAULT_SCENARIO, RunObserver, load, run, scenario_path,
 from haic_mj.data import DATA_DIR
 from haic_mj.ownership import CLI_NAMES
 from haic_mj.params import describe
-from haic_mj.record import ResultsWriter, atomic_path, read_summary
+from haic_mj.record import atomic_path, read_summary
 from haic_mj.runner.dask_executor import EXECUTORS
 from haic_mj.runner.executors import BatchLost
-from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import ScenarioError, load_scenario
 from haic_mj.version import __version__
 from haic_mj.viz import (
@@ -74,15 +73,11 @@ class Printer(RunObserver):
     def __init__(self, args: argparse.Namespace):
         self.args = args
         self.periods = args.rerun in ("spawn", "connect")  # a live stream: periods here
-        self.out: Path | None = None
-        self.writer: ResultsWriter | None = None
         self.picked = None  # the runs that get a Rerun subtree
         self.live = None  # the live Rerun stream, closed by cmd_run
-        self.results: ScenarioResults | None = None
-        self.workers = 0
 
     def scenario(self, scenario, out):
-        self.out = out
+        super().scenario(scenario, out)
         if self.args.rerun is not None and scenario.model.frontier is not None:
             raise ScenarioError(_rerun_frontier(self.args.rerun, out))
 
@@ -110,12 +105,6 @@ class Printer(RunObserver):
         self.live, notes = open_live(scenario, self.picked, args.rerun, args.rerun_url)
         _notes(notes, args.quiet)
         return self.live
-
-    def writing(self, writer):
-        self.writer = writer
-
-    def finished(self, results, workers):
-        self.results, self.workers = results, workers
 
 
 def cmd_run(args) -> int:

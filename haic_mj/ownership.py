@@ -76,9 +76,8 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
         parent = parent.parent
     if not parent.is_dir():
         raise ScenarioError(f"{flag} {out}: {parent} is a file, not a directory")
-    where = target.parent if target.parent.exists() else parent
-    if not os.access(where, os.W_OK | os.X_OK):
-        raise ScenarioError(f"{flag} {out}: cannot write in {where} (permission denied)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{flag} {out}: cannot write in {parent} (permission denied)")
     holder = _holder(lock_path(out))
     if holder is not None and _alive(holder):
         raise _busy(out, holder, names)

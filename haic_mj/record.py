@@ -19,7 +19,7 @@ leaves valid results for the runs that finished and ``--resume`` completes it.
 
 File input and output only: running the batches into a directory is
 :func:`haic_mj.api.run_into`, and loading the scenario to resume is the caller's
-(:func:`haic_mj.api.reopen`). Imports the runner's result types, never its loop.
+(:func:`haic_mj.api.run`). Imports the runner's result types, never its loop.
 """
 
 from __future__ import annotations
@@ -163,8 +163,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
     directory is atomic on POSIX, so a reader sees the old file or the new one, never a
     mix, and a failed write (a full disk, no permission) leaves the old file as it was.
     The file gets the mode the umask asks for (mkstemp would leave it 0600). Every file
-    of a results directory, the frontier's and the Rerun recording included, is written
-    through here.
+    of a results directory, recording.rrd and the frontier's included, goes through here.
     """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     os.close(fd)
@@ -341,8 +340,7 @@ class ResultsWriter:
         return merge(self.scenario, self.parts, self.wall_s)
 
     def _refresh(self, complete: bool) -> None:
-        """runs.csv, timing.csv, events.csv and summary.json of the parts so far, each
-        atomically."""
+        """runs.csv, timing.csv, events.csv and summary.json of the parts so far (atomically)."""
         res = self.results()
         atomic_write(self.dir / "runs.csv", csv_text(run_columns(res.scenario), res.rows))
         atomic_write(self.dir / "timing.csv", csv_text(TIMING_COLUMNS, res.timing))

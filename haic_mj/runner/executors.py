@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from multiprocessing import get_context
-from typing import TYPE_CHECKING, Protocol, TypeVar
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -31,9 +31,9 @@ from haic_mj.runner.loop import Observer, simulate_batch
 from haic_mj.runner.results import BatchResult, ScenarioResults, merge
 
 if TYPE_CHECKING:
-    from haic_mj.scenario import Scenario
+    from typing_extensions import Self
 
-_E = TypeVar("_E", bound="Executor")
+    from haic_mj.scenario import Scenario
 
 
 class BatchLost(RuntimeError):
@@ -66,7 +66,7 @@ class Executor(Protocol):
     def close(self) -> None:
         """Release what the executor holds (processes, a cluster, a connection)."""
 
-    def __enter__(self: _E) -> _E:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
