@@ -19,7 +19,6 @@ import ipaddress
 import math
 import os
 import sys
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any, NoReturn
@@ -27,12 +26,11 @@ from typing import Any, NoReturn
 from haic_mj import registry, report
 from haic_mj.api import DEFAULT_SCENARIO, RunObserver, load, run, scenario_path, shipped_scenarios
 from haic_mj.data import DATA_DIR
-from haic_mj.ownership import CLI_NAMES, private_to_umask
+from haic_mj.ownership import CLI_NAMES
 from haic_mj.params import describe
-from haic_mj.record import ResultsWriter, read_summary
+from haic_mj.record import atomic_path, read_summary
 from haic_mj.runner.dask_executor import EXECUTORS
 from haic_mj.runner.executors import BatchLost
-from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import ScenarioError, load_scenario
 from haic_mj.version import __version__
 from haic_mj.viz import (
@@ -73,21 +71,15 @@ class Printer(RunObserver):
     def __init__(self, args: argparse.Namespace):
         self.args = args
         self.periods = args.rerun in ("spawn", "connect")  # a live stream: periods here
-        self.out: Path | None = None
-        self.writer: ResultsWriter | None = None
         self.picked = None  # the runs that get a Rerun subtree
         self.live = None  # the live Rerun stream, closed by cmd_run
-        self.results: ScenarioResults | None = None
-        self.workers = 0
-        self.nothing_to_do = False
 
     def scenario(self, scenario, out):
-        self.out = out
+        super().scenario(scenario, out)
         if self.args.rerun is not None and scenario.model.frontier is not None:
             raise ScenarioError(_rerun_frontier(self.args.rerun, out))
 
     def complete(self, out):
-        self.nothing_to_do = True
         print(f"haic-mj: {out} is complete; nothing to resume", file=sys.stderr)
 
     def checked(self, scenario):
@@ -112,12 +104,6 @@ class Printer(RunObserver):
         _notes(notes, args.quiet)
         return self.live
 
-    def writing(self, writer):
-        self.writer = writer
-
-    def finished(self, results, workers):
-        self.results, self.workers = results, workers
-
 
 def cmd_run(args) -> int:
     if args.resume is not None and (args.scenario or args.overrides or args.out or args.overwrite):
@@ -129,7 +115,7 @@ def cmd_run(args) -> int:
     finally:
         if printer.live is not None:
             printer.live.close()
-    if code is not None or printer.nothing_to_do:
+    if code is not None or printer.results is None:  # stopped, or complete: nothing ran
         return code or 0
     out, results = printer.out, printer.results
     assert out is not None and results is not None
@@ -246,21 +232,14 @@ def _rerun_runs(args, scenario):
 def _save_recording(out: Path, results, picked) -> list[str]:
     """Write ``out/recording.rrd`` beside the finished results.
 
-    The recording goes to a hidden temporary file in ``out`` and is renamed into place,
-    so a crash leaves either no recording or a whole one, never a truncated file.
+    The recording goes to a hidden temporary file in ``out`` and is renamed into place
+    (:func:`haic_mj.record.atomic_path`), so a crash leaves either no recording or a
+    whole one, never a truncated file.
     """
     from haic_mj.viz.saved import save_recording  # the Rerun SDK: only for a recording
 
-    fd, tmp = tempfile.mkstemp(prefix=".recording.", suffix=".rrd.partial", dir=out)
-    os.close(fd)
-    try:
-        notes = save_recording(tmp, results, picked)
-        private_to_umask(Path(tmp))  # mkstemp made it 0600; results follow the umask
-        os.replace(tmp, out / "recording.rrd")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return notes
+    with atomic_path(out / "recording.rrd") as tmp:
+        return save_recording(tmp, results, picked)
 
 
 def _notes(notes: list[str], quiet: bool) -> None:
