@@ -169,7 +169,7 @@ class PolicyParams(ControllerParams):
 
 def onnx_policy(path: str) -> Callable[[np.ndarray], np.ndarray]:
     """The ONNX model at ``path`` as a callable ``(n, 4) → (n, 2)``, float64 out."""
-    import onnxruntime  # type: ignore[import-not-found, unused-ignore]  # the extra, when named
+    import onnxruntime  # the onnx extra, imported only when an ONNX policy is built
 
     session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
     name = session.get_inputs()[0].name
