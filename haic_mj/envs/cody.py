@@ -45,20 +45,15 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from haic_mj import api, registry
+from haic_mj import api
 from haic_mj.controllers.base import Observation, checked_pose
 from haic_mj.controllers.policy import ACTION_HIGH, ACTION_LOW, OBS_DIM, observation
-from haic_mj.disturbances.schedule import DisturbanceSchedule
 from haic_mj.frames import to_goal_frame
-from haic_mj.metrics import AttemptMetrics, DeclaredColumns, stage_cost
-from haic_mj.registry import controller_class, make_controller
-from haic_mj.runner.loop import ClosedLoop, make_plant, split_disturbances
-from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
+from haic_mj.metrics import stage_cost
+from haic_mj.runner.loop import ClosedLoop
 from haic_mj.scenario import Scenario, ScenarioError
 from haic_mj.scenario.tasks import RandomStarts
 from haic_mj.scenario.yaml_io import parse, read_text
-from haic_mj.sensors.faults import SensorFaults
-from haic_mj.sensors.pose import PoseSensor
 
 ENV_ID = "haic_mj/CodyPose-v0"
 #: Run indices ``reset()`` draws from when it is given no seed.
@@ -155,23 +150,10 @@ class StepLoop(ClosedLoop):
         self.action = np.zeros((len(self.runs), 2))
         self.ctrl.fn = lambda obs: self.action  # type: ignore[attr-defined]
 
-    def _build(self, scenario: Scenario) -> None:
-        """:meth:`ClosedLoop._build` with each run's start from :func:`run_starts`, so a
-        run index need not be below the scenario's ``repeats``."""
-        m, v, runs = scenario.model, self.variant, self.runs
-        B = len(runs)
-        self.plant = make_plant(v.plant)
-        self.plant.reset(run_starts(scenario, runs))
-        self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
-        world, faults = split_disturbances(v.disturbances, m.seed, runs)
-        self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
-        self.faults = SensorFaults(faults, B, run_rngs(m.seed, runs, SENSOR_FAULTS), m.dt)
-        self.ctrl = make_controller(v.controller, v.params)
-        ctrl_cls = controller_class(v.controller)
-        self.unrecorded = {s.name for s in ctrl_cls.signal_specs if not s.record}
-        self.metrics = AttemptMetrics(B, m.metrics.conv_tol, m.metrics.settle_theta,
-                                      m.metrics.conv_y_tol)  # fmt: skip
-        self.columns = DeclaredColumns(B, ctrl_cls, registry.get("plants", v.plant.type))
+    def _start_poses(self, scenario: Scenario) -> np.ndarray:
+        """Each run's start from :func:`run_starts`, so a run index need not be below the
+        scenario's ``repeats``."""
+        return run_starts(scenario, self.runs)
 
     def observe_now(self) -> np.ndarray:
         """Goals, world disturbances and the sensor of period k: the observations (L1)."""

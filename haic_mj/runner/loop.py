@@ -150,7 +150,7 @@ class ClosedLoop:
         m, v, runs = scenario.model, self.variant, self.runs
         B = len(runs)
         self.plant = make_plant(v.plant)
-        self.plant.reset(scenario.start_poses()[runs])
+        self.plant.reset(self._start_poses(scenario))
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances, m.seed, runs)
         self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
@@ -162,6 +162,10 @@ class ClosedLoop:
                                       m.metrics.conv_y_tol)  # fmt: skip
         plant_cls = registry.get("plants", v.plant.type)
         self.columns = DeclaredColumns(B, ctrl_cls, plant_cls)
+
+    def _start_poses(self, scenario: Scenario) -> np.ndarray:
+        """Each run's start pose ``(B, 3)``: the scenario's, by run index."""
+        return scenario.start_poses()[self.runs]
 
     def _init_state(self) -> None:
         B = len(self.runs)
