@@ -1,13 +1,14 @@
 """The calibration map: where on a plant grid the thesis' chapter-5 outcome holds.
 
-The thesis (5-2) ran Algorithm 2 on Cody: ε = 0.05 reached 50/50 goals, ε = 0.005 30/50,
-its failures in traj-3 and traj-4. ``scenarios/thesis_calibration.yaml`` runs the arena
-over a grid of the plant's physical keys (``grid: plant.<key>``); this module groups its
-runs.csv rows by grid point and ε (both read from each variant's resolved parameters, never
-from a name), scores each point against the thesis' outcome (:func:`consistent`) and
-draws the map (``report.figures: [calibration]``): per ε the share of goals reached over
-the grid, the points consistent with the thesis outlined; with a table beside it
-(``calibration.md``). docs/calibration.md is the study.
+The thesis (5-2) ran Algorithm 2 on Cody: ε = 0.05 reached 50/50 goals, ε = 0.005 36/50,
+its failures in traj-3 (9 of 10 laps) and traj-4 (5 of 10).
+``scenarios/thesis_calibration.yaml`` runs the arena over a grid of the plant's physical
+keys (``grid: plant.<key>``); this module groups its runs.csv rows by grid point and ε
+(both read from each variant's resolved parameters, never from a name), scores each
+point against the thesis' outcome (:func:`consistent`) and draws the map
+(``report.figures: [calibration]``): per ε the share of goals reached over the grid, the
+points consistent with the thesis outlined; with a table beside it (``calibration.md``).
+docs/calibration.md is the study.
 
 Imports :mod:`haic_mj.report.data`, :mod:`haic_mj.metrics` (the attempt index) and
 :mod:`haic_mj.plotting` (matplotlib, imported when drawing).
@@ -27,9 +28,9 @@ from haic_mj.metrics import attempt_index
 from haic_mj.plotting import pyplot, save
 from haic_mj.report.data import fmt, param, scenario_variants
 
-#: The thesis' two ε (5-2): the large one reached every goal, the small one about 60 %.
+#: The thesis' two ε (5-2): the large one reached every goal, the small one 36/50 (72 %).
 LARGE_EPS, SMALL_EPS = 0.05, 0.005
-#: Share of goals ε = 0.005 reaches that counts as "about 30/50": 40 % to 80 %.
+#: Share of goals ε = 0.005 reaches that counts as near the thesis' 36/50: 40 % to 80 %.
 SMALL_EPS_REACHED = (0.4, 0.8)
 #: The trajectories that failed on the robot (traj-i ends at goal z_i).
 TARGET_TRAJS = (3, 4)
@@ -118,7 +119,7 @@ def calibration_table(points: Iterable[GridPoint]) -> str:
     points = list(points)
     lo, hi = SMALL_EPS_REACHED
     lines = [
-        f"calibration map (thesis 5-2: eps={LARGE_EPS} 50/50; eps={SMALL_EPS} 30/50, failures "
+        f"calibration map (thesis 5-2: eps={LARGE_EPS} 50/50; eps={SMALL_EPS} 36/50, failures "
         f"in traj-3, traj-4); consistent = eps={LARGE_EPS} all reached, eps={SMALL_EPS} "
         f"{lo:.0%}..{hi:.0%} reached, >= {FAIL_SHARE_MIN:.0%} of its failures in traj-3/4 "
         "and both of them failing (partial: not both)",
