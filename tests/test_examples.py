@@ -232,7 +232,10 @@ def test_signals_are_in_the_recording(wind_run, examples_on_path):
         assert series, f"run {run_index} has no plots in the recording"
         for name in SIGNALS:
             want = rec[f"{prefix}/ctrl.{name}"][j, :n]
-            drawn = [got for label, got in series if label.split()[-1] in labels[name]]
+            # a legend entry is the series name, then its unit: "e (m)"
+            drawn = [
+                got for label, got in series if label.split(" (")[0].split()[-1] in labels[name]
+            ]
             assert drawn, f"no series of run {run_index} is named for ctrl.{name}"
             same = [len(got) == n and np.allclose(got, want, rtol=1e-6, atol=1e-9) for got in drawn]
             assert any(same), f"ctrl.{name} of run {run_index}: values differ from record.npz"
