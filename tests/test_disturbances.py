@@ -362,6 +362,9 @@ def test_components_declare_their_marks():
     assert (tyres.kind, tyres.label) == ("badge", "tyre μ (0.3, unchanged)")
     (badge,) = marks(Drivetrain(type="drivetrain", at=0.2, gain=(1.0, 0.5)))
     assert (badge.kind, badge.label, badge.k0) == ("badge", "drivetrain: gain × (1, 0.5)", 2)
-    (trace,) = marks(SensorFault(type="sensor", at=0.4, noise=0.01))
-    assert trace.kind == "trace" and trace.k0 == 4 and "noise 0.01" in trace.label
+    (trace,) = marks(SensorFault(type="sensor", at=0.4, until=0.7, noise=0.01))
+    assert (trace.kind, trace.k0, trace.k1) == ("trace", 4, 7)  # on while at <= t < until
+    assert "noise variance 0.01 m² or rad²" in trace.label
+    (open_ended,) = marks(SensorFault(type="sensor", at=0.4, latency=2))
+    assert open_ended.k1 is None and "latency 2 periods" in open_ended.label
     assert marks(Kidnap(type="kidnap", at=9.0)) == []  # the run ended before it fired

@@ -16,12 +16,22 @@ This module imports :mod:`haic_mj.disturbances.base` (the base classes),
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import ClassVar
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from haic_mj.disturbances.base import Disturbance, DisturbanceParams
+from haic_mj.disturbances.base import (
+    AT_TOL,
+    Disturbance,
+    DisturbanceParams,
+    Mark,
+    Track,
+    num,
+    pose_text,
+)
 from haic_mj.frames import wrap_angle
 from haic_mj.params import NOISE_MAX, POSE_UNIT, Num, Pose
 from haic_mj.sensors.stream import BlockStream
@@ -61,11 +71,19 @@ class SensorFaultParams(DisturbanceParams):
     )
 
     def describe(self) -> str:
-        """The fault in a few words, for events.csv."""
-        parts = [f"{k} {v}" for k, v in (("noise", self.noise), ("outlier_prob", self.outlier_prob),
-                 ("dropout_prob", self.dropout_prob), ("latency", self.latency)) if v]  # fmt: skip
+        """The fault in a few words with its units, for events.csv and the viewers."""
+        parts = []
+        if self.noise:
+            parts.append(f"noise variance {num(self.noise, 'm² or rad²')}")
         if any(self.bias):
-            parts.append(f"bias {tuple(self.bias)}")
+            parts.append(f"bias {pose_text(self.bias)}")
+        if self.outlier_prob:
+            parts.append(f"outliers {num(100 * self.outlier_prob, '%')} of std "
+                         f"{num(self.outlier_size, 'm or rad')}")  # fmt: skip
+        if self.dropout_prob:
+            parts.append(f"dropouts {num(100 * self.dropout_prob, '%')}")
+        if self.latency:
+            parts.append(f"latency {self.latency} periods")
         return ", ".join(parts) or "none"
 
     @model_validator(mode="after")
@@ -80,6 +98,16 @@ class SensorFault(Disturbance):
 
     Params: ClassVar[type[DisturbanceParams]] = SensorFaultParams
     stage: ClassVar[str] = "sensor"
+
+    def describe(self) -> str:
+        """What the sensor adds, with units (the events' text)."""
+        return self.params.describe()
+
+    def marks(self, track: Track) -> list[Mark]:
+        """Markers on the observed pose while the fault is on: from ``at`` until ``until``."""
+        until = self.params.until
+        k1 = None if until is None else max(0, math.ceil((until - AT_TOL) / self.dt))
+        return [replace(m, k1=k1) for m in super().marks(track)]
 
 
 def _normals(u: np.ndarray) -> np.ndarray:
