@@ -84,6 +84,22 @@ class Panel:
 
 
 @dataclass(frozen=True)
+class Tint:
+    """Diagnostics a viewer paints along the driven path (the MuJoCo plant's wheel slip).
+
+    Attributes:
+        signals: names in the plant's ``diagnostic_specs``; a sample's value is the largest
+            of them.
+        full: the value drawn at full strength (and above it).
+        label: what it is, with its unit, for the viewer's entity.
+    """
+
+    signals: tuple[str, ...]
+    full: float
+    label: str
+
+
+@dataclass(frozen=True)
 class ReferenceLine:
     """A constant drawn in a panel beside the signals (HAIC's ε beside n)."""
 

@@ -464,3 +464,11 @@ def test_disturbances_are_drawn_where_they_happen(tmp_path, write_scenario):
     events = [text for row in data[f"{base}/events"]["TextLog:text"] for text in row]
     assert events[0].startswith("haic · run 0 · seed ") and "push at 1 s: " in events[0]
     assert not any("np." in e for e in events)
+    # the path is painted where the plant's declared tint (the larger wheel's peak slip
+    # ratio) reaches a tenth of full, the push's periods among them, never across the jump
+    rec = np.load(out / "record.npz")
+    peak = np.maximum(rec["haic/plant.slip_left_peak"], rec["haic/plant.slip_right_peak"])[0]
+    slip = data[f"{base}/slip"]
+    expect = [k for k in range(1, len(peak)) if peak[k] >= 0.05 and k != 20]
+    assert sorted(slip["step"]) == expect and {11, 12, 13} <= set(expect)
+

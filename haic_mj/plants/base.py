@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from haic_mj.signals import Panel, SignalSpec
+from haic_mj.signals import Panel, SignalSpec, Tint
 
 #: The physical capabilities a plant may offer, each with the method a disturbance calls.
 CAPABILITIES: dict[str, str] = {
@@ -59,6 +59,8 @@ class Plant:
     #: True when ``apply(u, T, active)`` leaves the inactive runs standing; the runner
     #: then passes ``active``, else it calls ``apply(u, T)`` and every run is stepped.
     skips_inactive: ClassVar[bool] = False
+    #: Diagnostics the 3D view paints along the driven path (None: nothing).
+    trajectory_tint: ClassVar[Tint | None] = None
 
     @classmethod
     def from_params(cls, params: Any) -> Plant:

@@ -98,6 +98,7 @@ class SensorFault(Disturbance):
 
     Params: ClassVar[type[DisturbanceParams]] = SensorFaultParams
     stage: ClassVar[str] = "sensor"
+    params: SensorFaultParams
 
     def describe(self) -> str:
         """What the sensor adds, with units (the events' text)."""

@@ -47,7 +47,7 @@ from haic_mj.metrics import attempt_index
 from haic_mj.plants.base import Plant
 from haic_mj.registry import controller_class
 from haic_mj.scenario import ArcStarts, Scenario
-from haic_mj.signals import Panel, ReferenceLine, SignalSpec
+from haic_mj.signals import Panel, ReferenceLine, SignalSpec, Tint
 from haic_mj.viz import slug
 from haic_mj.viz.geometry import reach, scene_geoms
 
@@ -275,6 +275,8 @@ class VariantPlots:
     events: tuple[Series, ...]
     #: The group of the first event signal: the event texts' prefix (HAIC: ``switch``).
     event_group: str = ""
+    #: What the plant paints along the path (:attr:`Plant.trajectory_tint`).
+    tint: Tint | None = None
 
 
 def variant_plots(variant: Any) -> VariantPlots:
@@ -286,7 +288,8 @@ def variant_plots(variant: Any) -> VariantPlots:
     if events:
         spec = next(s for s in cls.signal_specs if f"ctrl.{s.name}" == events[0].key)
         group = spec.panels()[0] or ""
-    return VariantPlots(build_panels(cls, variant.params, plant), events, group)
+    panels = build_panels(cls, variant.params, plant)
+    return VariantPlots(panels, events, group, plant.trajectory_tint)
 
 
 @dataclass(frozen=True)

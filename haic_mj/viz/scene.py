@@ -20,6 +20,7 @@ import yaml
 
 from haic_mj.disturbances.base import Disturbance, Mark, Track
 from haic_mj.frames import to_global_frame, xyzw, yaw_quat
+from haic_mj.signals import Tint
 from haic_mj.viz.events import Event, active, change_events
 from haic_mj.viz.geometry import Z_LINE, Shape, shapes
 from haic_mj.viz.layout import SIM_TIME, STEP, SWEEP_METRICS, Layout, RunRef
@@ -30,6 +31,9 @@ _GOAL_COLOUR = (40, 110, 255)
 _MARK_COLOUR = (230, 30, 30)
 _TRACE_COLOUR = (220, 0, 220)
 _FLOOR_COLOUR = (60, 160, 255, 70)
+#: A tinted path (slip) runs from yellow at TINT_FROM of its full value to red at full.
+_TINT_LOW = np.array([250, 210, 0])
+TINT_FROM = 0.1
 #: Length (m) of a push arrow per newton: 25 N is 0.5 m.
 ARROW_M_PER_N = 0.02
 #: Dashes of a kidnap's jump (the SDK draws no dashed lines).
@@ -243,6 +247,8 @@ def send_samples(
         segments = np.stack([lifted[:-1], lifted[1:]], axis=1)[keep]
         send_columns(rec, f"{ref.path}/trajectory", k[1:][keep], dt,
                      rr.LineStrips3D.columns(strips=segments))  # fmt: skip
+        if plots.tint is not None:
+            send_tint(rec, ref, plots.tint, k[1:][keep], segments, d, dt, keep)
     goal = d["goal"]
     change = np.r_[before is None, np.any(goal[1:] != goal[:-1], axis=1)]
     if change.any():
@@ -255,6 +261,39 @@ def send_samples(
             ),
         )
     return change_events(k, d, plots.events, plots.event_group)
+
+
+def send_tint(
+    rec: rr.RecordingStream,
+    ref: RunRef,
+    tint: Tint,
+    k: np.ndarray,
+    segments: np.ndarray,
+    d: dict[str, np.ndarray],
+    dt: float,
+    keep: np.ndarray,
+) -> None:
+    """Paint the driven segments where the plant's tint (wheel slip) shows, under the path.
+
+    A segment takes the value of the sample it drives into (the diagnostics of period
+    ``k`` describe the physics steps that led to it), yellow at :data:`TINT_FROM` of
+    ``tint.full`` to red at ``full``; below that nothing is drawn, so the run's own colour
+    stays readable where the wheels grip.
+    """
+    keys = [f"plant.{name}" for name in tint.signals if f"plant.{name}" in d]
+    if not keys:
+        return
+    value = np.max([np.abs(d[key][1:]) for key in keys], axis=0)[keep]
+    strength = np.clip(value / tint.full, 0.0, 1.0)
+    shown = strength >= TINT_FROM
+    if not shown.any():
+        return
+    s = strength[shown, None]
+    colours = np.rint((1 - s) * _TINT_LOW + s * np.array(_MARK_COLOUR)).astype(np.uint8)
+    lowered = segments[shown].copy()
+    lowered[..., 2] = 0.5 * Z_LINE
+    cols = rr.LineStrips3D.columns(strips=lowered, colors=colours, radii=[-4.0] * len(lowered))
+    send_columns(rec, f"{ref.path}/slip", k[shown], dt, cols)
 
 
 def track_of(k: np.ndarray, d: dict[str, np.ndarray]) -> Track:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from haic_mj.frames import quat_rows
-from haic_mj.signals import Panel, Reduction, SignalSpec
+from haic_mj.signals import Panel, Reduction, SignalSpec, Tint
 
 #: Below this rim speed (m/s) the longitudinal slip ratio is reported as 0: at a few mm/s
 #: the ratio 1 − ground/rim measures the servo's and tyre's compliance, not slip (a wheel
@@ -62,6 +62,10 @@ DIAGNOSTIC_KEYS: tuple[str, ...] = (
     "saturated",
     "warnings",
 )
+
+#: The slip the 3D view paints along the path: the larger wheel's peak slip ratio per
+#: period, full red at 0.5 (the ground moving at half the rim's speed).
+SLIP_TINT = Tint(("slip_left_peak", "slip_right_peak"), 0.5, "peak wheel slip ratio")
 
 #: The viewer panels of the plant's diagnostics (their ``group``).
 MUJOCO_PANELS: tuple[Panel, ...] = (

@@ -46,6 +46,7 @@ from haic_mj.plants.base import Plant
 from haic_mj.plants.mujoco.diagnostics import (
     MUJOCO_DIAGNOSTICS,
     MUJOCO_PANELS,
+    SLIP_TINT,
     empty_diagnostics,
     summarise,
 )
@@ -53,7 +54,7 @@ from haic_mj.plants.mujoco.geoms import geom_description
 from haic_mj.plants.mujoco.model import ModelFacts, jam_caster, set_tyres
 from haic_mj.plants.mujoco.params import MujocoParams
 from haic_mj.plants.mujoco.stepping import Lockstep
-from haic_mj.signals import Panel, SignalSpec
+from haic_mj.signals import Panel, SignalSpec, Tint
 
 #: MuJoCo's warning types in index order of ``data.warning`` (mjWARN_INERTIA, ... BADCTRL).
 _WARNING_NAMES = [
@@ -91,6 +92,7 @@ class MujocoRobot(Plant):
     capabilities: ClassVar[frozenset[str]] = frozenset({"push", "friction", "drivetrain", "caster"})
     diagnostic_specs: ClassVar[tuple[SignalSpec, ...]] = MUJOCO_DIAGNOSTICS
     panels: ClassVar[tuple[Panel, ...]] = MUJOCO_PANELS
+    trajectory_tint: ClassVar[Tint | None] = SLIP_TINT
     #: Finished runs stand still: a lockstep period steps only the active ones.
     skips_inactive: ClassVar[bool] = True
 
