@@ -14,6 +14,7 @@ line to stderr and exits with code 2, before anything is written.
 from __future__ import annotations
 
 import argparse
+import csv
 import importlib
 import ipaddress
 import math
@@ -45,6 +46,8 @@ from haic_mj.viz import (
 EXIT_BAD_INPUT = 2
 #: A run that failed while it ran (a batch whose Dask worker kept dying), not bad input.
 EXIT_FAILED = 1
+#: The largest events.csv ``haic-mj view`` reads to find where to open (bytes).
+EVENTS_MAX_BYTES = 64 * 2**20
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
 #: What ``haic-mj --help`` says the program is: the first line of this module's docstring.
@@ -356,11 +359,26 @@ def cmd_view(args) -> int:
     )
     if not has_display():
         return _fail(f"view: no display here (DISPLAY and WAYLAND_DISPLAY are unset); {instead}")
-    failed = run_viewer(rrd, args.bind, args.verbose)
+    at = args.time if args.time is not None else _first_event(args.dir)
+    failed = run_viewer(rrd, args.bind, args.verbose, at)
     if failed:
         display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
         return _fail(f"view: the viewer could not open a window on {display} ({failed}); {instead}")
     return 0
+
+
+def _first_event(d: Path) -> float | None:
+    """The sim_time of the first disturbance in ``d``'s events.csv, where ``haic-mj view``
+    opens; None (the viewer's own start) when there is none or the file does not read."""
+    path = d / "events.csv"
+    try:
+        if not path.is_file() or path.stat().st_size > EVENTS_MAX_BYTES:
+            return None
+        with open(path, newline="") as f:
+            times = [float(row["t"]) for row in csv.DictReader(f)]
+    except (OSError, ValueError, KeyError, TypeError, csv.Error):
+        return None
+    return min((t for t in times if math.isfinite(t) and t >= 0), default=None)
 
 
 def _view_problem(args) -> str | None:
@@ -380,8 +398,6 @@ def _view_problem(args) -> str | None:
     if not (head.startswith(RRD_MAGIC) and head[-1:].isdigit()):
         return f"{rrd}: not a Rerun recording (it does not start with RRF); {make}"
     if args.time is not None:
-        if args.screenshot is None:
-            return "--time: needs --screenshot PNG"
         if not math.isfinite(args.time) or args.time < 0:
             return f"--time: must be a finite sim_time >= 0 (seconds), got {args.time}"
     if args.screenshot is not None:
@@ -501,7 +517,11 @@ def parser() -> argparse.ArgumentParser:
         "e.g. Mesa's lavapipe)",
     )
     view.add_argument(
-        "--time", type=float, metavar="S", help="sim_time of the screenshot (default: the end)"
+        "--time",
+        type=float,
+        metavar="S",
+        help="sim_time to open at (default: the first disturbance in events.csv; for "
+        "--screenshot, the end)",
     )
     view.add_argument(
         "--bind",

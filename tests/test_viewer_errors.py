@@ -275,7 +275,7 @@ BAD_VIEW_FLAGS = [
     (["--screenshot", "p.png", "--time=-1"], "--time: must be a finite sim_time >= 0"),
     (["--screenshot", "p.png", "--time", "abc"], "invalid float value"),
     (["--screenshot", "p.png", "--time"], "expected one argument"),
-    (["--time", "1"], "--time: needs --screenshot"),
+    (["--time", "nan"], "--time: must be a finite sim_time >= 0"),
     (["--screenshot", "nodir/p.png"], "no such directory"),
     (["--screenshot", "p.jpg"], "must end in .png"),
     (["--screenshot", "p"], "must end in .png"),
@@ -344,12 +344,35 @@ def test_view_passes_bind_to_the_viewer(tmp_path, monkeypatch):
 
     d = _results(tmp_path)
     calls = []
+
+    class Exited:  # the viewer window, closed at once
+        def __init__(self, cmd):
+            calls.append(cmd)
+
+        def wait(self):
+            return 0
+
     monkeypatch.setenv("DISPLAY", ":0")
-    monkeypatch.setattr(viewer.subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    monkeypatch.setattr(viewer.subprocess, "Popen", Exited)
     assert cli.main(["view", str(d)]) == 0
     assert calls[0][-3:] == ["--bind", "127.0.0.1", str(d / "recording.rrd")]
     assert cli.main(["view", str(d), "--bind", "0.0.0.0"]) == 0
     assert calls[1][-3:-1] == ["--bind", "0.0.0.0"]
+
+
+def test_view_opens_at_the_first_disturbance(tmp_path):
+    """Without ``--time``, ``haic-mj view`` puts the cursor at the first event in
+    events.csv; a missing, empty or unreadable events.csv leaves the viewer's own start."""
+    from haic_mj.cli import _first_event
+
+    d = _results(tmp_path)
+    assert _first_event(d) is None
+    (d / "events.csv").write_text("variant,run,t,event\n")
+    assert _first_event(d) is None
+    (d / "events.csv").write_text("variant,run,t,event\na,1,54.1,push\na,0,12.5,kidnap\n")
+    assert _first_event(d) == 12.5
+    (d / "events.csv").write_text("variant,run,t,event\na,0,abc,push\n")
+    assert _first_event(d) is None
 
 
 def test_the_viewer_beside_this_python_comes_first(tmp_path, monkeypatch):

@@ -11,17 +11,14 @@ from __future__ import annotations
 import os
 import re
 import signal
-import socket
 import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import cast
 
 from rerun.experimental import ViewerClient
 
-from haic_mj.viz.layout import SIM_TIME
-from haic_mj.viz.viewer import SPAWN_WAIT_S, last_error, spawn_local, wait_for
+from haic_mj.viz.viewer import SPAWN_WAIT_S, free_port, last_error, open_at, spawn_local, wait_for
 
 #: What to install when the headless viewer finds no graphics adapter.
 VULKAN_PACKAGE = "mesa-vulkan-drivers"
@@ -63,10 +60,7 @@ def screenshot(
         ScreenshotError: no graphics adapter (naming the package to install), or the
             viewer failed otherwise; one line.
     """
-    if port is None:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
+    port = free_port() if port is None else port
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
         log = str(Path(tmp) / "viewer.log")
@@ -124,16 +118,8 @@ def _stop(viewer, pid: int | None) -> None:
 
 def _take(viewer, rrd: str | Path, at: float | None) -> bytes:
     """Open ``rrd`` in ``viewer``, put the cursor at ``at`` and take a settled picture."""
-    viewer.open(str(Path(rrd).resolve()))
     deadline = time.monotonic() + SCREENSHOT_WAIT_S
-    while viewer.get_state().loading and time.monotonic() < deadline:
-        time.sleep(0.2)
-    state = viewer.get_state()
-    if at is None:
-        timelines = {t.name: t for rec in state.recordings for t in rec.timelines}
-        end = timelines.get(SIM_TIME)
-        at = cast(int, end.end) / 1e9 if end is not None else 0.0  # it has rows: an end
-    viewer.set_time(SIM_TIME, duration=float(at), play_state="paused")
+    open_at(viewer, rrd, at, SCREENSHOT_WAIT_S)
     # Chunks reach the views on demand after the index has loaded: wait until two
     # frames a second apart are the same picture.
     data, previous = viewer.take_screenshot(), b""

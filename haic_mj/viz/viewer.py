@@ -10,10 +10,12 @@ pipes; every wait for it is bounded.
 
 from __future__ import annotations
 
+import contextlib
 import http.client
 import os
 import re
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -21,11 +23,14 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import cast
 from urllib.parse import urlsplit
 
 import rerun_bindings
+from rerun.experimental import ViewerClient
 
 from haic_mj.viz import LiveError
+from haic_mj.viz.layout import SIM_TIME
 
 #: How long (s) one probe of a viewer's address may take (``--rerun connect``).
 PROBE_TIMEOUT_S = 5.0
@@ -160,20 +165,65 @@ def spawn_local(
         )
 
 
-def run_viewer(rrd: str | Path, bind: str, verbose: bool = False) -> str | None:
+def free_port() -> int:
+    """A TCP port free on this machine now (for a viewer haic-mj starts)."""
+    with socket.socket() as s:
+        s.bind((LOCAL_BIND, 0))
+        return s.getsockname()[1]
+
+
+def open_at(viewer: ViewerClient, rrd: str | Path, at: float | None, wait: float) -> None:
+    """Open ``rrd`` in a running ``viewer`` and put its time cursor, paused, at ``sim_time``
+    ``at`` (None: the recording's end), once it has loaded (at most ``wait`` s)."""
+    viewer.open(str(Path(rrd).resolve()))
+    deadline = time.monotonic() + wait
+    while viewer.get_state().loading and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if at is None:
+        state = viewer.get_state()
+        timelines = {t.name: t for rec in state.recordings for t in rec.timelines}
+        end = timelines.get(SIM_TIME)
+        at = cast(int, end.end) / 1e9 if end is not None else 0.0  # it has rows: an end
+    viewer.set_time(SIM_TIME, duration=float(at), play_state="paused")
+
+
+def run_viewer(
+    rrd: str | Path, bind: str, verbose: bool = False, at: float | None = None
+) -> str | None:
     """Open ``rrd`` in a viewer window until it is closed; why it failed, in one line
-    (None: it ran). Its own log goes to the terminal only when ``verbose``."""
-    cmd = [*rerun_command(), "--bind", bind, str(rrd)]
-    if verbose:
-        status = subprocess.call(cmd)
-        return None if status == 0 else f"the viewer exited with status {status}"
+    (None: it ran). Its own log goes to the terminal only when ``verbose``.
+
+    With ``at``, the viewer starts empty, listening on ``bind`` at a free port, and is
+    told through its control client to open the recording with the time cursor at
+    ``sim_time`` ``at`` (the viewer's command line cannot set the cursor).
+    """
+    port = free_port() if at is not None else None
+    cmd = [*rerun_command(), "--bind", bind]
+    cmd += [str(rrd)] if port is None else ["--port", str(port)]
     with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
-        log = str(Path(tmp) / "viewer.log")
-        with quiet(log):
-            status = subprocess.call(cmd)
-        if status == 0:
+        log = None if verbose else str(Path(tmp) / "viewer.log")
+        with quiet(log) if log else contextlib.nullcontext():
+            proc = subprocess.Popen(cmd)
+        why = None if port is None else _seek(proc, port, rrd, at, log)
+        status = proc.wait()
+        if why is None and status == 0:
             return None
-        return last_error(log) or f"the viewer exited with status {status}"
+        return why or (last_error(log) if log else "") or f"the viewer exited with status {status}"
+
+
+def _seek(proc: subprocess.Popen, port: int, rrd: str | Path, at, log: str | None) -> str | None:
+    """Open ``rrd`` at ``at`` in the viewer ``proc`` listening on ``port``; why not (it
+    is then stopped), or None."""
+    url = f"rerun+http://{LOCAL_BIND}:{port}/proxy"
+    why = wait_for(url, SPAWN_WAIT_S, log)
+    if why is None:
+        try:
+            open_at(ViewerClient(url), rrd, at, SPAWN_WAIT_S)
+        except Exception as err:  # the viewer process: closed or crashed meanwhile
+            why = f"could not open the recording in it ({err})"
+    if why is not None:
+        proc.kill()
+    return why
 
 
 def wait_for(url: str, seconds: float, log: str | None = None) -> str | None:
