@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -472,3 +473,29 @@ def test_disturbances_are_drawn_where_they_happen(tmp_path, write_scenario):
     expect = [k for k in range(1, len(peak)) if peak[k] >= 0.05 and k != 20]
     assert sorted(slip["step"]) == expect and {11, 12, 13} <= set(expect)
 
+
+@pytest.mark.slow
+def test_screenshot_shows_the_push_arrow(tmp_path, write_scenario):
+    """A headless screenshot with the software Vulkan driver is a real picture: not blank,
+    and at 1.1 s, while the push acts, the red arrow is in it. Skipped, with the reason,
+    where no Vulkan driver is installed (``apt-get install mesa-vulkan-drivers``)."""
+    from PIL import Image
+
+    from haic_mj.viz.screenshot import VULKAN_PACKAGE, has_vulkan
+    from haic_mj.viz.viewer import rerun_command
+
+    if not has_vulkan() or not Path(rerun_command()[0]).is_file():
+        pytest.skip(f"no Vulkan driver (install {VULKAN_PACKAGE}) or no rerun executable")
+    out, png = tmp_path / "disturbed", tmp_path / "view.png"
+    proc = run_cli("run", str(write_scenario(DISTURBED)), "--out", str(out), "--quiet",
+                   "--rerun", "save")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("view", str(out), "--screenshot", str(png), "--time", "1.1")
+    assert proc.returncode == 0, proc.stderr
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    assert rgb.shape[0] > 300 and rgb.shape[1] > 500
+    assert rgb.std() > 10  # not one flat colour
+    red = (rgb[..., 0] > 180) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
+    # the push arrow (230, 30, 30) in both 3D views and its label: 2046 such pixels at
+    # 1.1 s, 241 at 0.5 s before the push (red plot lines), on lavapipe at 1280 x 800
+    assert red.sum() > 1000
