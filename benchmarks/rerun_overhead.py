@@ -12,6 +12,7 @@ Usage::
     python benchmarks/rerun_overhead.py                      # thesis_arena (else thesis_noise)
     python benchmarks/rerun_overhead.py scenarios/thesis_noise.yaml --repeats 5
     python benchmarks/rerun_overhead.py thesis_arena --set laps=2 --workers 4
+    python benchmarks/rerun_overhead.py --contacts           # and --rerun-contacts beside them
 
 This is a benchmark, not a test: it prints numbers measured in this run.
 """
@@ -71,6 +72,7 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=None, help="passed to haic-mj run")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--rerun-runs", default=None, help="passed to haic-mj run")
+    p.add_argument("--contacts", action="store_true", help="also time --rerun-contacts")
     a = p.parse_args()
 
     common = [a.scenario] + [x for o in a.overrides for x in ("--set", o)]
@@ -81,14 +83,22 @@ def main() -> None:
         a.scenario if Path(a.scenario).exists() else REPO / "scenarios" / f"{a.scenario}.yaml",
         a.overrides,
     )
-    plain_s, rerun_s = [], []
+    plain_s, rerun_s, contact_s = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         plain_dir, rerun_dir = Path(tmp) / "plain", Path(tmp) / "rerun"
+        contact_dir = Path(tmp) / "contacts"
         for i in range(a.repeats):
             plain_s.append(run_once(common, plain_dir))
             rerun_s.append(run_once(common + rerun, rerun_dir))
-            print(f"  repeat {i + 1}: plain {plain_s[-1]:.2f} s, --rerun save {rerun_s[-1]:.2f} s")
+            line = f"  repeat {i + 1}: plain {plain_s[-1]:.2f} s, --rerun save {rerun_s[-1]:.2f} s"
+            if a.contacts:
+                contact_s.append(run_once(common + rerun + ["--rerun-contacts"], contact_dir))
+                line += f", with --rerun-contacts {contact_s[-1]:.2f} s"
+            print(line)
         same = (plain_dir / "runs.csv").read_bytes() == (rerun_dir / "runs.csv").read_bytes()
+        if a.contacts:
+            same &= (plain_dir / "runs.csv").read_bytes() == (contact_dir / "runs.csv").read_bytes()
+            contact_size = (contact_dir / "recording.rrd").stat().st_size
         size = (rerun_dir / "recording.rrd").stat().st_size
         minutes = simulated_minutes(rerun_dir, scenario, a.rerun_runs)
     p_med, r_med = statistics.median(plain_s), statistics.median(rerun_s)
@@ -98,9 +108,15 @@ def main() -> None:
           f"(best: {p_min:.2f} s, {r_min:.2f} s)")  # fmt: skip
     print(f"overhead: {100 * (r_med - p_med) / p_med:+.1f} % of the median, "
           f"{100 * (r_min - p_min) / p_min:+.1f} % of the best (goal <= 10 %)")  # fmt: skip
+    if a.contacts:
+        c_med, c_min = statistics.median(contact_s), min(contact_s)
+        print(f"--rerun-contacts: median {c_med:.2f} s, best {c_min:.2f} s: "
+              f"{100 * (c_med - p_med) / p_med:+.1f} % of the plain median, "
+              f"{100 * (c_min - p_min) / p_min:+.1f} % of the best; recording.rrd "
+              f"{contact_size / 1e6:.2f} MB")  # fmt: skip
     print(f"recording.rrd: {size / 1e6:.2f} MB for {minutes:.1f} simulated run-minutes "
           f"= {size / 1e6 / max(minutes, 1e-9):.3f} MB per simulated minute")  # fmt: skip
-    print(f"runs.csv identical with and without --rerun save: {same}")
+    print(f"runs.csv identical with and without the recording: {same}")
     if not same:
         raise SystemExit(1)
 

@@ -124,7 +124,7 @@ def cmd_run(args) -> int:
     assert out is not None and results is not None
     if args.rerun == "save":
         try:
-            _notes(_save_recording(out, results, printer.picked), args.quiet)
+            _notes(_save_recording(out, results, printer.picked, args.rerun_contacts), args.quiet)
         except OSError as err:  # the results are complete; only the recording is missing
             return _fail(f"cannot write {err.filename or out}: {err.strerror}; the results "
                          f"in {out} are complete, without recording.rrd")  # fmt: skip
@@ -216,6 +216,9 @@ def _rerun_runs(args, scenario):
     Raises:
         ScenarioError: a bad ``--rerun-*`` flag, in one line.
     """
+    if args.rerun_contacts and args.rerun != "save":
+        raise ScenarioError("--rerun-contacts needs --rerun save (the contacts come from "
+                            "simulating the recorded runs again after the run)")  # fmt: skip
     if args.rerun is None:
         if args.rerun_runs is not None or args.rerun_url is not None:
             flag = "--rerun-runs" if args.rerun_runs is not None else "--rerun-url"
@@ -232,7 +235,7 @@ def _rerun_runs(args, scenario):
     return picked
 
 
-def _save_recording(out: Path, results, picked) -> list[str]:
+def _save_recording(out: Path, results, picked, contacts: bool = False) -> list[str]:
     """Write ``out/recording.rrd`` beside the finished results.
 
     The recording goes to a hidden temporary file in ``out`` and is renamed into place
@@ -242,7 +245,7 @@ def _save_recording(out: Path, results, picked) -> list[str]:
     from haic_mj.viz.saved import save_recording  # the Rerun SDK: only for a recording
 
     with atomic_path(out / "recording.rrd") as tmp:
-        return save_recording(tmp, results, picked)
+        return save_recording(tmp, results, picked, contacts)
 
 
 def _notes(notes: list[str], quiet: bool) -> None:
@@ -483,6 +486,12 @@ def parser() -> argparse.ArgumentParser:
         "--rerun-url",
         metavar="URL",
         help=f"viewer for --rerun connect (default {DEFAULT_URL})",
+    )
+    run.add_argument(
+        "--rerun-contacts",
+        action="store_true",
+        help="with --rerun save: also the recorded runs' contact points with their normal "
+        "and friction forces (MuJoCo; simulated again, about the run's cost once more)",
     )
     run.add_argument(
         "--rerun-runs",

@@ -474,6 +474,40 @@ def test_disturbances_are_drawn_where_they_happen(tmp_path, write_scenario):
     assert sorted(slip["step"]) == expect and {11, 12, 13} <= set(expect)
 
 
+def test_contacts_carry_the_robots_weight_and_the_push(tmp_path, write_scenario):
+    """``--rerun-contacts``: each period's contact points and forces on the robot, from
+    MuJoCo's contact data of the same runs simulated again, leaving runs.csv as it was.
+    Away from the push the four wheels and casters carry the robot's weight; when the
+    25 N push starts the floor's friction holds against it (and the robot tips: wheels
+    leave the floor for a few periods, which the contacts show)."""
+    from haic_mj.plants.mujoco.robot import MujocoRobot
+    from haic_mj.viz.contacts import CONTACT_M_PER_N
+
+    path = write_scenario(DISTURBED)
+    plain, touching = tmp_path / "plain", tmp_path / "contacts"
+    for out, extra in ((plain, []), (touching, ["--rerun-contacts"])):
+        proc = run_cli("run", str(path), "--out", str(out), "--quiet", "--rerun", "save", *extra)
+        assert proc.returncode == 0, proc.stderr
+    assert (plain / "runs.csv").read_bytes() == (touching / "runs.csv").read_bytes()
+    assert not any("contacts" in e for e in read_rrd(plain / "recording.rrd"))
+    data = read_rrd(touching / "recording.rrd")
+    normal = sort_by_step(data["runs/haic/0/contacts/normal"])
+    friction = sort_by_step(data["runs/haic/0/contacts/friction"])
+    assert normal["step"] == list(range(1, 31))  # after each of the 30 periods
+    forces = [np.asarray(v, dtype=float).reshape(-1, 3) / CONTACT_M_PER_N
+              for v in normal["Arrows3D:vectors"]]  # fmt: skip
+    grip = [np.linalg.norm(np.asarray(v, dtype=float).reshape(-1, 3)[:, :2].sum(axis=0))
+            / CONTACT_M_PER_N for v in friction["Arrows3D:vectors"]]  # fmt: skip
+    robot = MujocoRobot()
+    weight = robot.model.body_subtreemass[robot.facts.chassis] * 9.81
+    quiet = [k for k in range(1, 31) if not 11 <= k <= 15]  # the push acts from period 10
+    for k in quiet:
+        f = forces[k - 1]
+        assert len(f) == 4 and f[:, 2].sum() == pytest.approx(weight, rel=0.01), k
+    assert grip[11 - 1] > 5.0 > max(grip[k - 1] for k in quiet)
+    assert min(len(forces[k - 1]) for k in (11, 12, 13)) < 4
+
+
 @pytest.mark.slow
 def test_screenshot_shows_the_push_arrow(tmp_path, write_scenario):
     """A headless screenshot with the software Vulkan driver is a real picture: not blank,

@@ -203,6 +203,8 @@ BAD_RUN_FLAGS = [
         "needs --rerun connect",
     ),
     (["--rerun-url", "rerun+http://127.0.0.1:1/proxy"], "--rerun-url needs --rerun"),
+    (["--rerun-contacts"], "--rerun-contacts needs --rerun save"),
+    (["--rerun", "spawn", "--rerun-contacts"], "--rerun-contacts needs --rerun save"),
     (["--rerun", "stream"], "invalid choice"),
     (["--rerun"], "expected one argument"),
 ]

@@ -21,11 +21,28 @@ defaults, so the runner, the viewers and the report read them without probing.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from haic_mj.signals import Panel, SignalSpec, Tint
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """One run's contacts at one instant, in the world frame, for a viewer.
+
+    Attributes:
+        points: ``(n, 3)`` contact positions (m).
+        normal: ``(n, 3)`` the normal force on the robot at each (N).
+        friction: ``(n, 3)`` the tangential (friction) force on the robot at each (N).
+    """
+
+    points: np.ndarray
+    normal: np.ndarray
+    friction: np.ndarray
+
 
 #: The physical capabilities a plant may offer, each with the method a disturbance calls.
 CAPABILITIES: dict[str, str] = {
@@ -95,6 +112,11 @@ class Plant:
     def ok(self) -> np.ndarray:
         """Only a non-finite pose makes a run untrustworthy by default."""
         return np.all(np.isfinite(self.pose), axis=1)
+
+    def contacts(self, i: int) -> Contacts | None:
+        """Run ``i``'s contact points and forces now (``--rerun-contacts``); None: this
+        plant has no contacts to show."""
+        return None
 
     def warnings(self, i: int) -> list[str]:
         """Why run ``i`` is not :attr:`ok` (empty while it is)."""

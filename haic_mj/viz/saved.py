@@ -17,6 +17,7 @@ from haic_mj.disturbances.base import Disturbance
 from haic_mj.runner.loop import replay
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.viz.blueprint import make_blueprint
+from haic_mj.viz.contacts import replay_contacts, send_contacts
 from haic_mj.viz.events import (
     attempt_events,
     disturbance_events,
@@ -138,13 +139,17 @@ def log_sweep(
             send_sweep(rec, layout, vi, {run: rows[(variant.name, run)] for run in runs})
 
 
-def save_recording(path: str | Path, results: ScenarioResults, picked: np.ndarray) -> list[str]:
+def save_recording(
+    path: str | Path, results: ScenarioResults, picked: np.ndarray, contacts: bool = False
+) -> list[str]:
     """Write the recording of finished ``results`` to ``path`` (an ``.rrd`` file).
 
     Args:
         path: the file to write (replaced if it exists).
         results: what :func:`runner.run_scenario` returned.
         picked: run indices that get their own subtree.
+        contacts: also the picked runs' contact points and forces, simulated again
+            (:mod:`haic_mj.viz.contacts`).
 
     Returns:
         Notes for the user (e.g. scene geoms left out), one line each.
@@ -165,7 +170,11 @@ def save_recording(path: str | Path, results: ScenarioResults, picked: np.ndarra
     try:
         log_scene(rec, layout)
         for vi, refs in mine.items():
+            touching = {}
+            if contacts:
+                touching = replay_contacts(results.scenario, vi, [r.run for r in refs])
             for j, ref in enumerate(refs):
+                send_contacts(rec, ref, touching.get(ref.run, []), results.scenario.model.dt)
                 entries = run_disturbances(results.scenario, vi, ref.run)
                 log_run_static(rec, layout, ref, entries)
                 if series[vi]:

@@ -42,7 +42,7 @@ import mujoco
 import numpy as np
 
 from haic_mj import constants as C
-from haic_mj.plants.base import Plant
+from haic_mj.plants.base import Contacts, Plant
 from haic_mj.plants.mujoco.diagnostics import (
     MUJOCO_DIAGNOSTICS,
     MUJOCO_PANELS,
@@ -346,6 +346,26 @@ class MujocoRobot(Plant):
         f = self.data[i].xfrc_applied[self.facts.chassis]
         f[:] = 0.0
         f[0], f[1], f[5] = float(force_xy[0]), float(force_xy[1]), float(torque_z)
+
+    def contacts(self, i: int) -> Contacts:
+        """Run ``i``'s active contacts as the last physics step of the period solved them
+        (positions at that step's start, 2 ms before the period's end; the forces MuJoCo
+        applied over it), each force the one acting on the robot, in the world frame."""
+        m, d = self._models[i], self.data[i]
+        n = d.ncon
+        points, normal, friction = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        f6 = np.zeros(6)
+        for j in range(n):
+            c = d.contact[j]
+            if c.efc_address < 0:  # excluded or inactive: it exerted no force
+                continue
+            mujoco.mj_contactForce(m, d, j, f6)
+            frame = c.frame.reshape(3, 3)  # rows: the normal (geom1 -> geom2), 2 tangents
+            on_robot = 1.0 if m.body_rootid[m.geom_bodyid[c.geom2]] != 0 else -1.0
+            points[j] = c.pos
+            normal[j] = on_robot * f6[0] * frame[0]
+            friction[j] = on_robot * (f6[1] * frame[1] + f6[2] * frame[2])
+        return Contacts(points, normal, friction)
 
     # --- internals -----------------------------------------------------------------------
     def _require_reset(self) -> None:
