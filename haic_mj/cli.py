@@ -23,7 +23,7 @@ import threading
 from pathlib import Path
 from typing import Any, NoReturn
 
-from haic_mj import registry, report
+from haic_mj import registry, report, testing
 from haic_mj.api import DEFAULT_SCENARIO, RunObserver, load, run, scenario_path, shipped_scenarios
 from haic_mj.data import DATA_DIR
 from haic_mj.ownership import CLI_NAMES
@@ -322,6 +322,19 @@ def _component_lines(kind: str, cls: Any) -> list[str]:
     return lines
 
 
+def cmd_check(args) -> int:
+    """The full contract check of one component (:func:`haic_mj.testing.check`).
+
+    A line per rule passed and exit 0, or one line naming the rule broken and exit 2.
+    """
+    try:
+        label, passed = testing.check(args.type)
+    except registry.ComponentError as err:
+        return _fail(str(err))
+    print("\n".join(f"{label}: {rule}: ok" for rule in passed))
+    return 0
+
+
 def cmd_report(args) -> int:
     if not (args.dir / "runs.csv").exists():
         return _fail(f"{args.dir}: not a results directory (no runs.csv)")
@@ -491,6 +504,10 @@ def parser() -> argparse.ArgumentParser:
         help="only this kind",
     )
 
+    check = sub.add_parser("check", help="put a controller, plant or disturbance through the "
+                           "contract checks of haic_mj.testing")  # fmt: skip
+    check.add_argument("type", help="a registered name or a dotted path package.module:Class")
+
     view = sub.add_parser("view", help="open DIR/recording.rrd in the Rerun viewer")
     view.add_argument("dir", type=Path, help="results directory of a run with --rerun save")
     view.add_argument(
@@ -525,6 +542,7 @@ def main(argv: list[str] | None = None) -> int:
         "list": cmd_list,
         "init": cmd_init,
         "components": cmd_components,
+        "check": cmd_check,
         "report": cmd_report,
         "view": cmd_view,
     }

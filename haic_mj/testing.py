@@ -128,7 +128,7 @@ def _frames_equal(frames: list[dict], other: list[dict], rows: slice, what: str)
 
 
 def _alone(i: int, n: int) -> tuple[slice, str]:
-    return slice(i, i + 1), f"of run {i} differs alone and in a batch of {n}: the runs mix"
+    return slice(i, i + 1), f"of run {i} differs alone and in a batch of {n}"
 
 
 class _Global:
@@ -580,6 +580,11 @@ def check(type_name: str) -> tuple[str, list[str]]:
     name that resolves to nothing, :class:`ContractError` for a broken rule.
     """
     kinds = [k for k in registry.KINDS if type_name in registry.names(k)]
+    if not kinds and ":" not in type_name:
+        raise registry.ComponentError(
+            f"unknown component {type_name!r}: no registered name, "
+            "nor a dotted path package.module:Class"
+        )
     kind: Any = kinds[0] if kinds else None
     if kind is not None:
         cls: Any = registry.get(kind, type_name)

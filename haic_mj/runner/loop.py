@@ -42,6 +42,7 @@ from haic_mj.scenario.errors import ScenarioError
 from haic_mj.scenario.tasks import FIRST_ENTRY_PART, DrawnEntry
 from haic_mj.sensors.faults import SensorFaults
 from haic_mj.sensors.pose import PoseSensor
+from haic_mj.testing import ContractError, first_use
 
 if TYPE_CHECKING:
     from haic_mj.scenario import Scenario
@@ -369,15 +370,20 @@ def replay(
 
 
 def preflight(scenario: Scenario) -> None:
-    """Build every distinct plant once and check the control period against it.
+    """Build every distinct plant once and check the control period against it, then put
+    each component that haic-mj does not ship through the quick contract check.
 
     What only a plant knows (a missing scene file, a period that is not a whole number
-    of physics steps) then fails before any results directory exists.
+    of physics steps), or a plugin that breaks the contract (a wrong shape, runs that mix,
+    a missing signal: :func:`haic_mj.testing.first_use`), then fails before any results
+    directory exists. The check builds its own instances and generators: it changes no
+    run's results.
 
     Raises:
         ScenarioError: one line naming the scenario and the problem.
     """
     seen = []
+    where = scenario.path or scenario.name
     for v in scenario.variants:
         if v.plant in seen:
             continue
@@ -385,5 +391,8 @@ def preflight(scenario: Scenario) -> None:
         try:
             make_plant(v.plant).check_period(scenario.model.dt)
         except (FileNotFoundError, ValueError) as err:
-            where = scenario.path or scenario.name
             raise ScenarioError(f"{where}: plant: {err}") from None
+    try:
+        first_use(scenario)
+    except ContractError as err:
+        raise ScenarioError(f"{where}: {err}") from None
