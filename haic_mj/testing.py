@@ -97,7 +97,8 @@ def run_rules(label: str, rules: list[Rule]) -> list[str]:
     passed = []
     for name, rule in rules:
         try:
-            rule()
+            with np.errstate(all="ignore"):  # a broken rule says it in one line, not warnings
+                rule()
         except _Broken as err:
             raise ContractError(f"{label}: {name}: {err}") from None
         except Exception as err:  # a declaration the rule could not even read
