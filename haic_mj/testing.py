@@ -8,21 +8,8 @@ naming the component and the rule, so a test or a terminal shows the cause, not 
 traceback. tests/test_contract.py runs them over every built-in component.
 
 A controller is closed around the exact unicycle from fixed starts (a goal change half way
-for the odd runs, so ``goal_changed`` is exercised); a plant is driven with fixed random
-inputs; a world disturbance fires on the cheapest built-in plant that has what it
-requires. The rules, in the order they are checked:
-
-* the registry's contract (attributes, base class) and the declarations: signal names
-  unique, panels drawn, runs.csv columns that are scalars and not core columns, a plant's
-  capabilities known and each with its methods, a disturbance's stage with what it needs;
-* an unknown parameter rejected;
-* shapes and finiteness: ``step`` gives a finite float ``(B, 2)``, ``pose`` is a finite
-  ``(B, 3)`` with θ wrapped, ``ok`` is ``(B,)``;
-* declared against returned signals: ``signals()`` and ``diagnostics`` hold exactly the
-  declared names (none missing, none undeclared) in their shapes; a counter never
-  decreases;
-* determinism (two runs bitwise equal), no mixing of runs (a run alone is bitwise the
-  same as in a batch of 8) and no use of numpy's global random state.
+for the odd runs), a plant driven with fixed random inputs, a world disturbance fired on
+the first built-in plant that has what it requires; docs/extending.md lists the rules.
 
 ``quick=True`` is the short version the runner applies on first use of a component that is
 not shipped (:func:`first_use`): a batch of 4 for a few periods against each run alone.
@@ -78,8 +65,7 @@ def need(ok: Any, what: str) -> None:
 
 
 def _first_line(err: BaseException) -> str:
-    text = str(err).strip()
-    return f"{type(err).__name__}: {text.splitlines()[0] if text else ''}".rstrip(": ")
+    return f"{type(err).__name__}: {registry._first_line(err)}"
 
 
 def call(what: str, fn: Callable, *args: Any) -> Any:
@@ -147,11 +133,12 @@ class _Global:
         return out
 
     def rule(self) -> None:
-        need(
-            not self.moved,
-            f"{self.moved[0] if self.moved else ''} changed np.random's "
-            "global state; draw from a generator of your own (np.random.default_rng)",
-        )
+        first = self.moved[0] if self.moved else ""
+        need(not first, f"{first} changed np.random's global state; use a generator of its own")
+
+
+def _shape(what: str, value: Any, want: tuple) -> None:
+    need(np.shape(value) == want, f"{what} has shape {np.shape(value)}, expected {want}")
 
 
 def _label(kind: str, cls: type, name: str) -> str:
@@ -165,7 +152,7 @@ def _declared(kind: str, cls: Any, specs: tuple) -> None:
     for column in call("runs.csv columns", component_columns, kind, cls):
         need(
             column not in CORE_COLUMNS + TAIL_COLUMNS,
-            f"runs.csv column {column!r} is a core column; rename it",
+            f"runs.csv column {column!r} is a core column",
         )
 
 
@@ -208,7 +195,7 @@ def closed_loop(cls: type[Controller], params: Any, ids: np.ndarray, steps: int)
         inputs.append(np.array(u, copy=True))
         got = call("signals()", ctrl.signals)
         signals.append({key: np.array(v, copy=True) for key, v in got.items()})
-        need(np.shape(u) == (n, 2), f"step() returned shape {np.shape(u)}, expected ({n}, 2)")
+        _shape("step()'s input", u, (n, 2))
         plant.apply(np.asarray(u, dtype=float), dt)
     return inputs, signals
 
@@ -252,10 +239,7 @@ def check_controller(
 
     def declarations() -> None:
         need(isinstance(cls.batched, bool), "batched must be a bool")
-        need(
-            all(s.kind in ("state", "counter") for s in cls.signal_specs),
-            "a signal's kind must be 'state' or 'counter'",
-        )
+        need(all(s.kind in ("state", "counter") for s in cls.signal_specs), "kind: state|counter")
         _declared("controllers", cls, cls.signal_specs)
         drawn = [s for s in cls.signal_specs if s.record] + list(cls.plot_overlays)
         groups = {g for s in drawn for g in s.panels() if g}
@@ -281,11 +265,7 @@ def check_controller(
             need(not extra, f"signals() returns the undeclared signal {extra[:1]}")
             need(list(sig) == names, "signals() must follow the order of signal_specs")
             for s in specs:
-                need(
-                    np.shape(sig[s.name]) == (n, *s.shape),
-                    f"signal {s.name!r} has shape "
-                    f"{np.shape(sig[s.name])}, declared ({n}, *{s.shape})",
-                )
+                _shape(f"signal {s.name!r}", sig[s.name], (n, *s.shape))
 
     def counters() -> None:
         for s in (s for s in cls.signal_specs if s.kind == "counter"):
@@ -377,10 +357,7 @@ def check_plant(
     def declarations() -> None:
         need(isinstance(cls.batched, bool), "batched must be a bool")
         unknown = cls.capabilities - set(CAPABILITIES)
-        need(
-            not unknown,
-            f"unknown capabilities {sorted(unknown)}; allowed: {', '.join(CAPABILITIES)}",
-        )
+        need(not unknown, f"unknown capabilities {sorted(unknown)}; known: {list(CAPABILITIES)}")
         _declared("plants", cls, cls.diagnostic_specs)
 
     def capabilities() -> None:
@@ -402,10 +379,7 @@ def check_plant(
 
     def shapes() -> None:
         for f in got["a"]:
-            need(
-                np.shape(f["pose"]) == (n, 3),
-                f"pose has shape {np.shape(f['pose'])}, expected ({n}, 3)",
-            )
+            _shape("pose", f["pose"], (n, 3))
             need(np.isfinite(f["pose"]).all(), "pose is not finite")
             need(np.all(np.abs(f["pose"][:, 2]) <= np.pi), "pose's θ is not wrapped to (−π, π]")
             need(np.shape(f["ok"]) == (n,) and f["ok"].all(), f"ok is not ({n},) all True")
@@ -419,11 +393,7 @@ def check_plant(
             extra = sorted(set(diag) - set(specs))
             need(not extra, f"diagnostics holds the undeclared {extra[:1]}")
             for key, s in specs.items():
-                need(
-                    np.shape(diag[key]) == (n, *s.shape),
-                    f"diagnostic {key!r} has shape "
-                    f"{np.shape(diag[key])}, declared ({n}, *{s.shape})",
-                )
+                _shape(f"diagnostic {key!r}", diag[key], (n, *s.shape))
 
     def mixing() -> None:
         for i in range(n) if quick else [PROBE]:
@@ -485,10 +455,6 @@ def check_disturbance(
     label = _label("disturbances", cls, name)
 
     def stage() -> None:
-        need(
-            cls.stage in ("world", "sensor"),
-            f"stage must be 'world' or 'sensor', got {cls.stage!r}",
-        )
         if cls.stage == "world":
             need(
                 issubclass(cls, WorldDisturbance),
@@ -555,10 +521,8 @@ def _firing_rules(cls: Any, params: Any, dt: float) -> list[Rule]:
 
     def runs() -> None:
         got["a"] = glob.watch("fire()", fire, np.arange(QUICK_B))
-        need(
-            isinstance(call("describe()", cls(params, dt).describe), str),
-            "describe() must return a str",
-        )
+        text = call("describe()", cls(params, dt).describe)
+        need(isinstance(text, str), "describe() must return a str")
 
     def mixing() -> None:
         for i in range(QUICK_B):

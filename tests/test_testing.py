@@ -123,8 +123,8 @@ class NoSpecs:
 
 
 CONTROLLER_BREAKS = [
-    (WrongShape, "runs", "returned shape (8, 3), expected (8, 2)"),
-    (Transposed, "runs", "returned shape (2, 8), expected (8, 2)"),
+    (WrongShape, "runs", "step()'s input has shape (8, 3), expected (8, 2)"),
+    (Transposed, "runs", "step()'s input has shape (2, 8), expected (8, 2)"),
     (Raises, "runs", "step() raised RuntimeError: boom"),
     (NonFinite, "input dtype and finiteness", "non-finite"),
     (LacksSignal, "declared signals", "lacks the declared signal"),
