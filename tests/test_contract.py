@@ -22,6 +22,8 @@ class that breaks it.
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 
 import pytest
@@ -103,3 +105,15 @@ def test_the_quick_check_passes_every_builtin():
             cls = registry.get(kind, name)
             got = check(cls, DISTURBANCE_PARAMS.get(name), name=name, quick=True)
             assert got[-1] == ("requires" if kind == "disturbances" else "no mixing"), name
+
+
+def test_the_example_package_tests_use_the_shipped_checks():
+    """examples/haic_mj_examples/tests, run as its author runs them (pytest in that folder)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), str(EXAMPLES)])}
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
+        cwd=EXAMPLES, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "2 passed" in proc.stdout
+    assert "haic_mj.testing" in (EXAMPLES / "tests" / "test_contract.py").read_text()
