@@ -331,7 +331,7 @@ def cmd_check(args) -> int:
         label, passed = testing.check(args.type)
     except registry.ComponentError as err:
         return _fail(str(err))
-    print("\n".join(f"{label}: {rule}: ok" for rule in passed))
+    print("\n".join(f"{label}: {rule}" + ("" if "skipped" in rule else ": ok") for rule in passed))
     return 0
 
 

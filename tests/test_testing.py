@@ -15,6 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
+import yaml
 from pydantic import ConfigDict
 
 import haic_mj
@@ -297,6 +298,25 @@ def test_a_broken_plugin_is_refused_before_anything_is_written(registered, tmp_p
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("kind", "cls", "entry", "rule"),
+    [
+        ("plants", PushWithoutPush, {"plant": {"type": "t_broken"}}, "capabilities"),
+        ("disturbances", SensorStage, {"disturbances": [{"type": "t_broken"}]}, "stage"),
+    ],
+)
+def test_a_broken_plant_or_disturbance_is_refused_on_first_use(kind, cls, entry, rule, tmp_path):
+    registry.register(kind, "t_broken", cls)
+    try:
+        with pytest.raises(ScenarioError) as caught:
+            haic_mj.run({**SCENARIO, **entry}, out=tmp_path / "res", workers=1)
+    finally:
+        registry._REGISTERED[kind].pop("t_broken")
+        registry._RESOLVED.pop((kind, "t_broken"), None)
+    assert f"{registry.NOUN[kind]} 't_broken': {rule}: " in str(caught.value)
+    assert not (tmp_path / "res").exists()
+
+
 def test_builtins_are_not_checked(monkeypatch, tmp_path):
     def fail(*_args, **_kw):
         raise AssertionError("a built-in was checked")
@@ -323,8 +343,6 @@ def test_the_command_line_refuses_a_broken_plugin(tmp_path):
         "        u = super().step(obs)\n"
         "        return u + 1e-3 * u.mean(axis=0)\n"
     )
-    import yaml
-
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(scenario("brk:Mixes")))
     env = {"PYTHONPATH": f"{REPO}:{tmp_path}", "PATH": "/usr/bin:/bin"}
     cmd = [sys.executable, "-m", "haic_mj"]
