@@ -141,6 +141,10 @@ def _shape(what: str, value: Any, want: tuple) -> None:
     need(np.shape(value) == want, f"{what} has shape {np.shape(value)}, expected {want}")
 
 
+def _names(names: list[str]) -> str:
+    return ", ".join(map(repr, names))
+
+
 def _label(kind: str, cls: type, name: str) -> str:
     return f"{registry.NOUN[kind]} {name or cls.__name__!r}"
 
@@ -201,11 +205,12 @@ def closed_loop(cls: type[Controller], params: Any, ids: np.ndarray, steps: int)
 
 
 def _controller_params(cls: Any, params: Any, dt: float) -> Any:
-    if isinstance(params, BaseModel):
-        return params
-    values = dict(params or {})
-    values.setdefault("T", dt)
-    return cls.Params.model_validate(values)
+    """``params`` as they are, or validated with the period ``dt`` unless they give ``T``."""
+    return (
+        params
+        if isinstance(params, BaseModel)
+        else cls.Params.model_validate({"T": dt, **(params or {})})
+    )
 
 
 def check_controller(
@@ -260,9 +265,9 @@ def check_controller(
         names = [s.name for s in specs]
         for sig in got["a"][1]:
             missing = [s for s in names if s not in sig]
-            need(not missing, f"signals() lacks the declared signal {missing[:1]}")
+            need(not missing, f"signals() lacks the declared signal {_names(missing)}")
             extra = [s for s in sig if s not in names]
-            need(not extra, f"signals() returns the undeclared signal {extra[:1]}")
+            need(not extra, f"signals() returns the undeclared signal {_names(extra)}")
             need(list(sig) == names, "signals() must follow the order of signal_specs")
             for s in specs:
                 _shape(f"signal {s.name!r}", sig[s.name], (n, *s.shape))
@@ -389,9 +394,9 @@ def check_plant(
         for f in got["a"]:
             diag = {key.removeprefix("diag."): v for key, v in f.items() if key[:5] == "diag."}
             missing = sorted(set(specs) - set(diag))
-            need(not missing, f"diagnostics lacks the declared {missing[:1]}")
+            need(not missing, f"diagnostics lacks the declared diagnostic {_names(missing)}")
             extra = sorted(set(diag) - set(specs))
-            need(not extra, f"diagnostics holds the undeclared {extra[:1]}")
+            need(not extra, f"diagnostics holds the undeclared diagnostic {_names(extra)}")
             for key, s in specs.items():
                 _shape(f"diagnostic {key!r}", diag[key], (n, *s.shape))
 
@@ -454,19 +459,10 @@ def check_disturbance(
     """
     label = _label("disturbances", cls, name)
 
-    def stage() -> None:
-        if cls.stage == "world":
-            need(
-                issubclass(cls, WorldDisturbance),
-                "a world disturbance needs fire(ctx, idx): "
-                "derive it from haic_mj.disturbances.base.WorldDisturbance",
-            )
-        else:
-            need(
-                issubclass(cls.Params, SensorFaultParams),
-                "the sensor stage is the sensor "
-                "model's: its Params must derive from SensorFaultParams; use stage 'world'",
-            )
+    def stage() -> None:  # a world one fires itself; the sensor model applies a sensor one
+        world = cls.stage == "world"
+        of, base = (cls, WorldDisturbance) if world else (cls.Params, SensorFaultParams)
+        need(issubclass(of, base), f"{of.__name__} must derive from {base.__name__} ({cls.stage})")
 
     def requires() -> None:
         unknown = cls.requires - set(CAPABILITIES)

@@ -128,8 +128,8 @@ CONTROLLER_BREAKS = [
     (Transposed, "runs", "step()'s input has shape (2, 8), expected (8, 2)"),
     (Raises, "runs", "step() raised RuntimeError: boom"),
     (NonFinite, "input dtype and finiteness", "non-finite"),
-    (LacksSignal, "declared signals", "lacks the declared signal"),
-    (Undeclared, "declared signals", "undeclared signal ['extra']"),
+    (LacksSignal, "declared signals", "signals() lacks the declared signal 'rho'"),
+    (Undeclared, "declared signals", "returns the undeclared signal 'extra'"),
     (CoreColumn, "declarations", "runs.csv column 'J' is a core column"),
     (Decreasing, "counters", "counter 'fails' decreased"),
     (Mixes, "no mixing", "of run 5 differs alone and in a batch of 8"),
@@ -188,7 +188,7 @@ PLANT_BREAKS = [
     (PushWithoutPush, "capabilities", "declares 'push' but has no method push()"),
     (UnknownCapability, "declarations", "unknown capabilities ['teleport']"),
     (FlatPose, "pose shape and finiteness", "pose has shape (8, 2), expected (8, 3)"),
-    (UndeclaredDiagnostic, "declared diagnostics", "holds the undeclared ['slip']"),
+    (UndeclaredDiagnostic, "declared diagnostics", "holds the undeclared diagnostic 'slip'"),
     (MixingPlant, "no mixing", "pose of run 5 differs alone and in a batch of 8"),
     (MovesEveryone, "set_pose", "moved unmasked runs"),
     (NaNPlant, "pose shape and finiteness", "pose is not finite"),
@@ -225,9 +225,9 @@ class MeanGoal(WorldDisturbance):
 
 
 DISTURBANCE_BREAKS = [
-    (SensorStage, "stage", "Params must derive from SensorFaultParams"),
+    (SensorStage, "stage", "KidnapParams must derive from SensorFaultParams (sensor)"),
     (AirStage, "contract", "stage must be 'world' or 'sensor', got 'air'"),
-    (NoFire, "stage", "a world disturbance needs fire(ctx, idx)"),
+    (NoFire, "stage", "NoFire must derive from WorldDisturbance (world)"),
     (NeedsWings, "requires", "requires unknown capabilities ['wings']"),
     (GlobalRngKidnap, "global RNG", "fire() changed np.random's global state"),
     (MeanGoal, "no mixing", "goal of run 0 differs alone and in a batch of 4"),
