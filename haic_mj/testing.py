@@ -355,7 +355,7 @@ def check_plant(
     """
     label = _label("plants", cls, name)
     run_rules(label, [("contract", lambda: registry.check_contract("plants", cls, name))])
-    n = QUICK_B if quick else B
+    n = min(QUICK_B if quick else B, cls.max_batch or B)  # a plant may cap its batch
     glob = _Global()
     got: dict[Any, Any] = {}
 
@@ -401,7 +401,7 @@ def check_plant(
                 _shape(f"diagnostic {key!r}", diag[key], (n, *s.shape))
 
     def mixing() -> None:
-        for i in range(n) if quick else [PROBE]:
+        for i in range(n) if quick else [min(PROBE, n - 1)]:
             alone = glob.watch("a run", plant_rollout, cls, got["p"], np.array([i]), dt)
             _frames_equal(got["a"], alone, *_alone(i, n))
 
@@ -411,15 +411,15 @@ def check_plant(
 
     def set_pose() -> None:
         plant = cls.from_params(got["p"])
-        z0 = starts()
+        z0 = starts()[:n]
         plant.reset(z0)
-        mask = np.arange(B) % 3 == 0
+        mask = np.arange(n) % 3 == 0
         target = z0 + np.array([0.2, -0.1, 0.4])
         target[:, 2] = np.angle(np.exp(1j * target[:, 2]))
         call("set_pose()", plant.set_pose, mask, target)
         pose = np.asarray(plant.pose)
-        need(np.allclose(pose[mask], target[mask], atol=1e-6), "set_pose() missed the target")
-        need(np.allclose(pose[~mask], z0[~mask], atol=1e-6), "set_pose() moved unmasked runs")
+        need(np.allclose(pose[mask], target[mask], 1e-7, 1e-6), "set_pose() missed the target")
+        need(np.allclose(pose[~mask], z0[~mask], 1e-7, 1e-6), "set_pose() moved unmasked runs")
 
     rules: list[Rule] = [("declarations", declarations), ("capabilities", capabilities)]
     if not quick:
