@@ -87,6 +87,8 @@ def run_rules(label: str, rules: list[Rule]) -> list[str]:
                 rule()
         except _Broken as err:
             raise ContractError(f"{label}: {name}: {err}") from None
+        except registry.ComponentError as err:  # the registry's own words, already labelled
+            raise ContractError(f"{label}: {name}: {str(err).removeprefix(label + ': ')}") from None
         except Exception as err:  # a declaration the rule could not even read
             raise ContractError(f"{label}: {name}: {_first_line(err)}") from None
         passed.append(name)
@@ -507,7 +509,7 @@ def _firing_rules(cls: Any, params: Any, dt: float) -> list[Rule]:
         plant.apply(np.zeros((n, 2)), dt)
         call("tick()", d.tick, ctx)
         need(np.shape(ctx.goal) == (n, 3), f"fire() left a goal of shape {np.shape(ctx.goal)}")
-        events = [(i, t) for i, t in ctx.events]
+        events = ctx.events
         need(
             all(isinstance(t, str) and 0 <= i < n for i, t in events),
             "ctx.events must be (batch row, text) pairs",
