@@ -143,6 +143,19 @@ def test_latency_delays_by_the_set_periods():
     assert out[3:] == [float(k - 3) for k in range(3, 10)]
 
 
+def test_a_fraction_of_a_period_interpolates_the_frames():
+    """latency 2.25: the frame 2.25 periods old, between those 2 and 3 periods old (θ the
+    short way across ±π); the serialised value of a whole latency stays an int."""
+    f = _faults(latency=2.25)
+    theta = lambda k: float(np.angle(np.exp(1j * (np.pi - 0.4 + 0.1 * k))))  # noqa: E731
+    out = np.array([f(k, np.array([[float(k), 0.0, theta(k)]]))[0][0] for k in range(10)])
+    assert out[3:, 0] == pytest.approx([k - 2.25 for k in range(3, 10)])
+    want = [np.angle(np.exp(1j * (np.pi - 0.4 + 0.1 * (k - 2.25)))) for k in range(3, 10)]
+    assert out[3:, 2] == pytest.approx(want)  # crossing π at k = 6..7
+    assert SensorFault(type="sensor", latency=3).model_dump()["latency"] == 3
+    assert SensorFault(type="sensor", latency=2.25).model_dump()["latency"] == 2.25
+
+
 def test_bias_outliers_and_noise():
     f = _faults(bias=(0.1, 0.0, 0.0))
     assert f(0, np.zeros((1, 3)))[0][0, 0] == pytest.approx(0.1)

@@ -249,6 +249,40 @@ def test_drivetrain_resistance_is_a_deadband():
     assert speeds[False] == pytest.approx(0.02, rel=0.01)
 
 
+def _wheel_speeds(params: MujocoParams, periods: int = 10) -> np.ndarray:
+    """The left wheel's mean speed (rad/s) in each period of a 0.1 m/s straight command."""
+    plant = MujocoRobot(params)
+    plant.reset(np.zeros((1, 3)))
+    speeds = []
+    for _ in range(periods):
+        plant.apply(np.array([[0.1, 0.0]]), 0.1)
+        speeds.append(plant.diagnostics["wheel_speed_left"][0])
+    return np.array(speeds)
+
+
+def test_a_lagged_servo_follows_its_command_late():
+    """wheel_servo_tau: a first-order lag on the servo's setpoint (an activation state
+    per servo, none without it); the wheel gets up to speed about τ later, then runs
+    as fast as without the lag."""
+    assert MujocoRobot(MujocoParams()).model.na == 0  # the default model: as compiled
+    assert MujocoRobot(MujocoParams(wheel_servo_tau=0.1)).model.na == 2
+    prompt, lagged = _wheel_speeds(MujocoParams()), _wheel_speeds(MujocoParams(wheel_servo_tau=0.1))
+    # first period: 1 - (τ/T)(1 - e^(-T/τ)) = 37 % of the setpoint's way on average
+    assert lagged[0] < 0.5 * prompt[0]
+    assert lagged[-1] == pytest.approx(prompt[-1], rel=0.01)
+
+
+def test_wheel_commands_of_finite_resolution():
+    """wheel_speed_resolution: commands are rounded to its steps: 0.1 m/s is 2.0 rad/s at
+    Cody's wheel radius, which a 0.3 rad/s step sends as 2.1."""
+    plant = MujocoRobot(MujocoParams(wheel_speed_resolution=0.3))
+    plant.reset(np.zeros((1, 3)))
+    want = plant.facts.wheel_speeds(np.array([[0.1, 0.0]]))[0]
+    plant.apply(np.array([[0.1, 0.0]]), 0.1)
+    sent = plant.data[0].ctrl[plant.facts.act]
+    assert sent == pytest.approx(np.round(want / 0.3) * 0.3) and abs(sent[0] - want[0]) > 0.05
+
+
 @pytest.mark.parametrize("T", [0.1005, 0.003, 0.0, -0.1])
 def test_period_not_a_whole_number_of_steps_raises(T):
     plant = MujocoRobot()

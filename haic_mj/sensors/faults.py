@@ -21,7 +21,7 @@ from dataclasses import replace
 from typing import ClassVar
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_serializer, model_validator
 
 from haic_mj.disturbances.base import (
     AT_TOL,
@@ -66,9 +66,18 @@ class SensorFaultParams(DisturbanceParams):
         json_schema_extra={"unit": "m, rad"},
     )
     dropout_prob: Num = Field(0.0, ge=0, le=1, description="missing frame: hold the last")
-    latency: int = Field(
-        0, ge=0, le=1000, description="delay of a frame", json_schema_extra={"unit": "periods"}
+    latency: Num = Field(
+        0,
+        ge=0,
+        le=1000,
+        description="delay of a frame; a fraction of a period interpolates two frames",
+        json_schema_extra={"unit": "periods"},
     )
+
+    @field_serializer("latency")
+    def _whole(self, latency: float) -> float | int:
+        """A whole number of periods as an int, as summary.json has always written it."""
+        return int(latency) if float(latency).is_integer() else latency
 
     def describe(self) -> str:
         """The fault in a few words with its units, for events.csv and the viewers."""
@@ -83,7 +92,7 @@ class SensorFaultParams(DisturbanceParams):
         if self.dropout_prob:
             parts.append(f"dropouts {num(100 * self.dropout_prob, '%')}")
         if self.latency:
-            parts.append(f"latency {self.latency} periods")
+            parts.append(f"latency {num(self.latency, 'periods')}")
         return ", ".join(parts) or "none"
 
     @model_validator(mode="after")
@@ -135,7 +144,7 @@ class SensorFaults:
         self.dt = dt
         # Each fault has its own 14 uniforms per period, so two faults are independent.
         self._u = BlockStream(rngs, WIDTH * len(specs)) if specs else None
-        depth = max([s.latency for s in specs], default=0) + 1
+        depth = math.floor(max([s.latency for s in specs], default=0)) + 2
         self._history = np.full((B, depth, 3), np.nan)
         self._last = np.full((B, 3), np.nan)
         self._open = [False] * len(specs)
@@ -180,8 +189,22 @@ class SensorFaults:
         o[:, 2] = wrap_angle(o[:, 2])
         self._history = np.roll(self._history, 1, axis=1)
         self._history[:, 0] = o
-        delayed = self._history[:, min(latency, k)]
+        delayed = self._delayed(latency, k)
         fresh = ~np.isnan(self._last[:, 0])
         out = np.where((drop & fresh)[:, None], self._last, delayed)
         self._last = out.copy()
         return out, events
+
+    def _delayed(self, latency: float, k: int) -> np.ndarray:
+        """The frame ``latency`` periods old: a stored one for a whole number; between
+        the two around it, linearly (θ the shorter way round), for a fraction — a
+        motion-capture stream much faster than the control period, delayed by a time that
+        is no whole number of periods. Before the first frames exist, the oldest there is."""
+        n = math.floor(latency)
+        frac = latency - n
+        if frac == 0.0 or n + 1 > k:
+            return self._history[:, min(n, k)]
+        newer, older = self._history[:, n], self._history[:, n + 1]
+        out = newer + frac * (older - newer)
+        out[:, 2] = wrap_angle(newer[:, 2] + frac * wrap_angle(older[:, 2] - newer[:, 2]))
+        return out

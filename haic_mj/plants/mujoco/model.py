@@ -76,7 +76,7 @@ class ModelFacts:
             ) from None
 
     def _read(self, path, params: MujocoParams) -> None:
-        self.model = m = mujoco.MjModel.from_xml_path(str(path))
+        self.model = m = compile_scene(path, params)
         self.timestep = float(m.opt.timestep)
         self.chassis = m.body(C.CHASSIS_BODY).id
         self.floor = m.geom(C.FLOOR_GEOM).id
@@ -172,6 +172,7 @@ class ModelFacts:
         d.qpos[qa : qa + 3] = (x, y, self.rest_z)
         d.qpos[qa + 3 : qa + 7] = quat_mul(yaw_quat(theta), self.rest_tilt)
         d.qvel[:] = 0.0
+        d.act[:] = 0.0  # a lagged servo's setpoint at rest too (no activations: nothing)
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(m, d)
         # The mocap site sits above the chassis origin, so a rest tilt moves it a little:
@@ -187,6 +188,22 @@ class ModelFacts:
             d.qpos[qa] += x - d.sensordata[pa]
             d.qpos[qa + 1] += y - d.sensordata[pa + 1]
             mujoco.mj_forward(m, d)
+
+
+def compile_scene(path, params: MujocoParams) -> mujoco.MjModel:
+    """The scene compiled, with what only the compiler can add: a ``wheel_servo_tau``
+    gives both wheel servos first-order command dynamics (``filterexact``: the setpoint
+    ``a`` follows the command ``c`` by ``ȧ = (c − a) / τ``, integrated exactly), which
+    need an activation state per servo. Without it the file is loaded as it is, so the
+    default model is bitwise the one compiled before the key existed."""
+    if params.wheel_servo_tau is None:
+        return mujoco.MjModel.from_xml_path(str(path))
+    spec = mujoco.MjSpec.from_file(str(path))
+    for name in (C.LEFT_WHEEL_ACTUATOR, C.RIGHT_WHEEL_ACTUATOR):
+        servo = spec.actuator(name)
+        servo.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+        servo.dynprm[0] = float(params.wheel_servo_tau)
+    return spec.compile()
 
 
 # --- writing a model's arrays ----------------------------------------------------------------

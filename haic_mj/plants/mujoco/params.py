@@ -32,6 +32,10 @@ from haic_mj.params import FRICTION_MAX, Num, StrictModel
 THREADS_MAX = 64
 #: Largest wheel breakaway torque (N·m) or viscous loss (N·m·s/rad): 10x the stall torque.
 TORQUE_MAX = 10.0
+#: Longest time constant (s) of the wheel servos' command lag: 10 control periods.
+SERVO_TAU_MAX = 1.0
+#: Coarsest wheel-speed command step (rad/s): a tenth of the servos' 20 rad/s range.
+RESOLUTION_MAX = 2.0
 
 
 def per_wheel(value: Any, low: float, high: float, *, low_open: bool = False):
@@ -83,6 +87,21 @@ class MujocoParams(StrictModel):
     )
     caster_friction: Num | tuple[Num, Num] | None = Field(
         None, description="caster sliding friction, both or [front, rear]; 0 rolls freely"
+    )
+    wheel_servo_tau: Num | None = Field(
+        None,
+        gt=0,
+        le=SERVO_TAU_MAX,
+        description="time constant of a first-order lag between a wheel-speed command and "
+        "the servo's setpoint; default none (the setpoint follows at once)",
+        json_schema_extra={"unit": "s"},
+    )
+    wheel_speed_resolution: Num | None = Field(
+        None,
+        gt=0,
+        le=RESOLUTION_MAX,
+        description="step of the wheel-speed commands (rounded to it); default exact",
+        json_schema_extra={"unit": "rad/s"},
     )
 
     @field_validator("wheel_frictionloss", "wheel_damping")

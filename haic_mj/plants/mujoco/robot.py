@@ -102,7 +102,7 @@ class MujocoRobot(Plant):
         return geom_description(params.scene or None)
 
     def __init__(self, params: MujocoParams | None = None) -> None:
-        params = params or MujocoParams()
+        self.params = params = params or MujocoParams()
         self.facts = ModelFacts(params)
         self.model = self.facts.model
         self._lockstep = Lockstep(self.model, params.threads)
@@ -198,6 +198,9 @@ class MujocoRobot(Plant):
         lo, hi = f.wheel_speed_limit
         saturated = np.any((cmd < lo) | (cmd > hi), axis=1).astype(float)
         cmd = np.clip(cmd, lo, hi)
+        if self.params.wheel_speed_resolution is not None:  # a command of finite resolution
+            step = self.params.wheel_speed_resolution
+            cmd = np.clip(np.round(cmd / step) * step, lo, hi)
         rows = np.arange(self.batch_size) if active is None else np.flatnonzero(active)
         for i in rows.tolist():
             self.data[i].ctrl[f.act] = cmd[i]
