@@ -283,6 +283,21 @@ def test_wheel_commands_of_finite_resolution():
     assert sent == pytest.approx(np.round(want / 0.3) * 0.3) and abs(sent[0] - want[0]) > 0.05
 
 
+def test_numerics_are_plant_keys():
+    """timestep, integrator and the solver's iterations and tolerance go into the model's
+    options; left out, the MJCF's (2 ms, implicitfast); a timestep must divide dt."""
+    default = MujocoRobot(MujocoParams())
+    assert default.model.opt.timestep == 0.002 and default.facts.substeps(0.1) == 50
+    plant = MujocoRobot(MujocoParams(timestep=0.004, integrator="Euler", solver_iterations=7,
+                                     solver_tolerance=1e-6))  # fmt: skip
+    opt = plant.model.opt
+    assert (opt.timestep, opt.iterations, opt.tolerance) == (0.004, 7, 1e-6)
+    assert opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert plant.facts.substeps(0.1) == 25
+    with pytest.raises(ValueError, match="not a whole multiple"):
+        MujocoRobot(MujocoParams(timestep=0.003)).check_period(0.1)
+
+
 @pytest.mark.parametrize("T", [0.1005, 0.003, 0.0, -0.1])
 def test_period_not_a_whole_number_of_steps_raises(T):
     plant = MujocoRobot()

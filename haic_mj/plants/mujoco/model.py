@@ -77,6 +77,7 @@ class ModelFacts:
 
     def _read(self, path, params: MujocoParams) -> None:
         self.model = m = compile_scene(path, params)
+        write_numerics(m, params)
         self.timestep = float(m.opt.timestep)
         self.chassis = m.body(C.CHASSIS_BODY).id
         self.floor = m.geom(C.FLOOR_GEOM).id
@@ -228,6 +229,28 @@ def _pair(value: float | tuple[float, float]) -> np.ndarray:
     """A number for both sides or a pair, as a float array of two."""
     arr = np.asarray(value, dtype=float)
     return np.repeat(arr, 2) if arr.ndim == 0 else arr
+
+
+_INTEGRATORS = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+def write_numerics(m: mujoco.MjModel, params: MujocoParams) -> None:
+    """The simulator's numerics of ``params`` into ``m.opt`` (in place); ``None`` keeps
+    the MJCF's: ``timestep``, ``integrator``, ``solver_iterations``, ``solver_tolerance``
+    (the settings docs/numerics.md studies)."""
+    if params.timestep is not None:
+        m.opt.timestep = float(params.timestep)
+    if params.integrator is not None:
+        m.opt.integrator = int(_INTEGRATORS[params.integrator])
+    if params.solver_iterations is not None:
+        m.opt.iterations = int(params.solver_iterations)
+    if params.solver_tolerance is not None:
+        m.opt.tolerance = float(params.solver_tolerance)
 
 
 def write_params(m: mujoco.MjModel, params: MujocoParams) -> None:

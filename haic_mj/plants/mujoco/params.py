@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, field_validator
 
@@ -36,6 +36,10 @@ TORQUE_MAX = 10.0
 SERVO_TAU_MAX = 1.0
 #: Coarsest wheel-speed command step (rad/s): a tenth of the servos' 20 rad/s range.
 RESOLUTION_MAX = 2.0
+#: Longest physics timestep (s): the control period, 0.1 s, must be a whole number of them.
+TIMESTEP_MAX = 0.1
+#: MuJoCo's integrators by their MJCF names (``<option integrator=...>``).
+Integrator = Literal["Euler", "RK4", "implicit", "implicitfast"]
 
 
 def per_wheel(value: Any, low: float, high: float, *, low_open: bool = False):
@@ -95,6 +99,22 @@ class MujocoParams(StrictModel):
         description="time constant of a first-order lag between a wheel-speed command and "
         "the servo's setpoint; default none (the setpoint follows at once)",
         json_schema_extra={"unit": "s"},
+    )
+    timestep: Num | None = Field(
+        None,
+        gt=0,
+        le=TIMESTEP_MAX,
+        description="physics timestep; default the MJCF's 0.002 (it must divide dt)",
+        json_schema_extra={"unit": "s"},
+    )
+    integrator: Integrator | None = Field(
+        None, description="MuJoCo integrator; default the MJCF's implicitfast"
+    )
+    solver_iterations: int | None = Field(
+        None, ge=1, le=1000, description="constraint solver's iterations; default the MJCF's"
+    )
+    solver_tolerance: Num | None = Field(
+        None, ge=0, le=1e-2, description="constraint solver's tolerance; default the MJCF's"
     )
     wheel_speed_resolution: Num | None = Field(
         None,
