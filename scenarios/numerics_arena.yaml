@@ -25,4 +25,4 @@ repeats: 5                  # replicates: each its own sensor-noise stream (75 a
 record:
   enabled: false            # runs.csv holds what the comparison needs
 report:
-  figures: []
+  figures: [numerics]       # figures/numerics.md: each setting against 1 ms

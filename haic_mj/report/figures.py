@@ -33,6 +33,7 @@ from haic_mj.registry import controller_class
 from haic_mj.report.aggregates import TAUS, aggregates
 from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
+from haic_mj.report.numerics import numerics_figures
 from haic_mj.report.robustness import paired, robustness_matrix, suite_keys
 from haic_mj.stats import paired_rate_difference
 
@@ -63,6 +64,8 @@ def figures(path: Path) -> list[Path]:
         written += _aggregates_figure(rows, primary, out_dir)
     if "calibration" in sets:  # the thesis calibration map (report/calibration.py)
         written += calibration_figures(path, rows, summary, out_dir)
+    if "numerics" in sets:  # the numerics study's verdicts (report/numerics.py)
+        written += numerics_figures(path, rows, summary, out_dir)
     if "frontier" in sets and (path / "frontier.csv").exists():
         written += frontier_figures(path, out_dir)
     if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():

@@ -195,7 +195,15 @@ class Record(_Strict):
 
 
 FigureSet = Literal[
-    "sweep", "noise", "timeseries", "arena", "compare", "robustness", "calibration", "frontier"
+    "sweep",
+    "noise",
+    "timeseries",
+    "arena",
+    "compare",
+    "robustness",
+    "calibration",
+    "frontier",
+    "numerics",
 ]
 
 
