@@ -14,14 +14,27 @@ own, and imported only when a scenario names them: a HAIC scenario never imports
 
 What a component class must provide is checked by :func:`check_contract` when it is first
 resolved; docs/extending.md says it in prose. Errors are :class:`ComponentError`, one line
-without the file position; the scenario loader adds file, line and key.
+without the file position; the scenario loader adds file, line and key. A plugin that does
+not import, or whose name two installed distributions claim, is an error only where it is
+named.
+
+Worker processes are spawned: each imports the main module again and knows only the
+components registered on import. :func:`spawn_problem` says, before they start, when the
+main module would run the scenario again in each of them (no ``__main__`` guard), or when
+a component the scenario names was registered in this process only.
 """
 
 from __future__ import annotations
 
+import ast
 import functools
 import importlib
 import importlib.metadata
+import inspect
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 from pydantic import BaseModel, ValidationError, create_model
@@ -54,15 +67,29 @@ class ComponentError(ValueError):
 #: kind -> name -> a class, or its dotted path (imported on first use).
 _REGISTERED: dict[str, dict[str, Any]] = {k: {} for k in KINDS}
 _RESOLVED: dict[tuple[str, str], type] = {}
+#: ``(kind, name)`` of the registrations a spawned worker process does not make again.
+_PARENT_ONLY: set[tuple[str, str]] = set()
 
 
 def register(kind: Kind, name: str, target: str | type) -> None:
     """Make ``target`` (a class or ``"package.module:Class"``) available as ``type: name``.
 
+    Made at the top level of an importable module (or of the main script, outside its
+    ``if __name__ == "__main__":`` block), it is made again in every worker process;
+    anywhere else it lives in this process only, and a run with workers refuses it.
+
     Raises:
         ComponentError: for an unknown kind, a name with ``:`` in it, or a name already
             registered to something else.
     """
+    _add(kind, name, target)
+    if _unguarded_main_line() is None:
+        _PARENT_ONLY.add((kind, name))
+    else:
+        _PARENT_ONLY.discard((kind, name))
+
+
+def _add(kind: Kind, name: str, target: str | type) -> None:
     if kind not in _REGISTERED:
         raise ComponentError(f"unknown component kind {kind!r}; allowed: {', '.join(KINDS)}")
     if not name or ":" in name:
@@ -78,9 +105,17 @@ def _target(t: Any) -> str:
     return t if isinstance(t, str) else f"{t.__module__}:{t.__qualname__}"
 
 
-def _entry_points(kind: str) -> dict[str, importlib.metadata.EntryPoint]:
-    eps = importlib.metadata.entry_points(group=GROUPS[kind])
-    return {ep.name: ep for ep in eps}
+def _entry_points(kind: str) -> dict[str, list[importlib.metadata.EntryPoint]]:
+    """Each entry-point name of the kind's group, with every installed claim to it (read
+    from the distributions' metadata: nothing is imported)."""
+    out: dict[str, list[importlib.metadata.EntryPoint]] = {}
+    for ep in importlib.metadata.entry_points(group=GROUPS[kind]):
+        out.setdefault(ep.name, []).append(ep)
+    return out
+
+
+def _dist(ep: importlib.metadata.EntryPoint) -> str:
+    return ep.dist.name if ep.dist is not None else "?"
 
 
 def names(kind: Kind) -> list[str]:
@@ -100,10 +135,9 @@ def source(kind: Kind, name: str) -> str:
     if name in _REGISTERED[kind]:
         target = _target(_REGISTERED[kind][name])
         return "built-in" if is_builtin(kind, name) else f"registered ({target})"
-    ep = _entry_points(kind).get(name)
-    if ep is not None:
-        dist = ep.dist.name if ep.dist is not None else "?"
-        return f"entry point ({dist})"
+    claims = _entry_points(kind).get(name)
+    if claims is not None:
+        return f"entry point ({', '.join(sorted({_dist(ep) for ep in claims}))})"
     return "dotted path"
 
 
@@ -133,20 +167,14 @@ def get(kind: Kind, name: str) -> Any:
     elif ":" in name:  # a dotted path package.module:Class
         cls = _load(name, noun, name)
     else:
-        ep = _entry_points(kind).get(name)
-        if ep is None:
+        claims = _entry_points(kind).get(name)
+        if claims is None:
             allowed = ", ".join(names(kind))
             raise ComponentError(
                 f"unknown {noun} {name!r}; allowed: {allowed}, or a dotted path "
                 f"'package.module:Class'"
             )
-        try:
-            cls = ep.load()
-        except Exception as err:  # a plugin's import error is the user's to see, in one line
-            raise ComponentError(
-                f"{noun} {name!r}: entry point {ep.value} does not import "
-                f"({type(err).__name__}: {_first_line(err)})"
-            ) from None
+        cls = _load_entry_point(claims, noun, name)
     check_contract(kind, cls, name)
     _RESOLVED[key] = cls
     return cls
@@ -155,6 +183,29 @@ def get(kind: Kind, name: str) -> Any:
 def _first_line(err: BaseException) -> str:
     text = str(err).strip()
     return text.splitlines()[0] if text else ""
+
+
+def _load_entry_point(claims: list[importlib.metadata.EntryPoint], noun: str, name: str) -> type:
+    """The class of the one distribution that claims ``name``; two claims are an error,
+    since which one would win depends on the order of ``sys.path``."""
+    dists = {_dist(ep): ep.value for ep in claims}
+    if len(dists) > 1:
+        both = " and ".join(f"{d!r} ({v})" for d, v in sorted(dists.items()))
+        raise ComponentError(
+            f"{noun} {name!r}: entry point claimed by {len(dists)} installed distributions, "
+            f"{both}; uninstall one, or name the class by its dotted path"
+        )
+    ep = claims[0]
+    try:
+        obj = ep.load()
+    except Exception as err:  # a plugin's import error is the user's to see, in one line
+        raise ComponentError(
+            f"{noun} {name!r}: entry point {ep.value} does not import "
+            f"({type(err).__name__}: {_first_line(err)})"
+        ) from None
+    if not isinstance(obj, type):
+        raise ComponentError(f"{noun} {name!r}: entry point {ep.value} is not a class")
+    return obj
 
 
 def _load(target: Any, noun: str, name: str) -> type:
@@ -239,18 +290,37 @@ def check_contract(kind: str, cls: Any, name: str = "") -> None:
             raise ComponentError(
                 _lacks(label, cls, noun, abstract[0], _REQUIRED[kind][abstract[0]])
             )
-        if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
-            raise ComponentError(f"{label}: Params must be a subclass of ControllerParams")
+        _check_period_field(label, cls.Params)
+    elif not (isinstance(cls.Params, type) and issubclass(cls.Params, BaseModel)):
+        raise ComponentError(f"{label}: Params must be a pydantic model class")
     for attr in ("signal_specs", "diagnostic_specs"):
-        if attr in _REQUIRED[kind] and not all(
-            isinstance(s, SignalSpec) for s in getattr(cls, attr)
-        ):
+        if attr in _REQUIRED[kind] and not _is_specs(getattr(cls, attr)):
             raise ComponentError(f"{label}: {attr} must be a tuple of SignalSpec")
     for attr in ("capabilities", "requires"):
         if attr in _REQUIRED[kind] and not isinstance(getattr(cls, attr), frozenset):
             raise ComponentError(f"{label}: {attr} must be a frozenset of names")
     if kind == "disturbances" and cls.stage not in ("world", "sensor"):
         raise ComponentError(f"{label}: stage must be 'world' or 'sensor', got {cls.stage!r}")
+
+
+def _is_specs(value: Any) -> bool:
+    return isinstance(value, tuple) and all(isinstance(s, SignalSpec) for s in value)
+
+
+def _check_period_field(label: str, params: Any) -> None:
+    """A controller's ``Params`` carries ``T``, the control period, from ControllerParams:
+    the scenario's ``dt`` sets it, so controller and runner never disagree about it."""
+    why = "the control period, which the scenario's dt sets"
+    if not (isinstance(params, type) and issubclass(params, ControllerParams)):
+        raise ComponentError(
+            f"{label}: Params must be a subclass of haic_mj.params.ControllerParams, which "
+            f"brings the required field T ({why})"
+        )
+    if "T" not in params.model_fields:
+        raise ComponentError(
+            f"{label}: Params has no field T, which is required ({why}); keep the T that "
+            f"haic_mj.params.ControllerParams brings"
+        )
 
 
 def _lacks(label: str, cls: type, noun: str, attr: str, what: str) -> str:
@@ -306,6 +376,80 @@ def make_controller(name: str, params: Any) -> Controller:
     return controller_class(name)(params)
 
 
+# --------------------------------------------------------------------------- workers
+
+
+def spawn_problem(components: Iterable[tuple[str, str]]) -> str | None:
+    """Why worker processes spawned now could not run a scenario of these ``(kind, name)``
+    components, in one line with the fix; None when they can.
+
+    A spawned worker imports the main module again: with the run outside an
+    ``if __name__ == "__main__":`` block it would start the run again (and die, as Python
+    forbids it), and it knows only the components registered on import.
+    """
+    where = _unguarded_main_line()
+    if where is not None:
+        return (
+            f"{where}: a run with worker processes imports this script again in each, which "
+            f"would start the run again: call it under 'if __name__ == \"__main__\":' (or "
+            f"run with workers=1)"
+        )
+    for kind, name in components:
+        if (kind, name) in _PARENT_ONLY:
+            return (
+                f"{NOUN[kind]} {name!r} is registered in this process only (register() "
+                f"under 'if __name__ == \"__main__\":' or in a function), so worker processes "
+                f"do not know it: register it at the top level of an importable module, "
+                f"declare it as an entry point, or run with workers=1"
+            )
+    return None
+
+
+def _unguarded_main_line() -> str | None:
+    """``file:line`` of the main module's top-level statement now running when a spawned
+    worker would run it again: it is outside an ``if __name__ == "__main__":`` block, in a
+    main module that workers import again (a script, ``python -m package.module``; not a
+    package's ``__main__``, an interactive session, a notebook). None otherwise."""
+    main = sys.modules.get("__main__")
+    if main is None or not _reimported(main):
+        return None
+    frame = inspect.currentframe()
+    while frame is not None and not (
+        frame.f_globals is vars(main) and frame.f_code.co_name == "<module>"
+    ):
+        frame = frame.f_back
+    if frame is None:
+        return None
+    path, line = frame.f_code.co_filename, frame.f_lineno
+    try:
+        body = ast.parse(Path(path).read_text()).body
+    except (OSError, SyntaxError, ValueError):  # no source to read: assume it is guarded
+        return None
+    stmt = next((s for s in body if s.lineno <= line <= (s.end_lineno or s.lineno)), None)
+    return None if stmt is None or _is_main_guard(stmt) else f"{path}:{line}"
+
+
+def _reimported(main: ModuleType) -> bool:
+    """Whether a spawned process runs ``main`` again (as multiprocessing.spawn decides)."""
+    spec = main.__spec__
+    if spec is not None:
+        return not (spec.name == "__main__" or spec.name.endswith(".__main__"))
+    file = vars(main).get("__file__")
+    return file is not None and Path(file).stem != "ipython"
+
+
+def _is_main_guard(stmt: ast.stmt) -> bool:
+    """``if __name__ == "__main__":`` (either way round)."""
+    if not (isinstance(stmt, ast.If) and isinstance(stmt.test, ast.Compare)):
+        return False
+    test = stmt.test
+    sides = [test.left, *test.comparators]
+    names = {s.id for s in sides if isinstance(s, ast.Name)}
+    values = {s.value for s in sides if isinstance(s, ast.Constant)}
+    one_eq = len(test.ops) == 1 and isinstance(test.ops[0], ast.Eq)
+    return one_eq and names == {"__name__"} and values == {"__main__"}
+
+
 # --------------------------------------------------------------------------- built-ins
 
 for _name, _target_path in (
@@ -317,12 +461,12 @@ for _name, _target_path in (
     ("polar", "haic_mj.controllers.polar:Polar"),
     ("policy", "haic_mj.controllers.policy:Policy"),
 ):
-    register("controllers", _name, _target_path)
+    _add("controllers", _name, _target_path)
 for _name, _target_path in (
     ("unicycle", "haic_mj.plants.unicycle:Unicycle"),
     ("mujoco", "haic_mj.plants.mujoco:MujocoRobot"),
 ):
-    register("plants", _name, _target_path)
+    _add("plants", _name, _target_path)
 for _name, _target_path in (
     ("kidnap", "haic_mj.disturbances.kidnap:Kidnap"),
     ("push", "haic_mj.disturbances.push:Push"),
@@ -332,4 +476,4 @@ for _name, _target_path in (
     ("caster", "haic_mj.disturbances.caster:Caster"),
     ("sensor", "haic_mj.sensors.faults:SensorFault"),
 ):
-    register("disturbances", _name, _target_path)
+    _add("disturbances", _name, _target_path)

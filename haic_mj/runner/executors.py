@@ -103,6 +103,7 @@ class LocalExecutor(Executor):
                 done(simulate_batch(scenario, vi, runs, progress, self.observer))
             return
         if self._pool is None:
+            scenario.model.check_workers()  # one line, before workers that cannot run it die
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=get_context("spawn"),

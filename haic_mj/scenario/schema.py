@@ -26,18 +26,21 @@ import numpy as np
 from pydantic import (
     BaseModel,
     Field,
+    ValidationError,
     ValidationInfo,
     create_model,
     field_validator,
     model_validator,
 )
+from pydantic_core import PydanticCustomError
 
 from haic_mj import registry
+from haic_mj.expr import parse_number
 from haic_mj.params import Num, Pose
 from haic_mj.params import StrictModel as _Strict
 from haic_mj.registry import typed_params
-from haic_mj.scenario.errors import LocatedError
-from haic_mj.scenario.frontier import Frontier
+from haic_mj.scenario.errors import LocatedError, ScenarioError
+from haic_mj.scenario.frontier import Frontier, run_length
 from haic_mj.scenario.limits import (
     DT_MAX,
     DT_MIN,
@@ -299,6 +302,59 @@ class ScenarioModel(_Strict):
             raise ValueError("frontier: builds its own suite and only; leave those out")
         return self
 
+    @model_validator(mode="after")
+    def _can_settle(self) -> ScenarioModel:
+        """A ``duration`` run no longer than ``metrics.settle_window`` can never be
+        *settled* (|θ| bounded over its final window): refused at the key that sets the
+        window, else at the one that sets the run's length."""
+        window = self.metrics.settle_window
+        if "duration" not in self.grid.get("stop.rule", [self.stop.rule]):
+            return self
+        for loc, length in self._run_lengths():
+            if length <= window:
+                if "settle_window" in self.metrics.model_fields_set:
+                    loc = ("metrics", "settle_window")
+                raise _error_at(
+                    loc,
+                    f"a duration run of {length:g} s can never be 'settled': "
+                    f"metrics.settle_window ({window:g} s) must be shorter than the run",
+                )
+        return self
+
+    def _run_lengths(self) -> list[tuple[tuple, float]]:
+        """Each run length of the scenario (s), with the key that sets it."""
+        fr = self.frontier
+        if fr is not None:
+            runs = [_frontier_run(fr, name, self.stop.timeout) for name in fr.classes]
+            return [r for r in runs if r is not None]
+        if "stop.timeout" not in self.grid:
+            return [(("stop", "timeout"), self.stop.timeout)]
+        out = []
+        for value in self.grid["stop.timeout"]:
+            try:  # a bad value is refused where the variants are resolved
+                out.append((("grid", "stop.timeout"), float(parse_number(value))))
+            except (TypeError, ValueError):
+                continue
+        return out
+
+    def check_workers(self) -> None:
+        """Refuse, before worker processes start, a run they could not do: the main
+        script unguarded, or a component registered in this process only
+        (:func:`haic_mj.registry.spawn_problem`).
+
+        Raises:
+            ScenarioError: one line with the fix.
+        """
+        suite = [d for levels in self.suite.values() for ds in levels.values() for d in ds]
+        entries = [*self.disturbances, *suite]
+        problem = registry.spawn_problem([
+            ("plants", self.plant.type),
+            *(("controllers", c.type) for c in self.controllers),
+            *(("disturbances", d.type) for d in entries),
+        ])  # fmt: skip
+        if problem is not None:
+            raise ScenarioError(problem)
+
     @field_validator("grid")
     @classmethod
     def _grid_keys(cls, v: dict[str, list[Any]], info: ValidationInfo) -> dict[str, list[Any]]:
@@ -315,20 +371,47 @@ class ScenarioModel(_Strict):
         return v
 
 
+def _error_at(loc: tuple, msg: str) -> ValidationError:
+    """A validation error at ``loc``: a rule across sections is checked by a model
+    validator, whose own errors pydantic puts at the top level."""
+    err = PydanticCustomError("value_error", "{msg}", {"msg": msg})
+    return ValidationError.from_exception_data("ScenarioModel", [
+        {"type": err, "loc": loc, "input": None},
+    ])  # fmt: skip
+
+
+def _frontier_run(frontier: Frontier, name: str, timeout: float) -> tuple[tuple, float] | None:
+    """The run length of frontier class ``name`` with the key that sets it; None for a
+    template that does not validate, which
+    :func:`~haic_mj.scenario.frontier.check_templates` reports at its key."""
+    if frontier.settle_of(name) is None:
+        return ("stop", "timeout"), timeout
+    own = frontier.classes[name].settle is not None
+    try:
+        length = run_length(frontier, name, timeout)[0]
+    except ValueError:
+        return None
+    return ("frontier", "classes", name, "settle") if own else ("frontier", "settle"), length
+
+
 class Schema:
     """The scenario model for the components one file names, and what its errors need.
 
     Plants and disturbances are open sets (built-ins, entry points, dotted paths), so the
-    schema is built per file from the ``type`` values it holds; every built-in
-    disturbance is always a member, so a list item without a ``type`` is told what exists.
+    schema is built per file from the ``type`` values it holds. Every disturbance name is a
+    member of the union, so an item with a ``type`` that is not a name is told what exists;
+    only the ``used`` ones are imported, the others stand in as their tag alone
+    (:func:`_tag_only`), so a plugin that does not import breaks only the files that name it.
     """
 
     #: Discriminated-union fields: pydantic puts the tag value after them in error locations.
     union_fields = frozenset({"plant", "starts", "disturbances"})
 
-    def __init__(self, plants: tuple[str, ...], dists: tuple[str, ...]):
+    def __init__(self, plants: tuple[str, ...], dists: tuple[str, ...], used: frozenset[str]):
         plant_models = tuple(typed_params("plants", n) for n in plants)
-        dist_models = tuple(typed_params("disturbances", n) for n in dists)
+        dist_models = tuple(
+            typed_params("disturbances", n) if n in used else _tag_only(n) for n in dists
+        )
         # Unions of the models this file names, built at run time (values, not aliases).
         P: Any = Annotated[typing.Union[plant_models], Field(discriminator="type")]  # noqa: UP007
         D: Any = Annotated[typing.Union[dist_models], Field(discriminator="type")]  # noqa: UP007
@@ -349,9 +432,21 @@ class Schema:
         self.tagged: dict[str, type[BaseModel]] = {
             **starts,
             **dict(zip(plants, plant_models, strict=True)),
-            **dict(zip(dists, dist_models, strict=True)),
+            **{n: m for n, m in zip(dists, dist_models, strict=True) if n in used},
         }
         self.dist_tags = set(dists)
+
+
+@functools.cache
+def _tag_only(name: str) -> type[BaseModel]:
+    """A union member for a disturbance a file does not name: its tag, and no import.
+
+    Never chosen: :func:`schema_for` resolves every text ``type`` of a file's entries, so
+    a tag that matches is among the used ones; it only lists the name in the message for
+    an entry whose ``type`` is not text.
+    """
+    tag: Any = Literal[name]
+    return create_model("UnusedDisturbance", type=(tag, ...))
 
 
 def schema_for(raw: dict) -> Schema:
@@ -361,7 +456,8 @@ def schema_for(raw: dict) -> Schema:
         LocatedError: at a ``type`` that names no component, does not import, or names a
             class that does not meet its kind's contract.
     """
-    plants, dists = ["unicycle"], list(registry.names("disturbances"))
+    plants, dists = ["unicycle"], list(registry.names("disturbances"))  # names: no import
+    used: set[str] = set()
     for kind, loc, name in _component_types(raw):
         try:
             typed_params(kind, name)
@@ -370,12 +466,14 @@ def schema_for(raw: dict) -> Schema:
         names = plants if kind == "plants" else dists
         if name not in names:
             names.append(name)
-    return _cached_schema(tuple(plants), tuple(dists))
+        if kind == "disturbances":
+            used.add(name)
+    return _cached_schema(tuple(plants), tuple(dists), frozenset(used))
 
 
 @functools.cache
-def _cached_schema(plants: tuple[str, ...], dists: tuple[str, ...]) -> Schema:
-    return Schema(plants, dists)
+def _cached_schema(plants: tuple[str, ...], dists: tuple[str, ...], used: frozenset[str]) -> Schema:
+    return Schema(plants, dists, used)
 
 
 def _component_types(raw: dict) -> list[tuple[registry.Kind, tuple, str]]:
