@@ -304,35 +304,38 @@ class ScenarioModel(_Strict):
 
     @model_validator(mode="after")
     def _can_settle(self) -> ScenarioModel:
-        """A ``duration`` run no longer than ``metrics.settle_window`` can never be
-        *settled* (|θ| bounded over its final window): refused at the key that sets the
-        window, else at the one that sets the run's length."""
-        window = self.metrics.settle_window
-        if "duration" not in self.grid.get("stop.rule", [self.stop.rule]):
-            return self
-        for loc, length in self._run_lengths():
-            if length <= window:
-                if "settle_window" in self.metrics.model_fields_set:
-                    loc = ("metrics", "settle_window")
-                raise _error_at(
-                    loc,
-                    f"a duration run of {length:g} s can never be 'settled': "
-                    f"metrics.settle_window ({window:g} s) must be shorter than the run",
-                )
+        """A ``settle_window`` the file sets that no duration run is longer than."""
+        problem = self.settle_problem()
+        if problem is not None and "settle_window" in self.metrics.model_fields_set:
+            raise _error_at(("metrics", "settle_window"), problem)
         return self
 
-    def _run_lengths(self) -> list[tuple[tuple, float]]:
-        """Each run length of the scenario (s), with the key that sets it."""
+    def settle_problem(self) -> str | None:
+        """Why a ``duration`` run of this scenario can never be *settled* (|θ| bounded
+        over its final ``metrics.settle_window``): it is no longer than the window; None
+        when every run can be. The default window (20 s) is longer than many short test
+        runs, so only a window the file sets is refused (:meth:`_can_settle`)."""
+        window = self.metrics.settle_window
+        if "duration" not in self.grid.get("stop.rule", [self.stop.rule]):
+            return None
+        short = min(self._run_lengths(), default=math.inf)
+        if short > window:
+            return None
+        return (
+            f"a duration run of {short:g} s can never be 'settled': metrics.settle_window "
+            f"({window:g} s) must be shorter than the run"
+        )
+
+    def _run_lengths(self) -> list[float]:
+        """Each run length of the scenario, s."""
         fr = self.frontier
         if fr is not None:
             runs = [_frontier_run(fr, name, self.stop.timeout) for name in fr.classes]
             return [r for r in runs if r is not None]
-        if "stop.timeout" not in self.grid:
-            return [(("stop", "timeout"), self.stop.timeout)]
         out = []
-        for value in self.grid["stop.timeout"]:
-            try:  # a bad value is refused where the variants are resolved
-                out.append((("grid", "stop.timeout"), float(parse_number(value))))
+        for value in self.grid.get("stop.timeout", [self.stop.timeout]):
+            try:  # a bad grid value is refused where the variants are resolved
+                out.append(float(parse_number(value)))
             except (TypeError, ValueError):
                 continue
         return out
@@ -380,18 +383,13 @@ def _error_at(loc: tuple, msg: str) -> ValidationError:
     ])  # fmt: skip
 
 
-def _frontier_run(frontier: Frontier, name: str, timeout: float) -> tuple[tuple, float] | None:
-    """The run length of frontier class ``name`` with the key that sets it; None for a
-    template that does not validate, which
-    :func:`~haic_mj.scenario.frontier.check_templates` reports at its key."""
-    if frontier.settle_of(name) is None:
-        return ("stop", "timeout"), timeout
-    own = frontier.classes[name].settle is not None
+def _frontier_run(frontier: Frontier, name: str, timeout: float) -> float | None:
+    """The run length of frontier class ``name``; None for a template that does not
+    validate, which :func:`~haic_mj.scenario.frontier.check_templates` reports at its key."""
     try:
-        length = run_length(frontier, name, timeout)[0]
+        return run_length(frontier, name, timeout)[0]
     except ValueError:
         return None
-    return ("frontier", "classes", name, "settle") if own else ("frontier", "settle"), length
 
 
 class Schema:
