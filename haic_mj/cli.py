@@ -92,6 +92,9 @@ class Printer(RunObserver):
                                 "process, so it needs --executor local (--rerun save works "
                                 f"with --executor {args.executor})")  # fmt: skip
         self.picked = _rerun_runs(args, scenario)
+        never = scenario.model.settle_problem()  # the 20 s default window: said, not refused
+        if never:
+            _notes([f"haic-mj: note: {never}; its 'settled' column will be false"], args.quiet)
 
     def period_observer(self, scenario):
         args = self.args

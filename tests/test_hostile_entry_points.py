@@ -350,6 +350,10 @@ def test_the_default_settle_window_is_reported_not_refused(tmp_path):
         "a duration run of 10 s can never be 'settled': metrics.settle_window (20 s) must "
         "be shorter than the run"
     )
+    proc = python(None, "-m", "haic_mj", "run", str(path), "--out", str(tmp_path / "r"),
+                  "--workers", "1", cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "note: a duration run of 10 s can never be 'settled'" in proc.stderr  # said once
     path.write_text(DURATION.replace("timeout: 10", "timeout: 21"))
     assert load_scenario(path).model.settle_problem() is None
 
