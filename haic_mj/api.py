@@ -33,13 +33,15 @@ from tqdm import tqdm
 from haic_mj.data import SCENARIO_DIR
 from haic_mj.frontier.run import run_frontier
 from haic_mj.ownership import API_NAMES, check_out
-from haic_mj.record import ResultsWriter, read_runs, read_summary, source
+from haic_mj.reader import read_record, read_runs, read_summary
+from haic_mj.record import ResultsWriter, source
 from haic_mj.runner.batches import check_budget, default_workers, plan_batches
 from haic_mj.runner.dask_executor import open_executor
 from haic_mj.runner.executors import BatchLost, Executor, LocalExecutor
 from haic_mj.runner.loop import Observer, preflight
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import Scenario, ScenarioError, apply_override, from_mapping, load_scenario
+from haic_mj.scenario.errors import got
 from haic_mj.scenario.limits import MAX_YAML_DEPTH, MAX_YAML_NODES
 
 #: The scenario ``haic-mj run`` runs when none is named.
@@ -56,10 +58,18 @@ def scenario_path(name_or_path: str | Path | None) -> Path:
 
     A string that names an existing file, ends in ``.yaml``/``.yml`` or contains a ``/``
     is a path; anything else is looked up among the shipped scenarios first.
+
+    Raises:
+        ScenarioError: a path no file system takes (a name over 255 bytes, a NUL).
     """
     arg = str(name_or_path) if name_or_path is not None else DEFAULT_SCENARIO
     path = Path(arg)
-    if isinstance(name_or_path, Path) or path.exists():
+    try:
+        exists = path.exists()
+    except (OSError, ValueError) as err:
+        why = err.strerror if isinstance(err, OSError) else "it holds a NUL character"
+        raise ScenarioError(f"{got(arg)}: cannot be a scenario file ({why})") from None
+    if isinstance(name_or_path, Path) or exists:
         return path
     if path.suffix in (".yaml", ".yml") or "/" in arg:
         return path
@@ -360,6 +370,9 @@ def read(directory: str | Path) -> Results:
 
     Raises:
         FileNotFoundError: when ``directory`` holds no runs.csv.
+        ScenarioError: (when a file is first read) a results file that is damaged, not a
+            regular file or over the size bound (:func:`haic_mj.record.read_summary`,
+            :func:`~haic_mj.record.read_runs`, :func:`~haic_mj.record.read_record`).
     """
     return Results(directory)
 
@@ -414,7 +427,7 @@ class Results:
     def signals(self, variant: str | int) -> list[str]:
         """The series recorded for ``variant`` (``t``, ``pose``, ``u``, ``ctrl.<name>``, ...)."""
         name = self._variant(variant)
-        with np.load(self._record()) as z:
+        with self._record() as z:
             keys = [k.split("/", 1)[1] for k in z.files if k.startswith(f"{name}/")]
         return [k for k in keys if k != "run"]
 
@@ -434,7 +447,7 @@ class Results:
         """
         key = f"{self._variant(variant)}/{signal}"
         if key not in self._series:
-            with np.load(self._record()) as z:
+            with self._record() as z:
                 if key not in z.files:
                     known = ", ".join(self.signals(variant))
                     raise KeyError(f"{signal!r}: not recorded for {key.split('/')[0]!r}; "
@@ -456,14 +469,14 @@ class Results:
             raise KeyError(f"variant {variant!r}: not in {self.dir}; variants: {', '.join(names)}")
         return str(variant)
 
-    def _record(self) -> Path:
-        path = self.dir / "record.npz"
-        if not path.is_file():
+    def _record(self) -> Any:
+        """record.npz, opened (:func:`haic_mj.record.read_record`: checked)."""
+        if not (self.dir / "record.npz").exists():
             raise FileNotFoundError(
                 f"{self.dir}: no record.npz (the scenario has record.enabled: false; "
                 f"run it with overrides=['record.enabled=true'] to keep the series)"
             )
-        return path
+        return read_record(self.dir)
 
 
 __all__ = ["Results", "RunObserver", "load", "read", "run", "run_into", "scenario_path",

@@ -1,5 +1,7 @@
 """Who may write a results directory, and how it is replaced without losing anything.
 
+* :func:`default_out` — ``results/<scenario name>``, checked to lie in ``results/``: the
+  one place a name becomes a results directory;
 * :func:`check_out` — whether a run may write ``--out``: a new directory (its parent a
   writable directory), an empty one, or haic-mj results with ``--overwrite``; never a
   file, a folder of other things, or the working directory;
@@ -13,7 +15,8 @@
 * :func:`private_to_umask` — ``mkstemp``/``mkdtemp`` create 0600/0700; results follow
   the umask like every other file.
 
-File-system work only; imports nothing of haic_mj but :class:`ScenarioError`.
+File-system work only; imports nothing of haic_mj but :class:`ScenarioError` and the
+name rule (:mod:`haic_mj.scenario.limits`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 from haic_mj.scenario.errors import ScenarioError
+from haic_mj.scenario.limits import MAX_NAME_BYTES, NAME_RULE, name_problem
 
 #: The entries a run writes into its results directory; everything else is the user's.
 OWNED = (
@@ -58,6 +62,31 @@ def is_results(path: Path) -> bool:
         return False
 
 
+#: Where a run without ``--out`` (``out=None``) writes: ``results/<scenario name>``.
+RESULTS_ROOT = Path("results")
+
+
+def default_out(name: str, root: Path = RESULTS_ROOT) -> Path:
+    """``root/name``, the results directory of a scenario run without ``--out``.
+
+    The scenario's name is refused at its key when it could be a path (the loader); this
+    is the check that holds whatever a name's origin: the directory, resolved, is a
+    child of ``root``, resolved.
+
+    Raises:
+        ScenarioError: a name that is not one file name, or that leads out of ``root``.
+    """
+    out = Path(root) / name
+    problem = name_problem(name)
+    if problem is not None:
+        raise ScenarioError(f"scenario name {name!r}: {problem}, so it cannot name a results "
+                            f"directory in {root}/; allowed: {NAME_RULE}")  # fmt: skip
+    if out.resolve().parent != Path(root).resolve():
+        raise ScenarioError(f"{out}: a link out of {root}/; not writing through it (give "
+                            "--out, or remove the link)")  # fmt: skip
+    return out
+
+
 def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> None:
     """Refuse an ``out`` that a run must not write.
 
@@ -71,6 +100,9 @@ def check_out(out: Path, overwrite: bool, names: dict[str, str] = CLI_NAMES) -> 
         raise ScenarioError(
             f"{flag} {out}: is the working directory or above it; give a new directory"
         )
+    if len(target.name.encode()) > MAX_NAME_BYTES:  # a lock, a sibling: NAME plus 18 bytes
+        raise ScenarioError(f"{flag} {out}: its name is {len(target.name.encode())} bytes "
+                            f"long; at most {MAX_NAME_BYTES} allowed")  # fmt: skip
     parent = target.parent
     while not parent.exists():  # the nearest existing ancestor gets the new folders
         parent = parent.parent

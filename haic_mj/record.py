@@ -1,4 +1,4 @@
-"""The results directory: writing it atomically, and reading it back.
+"""The results directory: writing it atomically (reading it back: :mod:`haic_mj.reader`).
 
 A results directory holds (README, "Results directory"):
 
@@ -17,9 +17,11 @@ half-written; while a scenario runs, ``parts/`` holds each finished batch and
 summary.json says ``"complete": false`` (:class:`ResultsWriter`), so an interrupted run
 leaves valid results for the runs that finished and ``--resume`` completes it.
 
-File input and output only: running the batches into a directory is
-:func:`haic_mj.api.run_into`, and loading the scenario to resume is the caller's
-(:func:`haic_mj.api.run`). Imports the runner's result types, never its loop.
+Reading a directory back, each file checked, is :mod:`haic_mj.reader`'s (``read_runs``
+is imported here for the callers of ``record.read_runs``). File input and output only:
+running the batches into a directory is :func:`haic_mj.api.run_into`, and loading the
+scenario to resume is the caller's (:func:`haic_mj.api.run`). Imports the runner's
+result types, never its loop.
 """
 
 from __future__ import annotations
@@ -42,8 +44,10 @@ import numpy as np
 import yaml
 
 from haic_mj.disturbances.base import Event
-from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
+from haic_mj.metrics import declared_columns, run_columns
 from haic_mj.ownership import CLI_NAMES, Lock, check_out, private_to_umask, swap_in
+from haic_mj.reader import file_digests, first_line, read_summary, verify_files
+from haic_mj.reader import read_runs as read_runs  # where the readers were: record.read_runs
 from haic_mj.runner.results import BatchResult, ScenarioResults, merge
 from haic_mj.scenario.errors import ScenarioError
 from haic_mj.stats import bootstrap_median, wilson
@@ -304,6 +308,8 @@ class ResultsWriter:
                     f"summary.json); restore it, or run it into a new directory"
                 )
             writer.complete = summary.get("complete") is True
+            if writer.complete:
+                verify_files(out, summary)
             wall = summary.get("wall_s")
             writer.wall_s = float(wall) if isinstance(wall, int | float) else 0.0
             writer.parts = [] if writer.complete else _verified_parts(out, writer)
@@ -355,6 +361,8 @@ class ResultsWriter:
             "wall_s": round(res.wall_s, 3),
             "resolved": res.scenario.resolved(),
         }
+        if complete:  # what --resume checks the finished files against
+            summary["files"] = file_digests(self.dir)
         atomic_write(self.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
 
     def missing(self) -> str | None:
@@ -399,17 +407,10 @@ class ResultsWriter:
 
 def _checked_summary(out: Path) -> dict:
     try:
-        summary = read_summary(out)
-    except (ValueError, OSError) as err:
-        raise ScenarioError(f"{out / 'summary.json'}: damaged ({_short(err)}); cannot resume "
-                            "it: run the scenario again with --overwrite") from None  # fmt: skip
-    if not isinstance(summary, dict):
-        raise ScenarioError(f"{out / 'summary.json'}: damaged (not an object); cannot resume it")
-    return summary
-
-
-def _short(err: Exception) -> str:
-    return str(err).splitlines()[0][:120] if str(err) else type(err).__name__
+        return read_summary(out)
+    except ScenarioError as err:
+        raise ScenarioError(f"{err}; cannot resume it: run the scenario again with "
+                            "--overwrite") from None  # fmt: skip
 
 
 def _verified_parts(out: Path, writer: ResultsWriter) -> list[BatchResult]:
@@ -422,7 +423,7 @@ def _verified_parts(out: Path, writer: ResultsWriter) -> list[BatchResult]:
         try:
             part, digest = _load_part(f)
         except Exception as err:  # a truncated or altered file: whatever numpy/json raise
-            raise ScenarioError(f"{f}: a damaged part ({_short(err)}); delete it and resume "
+            raise ScenarioError(f"{f}: a damaged part ({first_line(err)}); delete it and resume "
                                 "again to run its runs again") from None  # fmt: skip
         if digest != writer.digest:
             raise ScenarioError(f"{f}: a part of another scenario (its digest is not "
@@ -470,32 +471,3 @@ def _load_part(path: Path) -> tuple[BatchResult, str | None]:
     if not {r.get("run") for r in part.rows} <= {int(r) for r in part.runs}:
         raise ValueError("its rows are of other runs")
     return part, digest
-
-
-def read_runs(path: Path) -> list[dict]:
-    """runs.csv back as typed dicts (floats, ints, bools; None for empty cells).
-
-    A cell written from an integer (``run``, ``steps``, a counter) has no decimal point or
-    exponent and reads back as an int: floats are always written with one (:func:`_cell`).
-    """
-    rows = []
-    with open(Path(path) / "runs.csv", newline="") as f:
-        for raw in csv.DictReader(f):
-            row = {}
-            for key, val in raw.items():
-                if key in TEXT_COLUMNS:
-                    row[key] = val
-                elif val in ("true", "false"):
-                    row[key] = val == "true"
-                elif val == "":
-                    row[key] = None
-                elif val.lstrip("-").isdigit():
-                    row[key] = int(val)
-                else:
-                    row[key] = float(val)
-            rows.append(row)
-    return rows
-
-
-def read_summary(path: Path) -> dict:
-    return json.loads((Path(path) / "summary.json").read_text())

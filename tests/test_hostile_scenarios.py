@@ -370,6 +370,69 @@ CASES: dict[str, tuple[str | dict[str, str | bytes], tuple[str, ...], tuple[str,
         ("--set", "sensor.sigma=1"),
         ("--set sensor.sigma=1", "allowed: sigma_n, sigma_xy, sigma_theta"),
     ),
+    # --- names that become file names (issue 21, item 7) ---------------------------------
+    "name_dotdot": (OK + 'name: "../../x"\n', (), (":6: name:", "holds '/'", "allowed: 1 to 200")),
+    "name_absolute": (OK + "name: /tmp/haic_mj_abs_name\n", (), (":6: name:", "holds '/'")),
+    "name_backslash": (OK + 'name: "a\\\\b"\n', (), (":6: name:", "holds '\\\\'")),
+    "name_dot": (OK + "name: ..\n", (), (":6: name:", "names a directory")),
+    "name_nul": (OK + 'name: "a\\0b"\n', (), (":6: name:", "holds '\\x00'")),
+    "name_escape": (OK + 'name: "\\e[2J\\e[31mred"\n', (), (":6: name:", "holds '\\x1b'")),
+    "name_newline": (OK + 'name: "a\\nb"\n', (), (":6: name:", "holds '\\n'")),
+    "name_bidi_override": (OK + 'name: "a\\u202eb"\n', (), (":6: name:", "holds '\\u202e'")),
+    "name_empty": (OK + 'name: ""\n', (), (":6: name:", "is empty")),
+    "name_blank": (OK + 'name: "   "\n', (), (":6: name:", "is empty")),
+    "name_too_long": (OK + "name: " + "x" * 256 + "\n", (), (":6: name:", "256 bytes long")),
+    "name_too_long_utf8": (OK + "name: " + "é" * 101 + "\n", (), (":6: name:", "202 bytes")),
+    "name_not_text": (OK + "name: [a]\n", (), (":6: name:",)),
+    "label_dotdot": (
+        OK.replace("params: {eps: 0.001}", 'label: "../up"'),
+        (),
+        (":4: controllers[0].label:", "holds '/'"),
+    ),
+    "label_escape": (
+        OK.replace("params: {eps: 0.001}", 'label: "\\e]0;title\\a"'),
+        (),
+        ("controllers[0].label:", "holds '\\x1b'"),
+    ),
+    "label_too_long": (
+        OK.replace("params: {eps: 0.001}", "label: " + "y" * 300),
+        (),
+        ("controllers[0].label:", "300 bytes long"),
+    ),
+    "suite_class_dotdot": (
+        OK + "suite:\n  ..:\n    low: [{type: sensor, noise: 0.1}]\n",
+        (),
+        (":7: suite...:", "names a directory"),
+    ),
+    "suite_level_slash": (
+        OK + "suite:\n  noise:\n    a/b: [{type: sensor, noise: 0.1}]\n",
+        (),
+        (":8: suite.noise.a/b:", "holds '/'"),
+    ),
+    "frontier_class_too_long": (
+        OK
+        + "frontier:\n  classes:\n    "
+        + "k" * 250
+        + ":\n      disturbance: {type: sensor, latency: $m}\n      range: [0, 20]\n",
+        (),
+        ("frontier.classes.", "250 bytes long"),
+    ),
+    "frontier_name_leaves_room_for_rounds": (
+        OK
+        + "name: "
+        + "n" * 190
+        + "\nfrontier:\n  classes:\n    lat:\n      disturbance: {type: sensor, latency: $m}"
+        + "\n      range: [0, 20]\n",
+        (),
+        (":6: name:", "190 bytes long", "1 to 184 bytes"),
+    ),
+    "grid_value_with_separator": (
+        OK.replace("params: {eps: 0.001}", 'grid: {eps: ["1/1000"]}'),
+        (),
+        (":4: controllers[0].grid:", "holds '/'", "write it as a number"),
+    ),
+    "set_name_dotdot": (OK, ("--set", "name=../../x"), ("--set name=../../x", "name:", "'/'")),
+    "set_name_absolute": (OK, ("--set", "name=/etc"), ("--set name=/etc", "holds '/'")),
 }
 
 
@@ -444,3 +507,105 @@ def test_shipped_scenarios_are_within_every_bound():
 
     for path in shipped_scenarios():
         assert load_scenario(path).variants
+
+
+# ------------------------------------------------------------- names are never paths
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/haic_mj_abs_name", "..", "a/../../b"])
+def test_a_name_writes_nothing_outside_results_without_out(name, tmp_path):
+    """Without ``--out`` a run writes ``results/<name>``: a name that is a path is refused
+    at its key, and nothing is written anywhere (not two levels up, not at /tmp)."""
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    (work / "s.yaml").write_text(OK + f"name: {name!r}\n".replace("'", '"'))
+    before = _snapshot(tmp_path)
+    absolute = Path(name) if Path(name).is_absolute() else None
+    existed = absolute is not None and absolute.exists()
+    proc = run_cli("run", "s.yaml", "--quiet", "--workers", "1", cwd=work)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "s.yaml:6: name:" in lines[0]
+    assert _snapshot(tmp_path) == before
+    assert absolute is None or absolute.exists() == existed
+
+
+def test_an_escape_in_a_name_never_reaches_the_terminal(tmp_path):
+    """The error line shows a control character escaped, never as the character."""
+    path = tmp_path / "s.yaml"
+    path.write_text(OK + 'name: "\\e[2J\\e]0;pwned\\a"\n')
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "o"), "--quiet")
+    assert proc.returncode == 2
+    assert "\x1b" not in proc.stderr and "\x07" not in proc.stderr
+    assert "\\x1b" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_mapping_from_code_is_refused_at_its_name():
+    from haic_mj.api import load
+    from haic_mj.scenario import ScenarioError
+
+    raw = {"description": "x", "controllers": [{"type": "polar"}],
+           "starts": {"type": "poses", "poses": [[0, 1, 0]]}}  # fmt: skip
+    for name in ("../x", "/abs", "", "a\x00b", "x" * 300):
+        with pytest.raises(ScenarioError, match=r"^<mapping>: name: ") as err:
+            load({**raw, "name": name})
+        assert "\n" not in str(err.value)
+
+
+def test_a_file_name_becomes_a_safe_scenario_name(tmp_path):
+    """A scenario without ``name:`` is named by its file: made safe, never refused."""
+    from haic_mj.scenario import load_scenario
+    from haic_mj.scenario.limits import MAX_NAME_BYTES, name_problem
+
+    for stem in ("plain", "\x1b[31mred", "x" * 250, "é" * 120):
+        path = tmp_path / f"{stem}.yaml"
+        path.write_text(OK)
+        name = load_scenario(path).name
+        assert name_problem(name) is None, (stem, name)
+        assert len(name.encode()) <= MAX_NAME_BYTES
+    assert load_scenario(tmp_path / "plain.yaml").name == "plain"
+
+
+def test_safe_name_keeps_good_names_and_keeps_long_ones_apart():
+    from haic_mj.scenario.limits import MAX_NAME_BYTES, name_problem, safe_name
+
+    assert safe_name("haic eps=0.001 kidnap:hard") == "haic eps=0.001 kidnap:hard"
+    for bad in ("", ".", "..", "a/b", "a\\b", "a\x00b", "\x1b", "   ", "\udcff"):
+        assert name_problem(safe_name(bad)) is None, bad
+    long_a, long_b = "v" * 300 + "a", "v" * 300 + "b"
+    assert safe_name(long_a) != safe_name(long_b)
+    assert all(len(safe_name(n).encode()) <= MAX_NAME_BYTES for n in (long_a, "é" * 300))
+
+
+def test_default_out_is_checked_to_lie_in_results(tmp_path, monkeypatch):
+    """The one place a name becomes a results directory: resolved, it is a child of
+    ``results/``; a name that is a path, or a link out of results/, is refused."""
+    from haic_mj.ownership import default_out
+    from haic_mj.scenario import ScenarioError
+
+    monkeypatch.chdir(tmp_path)
+    assert default_out("thesis arena") == Path("results") / "thesis arena"
+    for name in ("../x", "/abs", "..", ".", "", "a\x00b", "x" * 300):
+        with pytest.raises(ScenarioError, match="cannot name a results directory"):
+            default_out(name)
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "out").symlink_to(tmp_path)
+    with pytest.raises(ScenarioError, match="a link out of results/"):
+        default_out("out")
+
+
+def test_out_whose_name_is_too_long_is_refused(tmp_path):
+    out = tmp_path / ("o" * 240)
+    proc = run_cli("run", "--out", str(out), "--quiet", "--set", "laps=1", cwd=tmp_path)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "240 bytes long; at most 200 allowed" in proc.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("arg", ["x" * 300, "x" * 300 + ".yaml"])
+def test_a_scenario_argument_too_long_for_a_file_name(arg, tmp_path):
+    proc = run_cli("run", arg, "--quiet", cwd=tmp_path)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "cannot be a scenario file (File name too long)" in proc.stderr
+    assert "Traceback" not in proc.stderr and not any(tmp_path.iterdir())

@@ -23,14 +23,14 @@ what the components declare, never from the names of controllers or variants:
 * ``calibration`` — the calibration map over a plant grid and the failure signatures
   (figure set ``calibration``, docs/calibration.md).
 
-Imports: ``haic_mj.record`` (reading the files), ``haic_mj.scenario`` (rebuilding the
-variants), ``haic_mj.controllers.base`` and ``haic_mj.registry`` (declared signals and
-reference lines), ``haic_mj.metrics`` (declared columns, the attempt index),
-``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
+Imports: ``haic_mj.reader`` (reading the files, checked), ``haic_mj.scenario``
+(rebuilding the variants), ``haic_mj.controllers.base`` and ``haic_mj.registry``
+(declared signals and reference lines), ``haic_mj.metrics`` (declared columns, the
+attempt index), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
 ``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
-sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two, ``calibration``
-only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures`` also
-``robustness``, ``tables`` and ``calibration``.
+sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two,
+``calibration`` only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures``
+also ``robustness``, ``tables`` and ``calibration``.
 """
 
 from __future__ import annotations

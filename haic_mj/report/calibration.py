@@ -26,7 +26,9 @@ import numpy as np
 
 from haic_mj.metrics import attempt_index
 from haic_mj.plotting import pyplot, save
+from haic_mj.reader import read_record
 from haic_mj.report.data import fmt, param, scenario_variants
+from haic_mj.scenario.limits import safe_name
 
 #: The thesis' two ε (5-2): the large one reached every goal, the small one 36/50 (72 %).
 LARGE_EPS, SMALL_EPS = 0.05, 0.005
@@ -168,7 +170,7 @@ def calibration_figures(path: Path, rows: list[dict], summary: dict, out_dir: Pa
     text = calibration_table(points)
     if (Path(path) / "record.npz").exists():
         variants = scenario_variants(summary, path)
-        with np.load(Path(path) / "record.npz") as rec:
+        with read_record(path) as rec:
             text += "\n\n" + signature_table(rec, rows, variants)
             written += signature_figures(rec, rows, variants, out_dir)
     table = out_dir / "calibration.md"
@@ -362,4 +364,5 @@ def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_
 
 
 def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name)
+    """A variant's name as part of a figure's file name (within the length a name may be)."""
+    return safe_name("".join(c if c.isalnum() or c in "._-" else "_" for c in name))

@@ -9,12 +9,12 @@ the controller's class what it declares (:func:`counter_columns`).
 from __future__ import annotations
 
 import copy
-import csv
 import math
 from pathlib import Path
 from typing import Any
 
 from haic_mj.metrics import component_columns
+from haic_mj.reader import read_table
 from haic_mj.registry import ComponentError, controller_class
 from haic_mj.scenario import ScenarioError, from_mapping
 
@@ -36,11 +36,9 @@ def by_variant(rows: list[dict]) -> dict[str, list[dict]]:
 
 def read_timing(path: Path) -> dict[str, dict]:
     """timing.csv as ``{variant: row}`` (text cells); empty when the file is missing."""
-    f = Path(path) / "timing.csv"
-    if not f.exists():
+    if not (Path(path) / "timing.csv").exists():
         return {}
-    with open(f, newline="") as fh:
-        return {r["variant"]: dict(r) for r in csv.DictReader(fh)}
+    return {r["variant"]: r for r in read_table(path, "timing.csv", ("variant",))}
 
 
 def scenario_variants(summary: dict, path: Path | None = None) -> dict[str, Any]:

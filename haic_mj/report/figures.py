@@ -28,12 +28,13 @@ import numpy as np
 
 from haic_mj.frontier.figures import frontier_figures
 from haic_mj.plotting import pyplot, save
-from haic_mj.record import read_runs, read_summary
+from haic_mj.reader import read_record, read_runs, read_summary
 from haic_mj.registry import controller_class
 from haic_mj.report.aggregates import TAUS, aggregates
 from haic_mj.report.calibration import calibration_figures
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
 from haic_mj.report.robustness import paired, robustness_matrix, suite_keys
+from haic_mj.scenario.limits import safe_name
 from haic_mj.stats import paired_rate_difference
 
 __all__ = ["figures"]
@@ -66,7 +67,7 @@ def figures(path: Path) -> list[Path]:
     if "frontier" in sets and (path / "frontier.csv").exists():
         written += frontier_figures(path, out_dir)
     if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
-        rec = np.load(path / "record.npz")
+        rec = read_record(path)
         names = [str(n) for n in rec["variants"]]
         if "noise" in sets:
             variants = scenario_variants(summary, path)
@@ -90,7 +91,8 @@ def _reference_lines(variant: Any, group: str) -> list:
 
 
 def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "=.-" else "_" for c in name)
+    """A variant's name as part of a figure's file name (within the length a name may be)."""
+    return safe_name("".join(c if c.isalnum() or c in "=.-" else "_" for c in name))
 
 
 def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:

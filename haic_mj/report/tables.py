@@ -10,7 +10,7 @@ from pathlib import Path
 
 from haic_mj.frontier.search import LONGER
 from haic_mj.frontier.tables import read_frontier_csv
-from haic_mj.record import read_runs, read_summary
+from haic_mj.reader import read_runs, read_summary
 from haic_mj.report.cells import INTERVAL_LEGEND, markdown_table, median_cell, rate_cell
 from haic_mj.report.data import by_variant, counter_columns, fmt, read_timing, scenario_variants
 from haic_mj.report.robustness import robustness_table

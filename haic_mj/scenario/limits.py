@@ -12,6 +12,8 @@ Imports nothing from the package.
 
 from __future__ import annotations
 
+import hashlib
+
 #: Largest scenario file, and largest ``extends:`` target, in bytes (1 MiB).
 MAX_FILE_BYTES = 1 << 20
 #: Most YAML nodes in one document once its aliases are expanded (an "alias bomb").
@@ -68,3 +70,55 @@ MAX_FRONTIER_SETTLE = 1e4
 MAX_FRONTIER_LEVELS = 8
 #: Most names in ``only:`` (the variants a frontier round runs).
 MAX_ONLY = 100_000
+
+#: Longest name that becomes part of a file or directory name (a scenario's ``name``, a
+#: controller's ``label``, a suite class or level, a frontier class), in UTF-8 bytes. A
+#: file system allows 255 bytes per name; a run adds up to 18 around it (``.NAME.lock``,
+#: ``.NAME.xxxxxxxx.partial``), a figure up to 30 (``signature_traj1_NAME.png``).
+MAX_NAME_BYTES = 200
+#: What a frontier search may add to its scenario's name for each round's (``-round012``).
+MAX_ROUND_SUFFIX_BYTES = 16
+#: Largest results file (runs.csv, summary.json, timing.csv, events.csv, record.npz) a
+#: reader takes, in bytes: a run's whole memory budget, so no file a run wrote is larger.
+MAX_RESULTS_FILE_BYTES = MAX_MEMORY_BYTES
+
+#: What a name may be, as an error line says it.
+NAME_RULE = (
+    f"1 to {MAX_NAME_BYTES} bytes of printable text without / or \\, not . or .. "
+    "(it becomes part of a file name)"
+)
+
+
+def name_problem(name: object, limit: int = MAX_NAME_BYTES) -> str | None:
+    """What keeps ``name`` from being part of a file name, or None.
+
+    A name from a scenario file is refused with this (a researcher wants to know); one
+    made by code or taken from a file's name is made safe by :func:`safe_name` instead.
+    A control character is refused too: names are printed to the terminal.
+    """
+    if not isinstance(name, str):
+        return f"must be text, not {type(name).__name__}"
+    if not name.strip():
+        return "is empty"
+    if name in (".", ".."):
+        return "names a directory (. or ..)"
+    bad = next((c for c in name if c in "/\\" or not c.isprintable()), None)
+    if bad is not None:
+        return f"holds {bad!r}"
+    size = len(name.encode())
+    return f"is {size} bytes long" if size > limit else None
+
+
+def safe_name(text: str) -> str:
+    """``text`` as a name :func:`name_problem` accepts, for names made by code.
+
+    Separators and unprintable characters become ``_``; a name over
+    :data:`MAX_NAME_BYTES` is cut and ends in a digest of the whole, so two long names
+    stay apart. A name that passes is returned as it is.
+    """
+    out = "".join("_" if c in "/\\" or not c.isprintable() else c for c in text)
+    out = "_" * len(out) if out in ("", ".", "..") or not out.strip() else out
+    if len(out.encode()) <= MAX_NAME_BYTES:
+        return out or "_"
+    digest = hashlib.sha256(out.encode()).hexdigest()[:12]
+    return out.encode()[: MAX_NAME_BYTES - 13].decode(errors="ignore") + "-" + digest

@@ -32,10 +32,10 @@ from haic_mj.scenario.errors import (
     strip_key,
     where,
 )
-from haic_mj.scenario.limits import MAX_EXTENDS, MAX_SET_CHARS
+from haic_mj.scenario.limits import MAX_EXTENDS, MAX_SET_CHARS, safe_name
 from haic_mj.scenario.schema import ScenarioModel, Schema, schema_for
 from haic_mj.scenario.tasks import at_one_end, drawn_entries
-from haic_mj.scenario.variants import Scenario, check_capabilities, resolve_variants
+from haic_mj.scenario.variants import Scenario, check_capabilities, check_names, resolve_variants
 from haic_mj.scenario.yaml_io import FileProblem, load_checked, parse, read_text
 
 Overrides = list[str] | tuple[str, ...]
@@ -64,8 +64,8 @@ def load_scenario(path: str | Path, overrides: Overrides = ()) -> Scenario:
     raw = _extend(path, raw, lines, seen=(path.resolve(),))
     for item in overrides:
         apply_override(raw, item)
-    if raw.get("name") is None:
-        raw["name"] = path.stem
+    if raw.get("name") is None:  # a file's name may be anything: made safe, not refused
+        raw["name"] = safe_name(path.stem)
     return from_mapping(raw, path, lines, overrides)
 
 
@@ -101,6 +101,7 @@ def from_mapping(
     else:
         model = _validate(schema, raw, error)
     try:
+        check_names(model)
         check_capabilities(model)
         variants = resolve_variants(model, drawn)
     except LocatedError as err:

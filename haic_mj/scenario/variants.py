@@ -25,8 +25,9 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from haic_mj import registry
 from haic_mj.params import ParamError
 from haic_mj.registry import controller_params
-from haic_mj.scenario.errors import LocatedError, describe
+from haic_mj.scenario.errors import LocatedError, describe, got
 from haic_mj.scenario.frontier import check_templates
+from haic_mj.scenario.limits import MAX_NAME_BYTES, MAX_ROUND_SUFFIX_BYTES, NAME_RULE, name_problem
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
 from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, disturbance_entries, entry_list
 
@@ -140,9 +141,11 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
         for point in _points(entry.grid):
             params = _controller_params(ci, entry, point, model.dt)
             ctrl_name = _name(entry.label or entry.type, point)
+            _check_grid_name(ctrl_name, ("controllers", ci, "grid"))
             for sc_point in scenario_points:
                 sections = _sections(model, sc_point)
                 name = _name(ctrl_name, tuple((k.rsplit(".", 1)[-1], v) for k, v in sc_point))
+                _check_grid_name(name, ("grid",))
                 for cls, level, extra in suite or [("", "", ())]:
                     variants.append(
                         Variant(
@@ -287,6 +290,45 @@ def _check_unique(variants: list[Variant]) -> None:
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
         raise LocatedError(("controllers",), f"two variants are both named {dup!r}; give a label")
+
+
+def check_names(model: ScenarioModel) -> None:
+    """Every name a scenario file gives that becomes part of a file name obeys
+    :data:`~haic_mj.scenario.limits.NAME_RULE`: the scenario's ``name`` (its results
+    directory), each ``label``, suite class and level, and frontier class (variant
+    names, hence figure names and record.npz keys).
+
+    Raises:
+        LocatedError: at the first name that does not, saying what is wrong with it.
+    """
+    # a search names each round's scenario after its own, with a suffix
+    room = MAX_NAME_BYTES - (MAX_ROUND_SUFFIX_BYTES if model.frontier is not None else 0)
+    names: list[tuple[tuple, str | None, int]] = [(("name",), model.name, room)]
+    names += [(("controllers", i, "label"), c.label, MAX_NAME_BYTES)
+              for i, c in enumerate(model.controllers)]  # fmt: skip
+    for cls, levels in model.suite.items():
+        names += [(("suite", cls), cls, MAX_NAME_BYTES)]
+        names += [(("suite", cls, lv), lv, MAX_NAME_BYTES) for lv in levels]
+    classes = model.frontier.classes if model.frontier is not None else {}
+    names += [(("frontier", "classes", c), c, MAX_NAME_BYTES) for c in classes]
+    for loc, name, limit in names:
+        problem = None if name is None else name_problem(name, limit)
+        if problem is not None:
+            rule = NAME_RULE.replace(str(MAX_NAME_BYTES), str(limit))
+            raise LocatedError(loc, f"{problem} (got {got(name)}); allowed: {rule}")
+
+
+def _check_grid_name(name: str, loc: tuple) -> None:
+    """A variant's name holds its grid values as written: no separator or control
+    character may come in through one (``eps: ["1/2"]``), as record.npz keys and figure
+    names are made of it."""
+    bad = next((c for c in name if c in "/\\" or not c.isprintable()), None)
+    if bad is not None:
+        raise LocatedError(
+            loc,
+            f"variant {got(name)}: a grid value holds {bad!r}, and a "
+            "variant's name becomes part of file names; write it as a number",
+        )
 
 
 def check_capabilities(model: ScenarioModel) -> None:
