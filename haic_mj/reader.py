@@ -117,7 +117,8 @@ def read_runs(path: Path) -> list[dict]:
     """runs.csv back as typed dicts (floats, ints, bools; None for empty cells).
 
     A cell written from an integer (``run``, ``steps``, a counter) has no decimal point or
-    exponent and reads back as an int: floats are always written with one (:func:`_cell`).
+    exponent and reads back as an int: floats are always written with one
+    (:func:`haic_mj.record.csv_text`).
 
     Raises:
         ScenarioError: :func:`read_table`'s refusals (:data:`RUNS_REQUIRED`), or a
@@ -217,23 +218,22 @@ def read_record(path: Path) -> Any:
 VERIFIED = ("runs.csv", "timing.csv", "events.csv", "record.npz")
 
 
-def file_digests(directory: Path) -> dict[str, dict]:
+def file_digests(directory: Path, rows: int | None = None) -> dict[str, dict]:
     """``{name: {"bytes", "sha256"}}`` of the :data:`VERIFIED` files in ``directory``,
-    and runs.csv's ``rows``: what ``--resume`` checks a complete directory against."""
+    and runs.csv's ``rows`` when given: what ``--resume`` checks a complete directory
+    against (summary.json's ``files``)."""
     out: dict[str, dict] = {}
     for name in VERIFIED:
-        path = Path(directory) / name
-        if not path.exists():
+        if not (Path(directory) / name).exists():
             continue
-        h, size, lines = hashlib.sha256(), 0, 0
+        h, size = hashlib.sha256(), 0
         with open(results_file(directory, name), "rb") as f:
             while block := f.read(1 << 20):
                 h.update(block)
                 size += len(block)
-                lines += block.count(b"\n")
         out[name] = {"bytes": size, "sha256": h.hexdigest()}
-        if name == "runs.csv":  # a cell never holds a line break (read_table)
-            out[name]["rows"] = max(lines - 1, 0)
+    if rows is not None and "runs.csv" in out:
+        out["runs.csv"]["rows"] = rows
     return out
 
 
@@ -243,8 +243,8 @@ def verify_files(out: Path, summary: dict) -> None:
     A summary without ``files`` (written by an older haic-mj) cannot be checked.
 
     Raises:
-        ScenarioError: a file missing, not a regular file, or whose rows, size or digest
-            differ from summary.json's.
+        ScenarioError: a file missing, not a regular file, or whose size or digest
+            differ from summary.json's (for runs.csv, its rows where they differ).
     """
     want = summary.get("files")
     if not isinstance(want, dict):
@@ -252,14 +252,13 @@ def verify_files(out: Path, summary: dict) -> None:
     have = file_digests(out)
     for name, digest in want.items():
         found = have.get(name)
-        if found == digest:
+        if found is not None and all(digest.get(k) == v for k, v in found.items()):
             continue
-        if found is None:
-            what = "missing"
-        elif "rows" in found and found["rows"] != digest.get("rows"):
-            what = f"{found['rows']} rows where summary.json says {digest.get('rows')}"
-        else:
-            what = "its digest differs"
+        what = "missing" if found is None else "its digest differs"
+        if found is not None and name == "runs.csv":  # read_table: its own line if damaged
+            rows = len(read_table(out, name))
+            if rows != digest.get("rows"):
+                what = f"{rows} rows where summary.json says {digest.get('rows')}"
         raise ScenarioError(
             f"{out / name}: does not match summary.json ({what}): damaged or "
             "edited after the run; run the scenario again with --overwrite"

@@ -362,7 +362,7 @@ class ResultsWriter:
             "resolved": res.scenario.resolved(),
         }
         if complete:  # what --resume checks the finished files against
-            summary["files"] = file_digests(self.dir)
+            summary["files"] = file_digests(self.dir, len(res.rows))
         atomic_write(self.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
 
     def missing(self) -> str | None:

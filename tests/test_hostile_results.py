@@ -286,8 +286,8 @@ def _assert_one_line(proc: subprocess.CompletedProcess, code: int, *words: str) 
 
 def test_summary_json_holds_the_digest_of_each_file(finished):
     summary = read_summary(finished)
+    assert summary["files"]["runs.csv"].pop("rows") == 6 == len(read_runs(finished))
     assert summary["files"] == file_digests(finished)
-    assert summary["files"]["runs.csv"]["rows"] == 6 == len(read_runs(finished))
     assert set(summary["files"]) == {"runs.csv", "timing.csv", "events.csv", "record.npz"}
     assert list(summary)[:2] == ["haic_mj_version", "scenario"]  # is_results reads the head
 
@@ -295,6 +295,10 @@ def test_summary_json_holds_the_digest_of_each_file(finished):
 def test_resume_of_an_intact_complete_directory_has_nothing_to_do(results):
     proc = run_cli("run", "--resume", str(results), "--quiet")
     _assert_one_line(proc, 0, "is complete; nothing to resume")
+
+
+def _last(path: Path) -> str:
+    return path.read_text().splitlines(keepends=True)[-1]
 
 
 def _flip_a_digit(path: Path) -> None:
@@ -305,8 +309,12 @@ def _flip_a_digit(path: Path) -> None:
 
 #: name -> (damage, words of the one line)
 RESUME_DAMAGE = {
-    "runs.csv a row more": (
+    "runs.csv a row that does not parse": (
         lambda o: _header_only_row(o / "runs.csv"),
+        ("runs.csv:8: a row that has 2 cells",),
+    ),
+    "runs.csv a row more": (
+        lambda o: _replace(o / "runs.csv", (o / "runs.csv").read_text() + _last(o / "runs.csv")),
         ("runs.csv: does not match summary.json (7 rows where summary.json says 6)",),
     ),
     "runs.csv a row fewer": (

@@ -5,7 +5,9 @@ hang before it is refused; none is near a value a real scenario uses. The expres
 bounds live in :mod:`haic_mj.expr` (``MAX_EXPR_CHARS``, ``MAX_EXPR_NODES``), the
 controllers' parameter bounds in their own modules. The work and memory budget is
 bounded here and counted by :func:`haic_mj.runner.batches.estimate` over the batches a
-run plans.
+run plans. The rule for a name that becomes part of a file name is here too
+(:func:`name_problem` refuses a scenario's, :func:`safe_name` makes one from code safe),
+and the bound on a results file a reader takes.
 
 Imports nothing from the package.
 """
@@ -102,11 +104,17 @@ def name_problem(name: object, limit: int = MAX_NAME_BYTES) -> str | None:
         return "is empty"
     if name in (".", ".."):
         return "names a directory (. or ..)"
-    bad = next((c for c in name if c in "/\\" or not c.isprintable()), None)
+    bad = bad_char(name)
     if bad is not None:
         return f"holds {bad!r}"
     size = len(name.encode())
     return f"is {size} bytes long" if size > limit else None
+
+
+def bad_char(text: str) -> str | None:
+    """The first character of ``text`` that no name may hold: a separator (``/``, ``\\``)
+    or one that is not printable (a control character, NUL, an escape, a bidi override)."""
+    return next((c for c in text if c in "/\\" or not c.isprintable()), None)
 
 
 def safe_name(text: str) -> str:
@@ -116,7 +124,7 @@ def safe_name(text: str) -> str:
     :data:`MAX_NAME_BYTES` is cut and ends in a digest of the whole, so two long names
     stay apart. A name that passes is returned as it is.
     """
-    out = "".join("_" if c in "/\\" or not c.isprintable() else c for c in text)
+    out = "".join("_" if bad_char(c) else c for c in text)
     out = "_" * len(out) if out in ("", ".", "..") or not out.strip() else out
     if len(out.encode()) <= MAX_NAME_BYTES:
         return out or "_"

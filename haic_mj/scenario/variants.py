@@ -3,7 +3,8 @@
 :func:`resolve_variants` expands each controller's grid × the scenario-wide grid × the
 disturbance suite into named :class:`Variant` objects, building each controller's
 parameters (so a bad one is reported at its key) and checking that the plant has every
-capability a disturbance needs. :class:`Scenario` is what the runner, the recorder and
+capability a disturbance needs; :func:`check_names` refuses a name that could not be
+part of a file name. :class:`Scenario` is what the runner, the recorder and
 the viewers are given.
 
 Imports from the package: the registry, :mod:`haic_mj.controllers.base` (the controller
@@ -27,7 +28,13 @@ from haic_mj.params import ParamError
 from haic_mj.registry import controller_params
 from haic_mj.scenario.errors import LocatedError, describe, got
 from haic_mj.scenario.frontier import check_templates
-from haic_mj.scenario.limits import MAX_NAME_BYTES, MAX_ROUND_SUFFIX_BYTES, NAME_RULE, name_problem
+from haic_mj.scenario.limits import (
+    MAX_NAME_BYTES,
+    MAX_ROUND_SUFFIX_BYTES,
+    NAME_RULE,
+    bad_char,
+    name_problem,
+)
 from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
 from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, disturbance_entries, entry_list
 
@@ -322,7 +329,7 @@ def _check_grid_name(name: str, loc: tuple) -> None:
     """A variant's name holds its grid values as written: no separator or control
     character may come in through one (``eps: ["1/2"]``), as record.npz keys and figure
     names are made of it."""
-    bad = next((c for c in name if c in "/\\" or not c.isprintable()), None)
+    bad = bad_char(name)
     if bad is not None:
         raise LocatedError(
             loc,
