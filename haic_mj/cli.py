@@ -29,7 +29,7 @@ from haic_mj.api import DEFAULT_SCENARIO, RunObserver, load, run, scenario_path,
 from haic_mj.data import DATA_DIR
 from haic_mj.ownership import CLI_NAMES
 from haic_mj.params import describe
-from haic_mj.record import atomic_path, read_summary
+from haic_mj.record import atomic_path, read_runs, read_summary
 from haic_mj.runner.dask_executor import EXECUTORS
 from haic_mj.runner.executors import BatchLost
 from haic_mj.scenario import ScenarioError, load_scenario
@@ -347,11 +347,15 @@ def cmd_check(args) -> int:
 def cmd_report(args) -> int:
     if not (args.dir / "runs.csv").exists():
         return _fail(f"{args.dir}: not a results directory (no runs.csv)")
-    print(report.table(read_summary(args.dir)))
-    print(report.extra_tables(args.dir))
-    if not args.no_figures:
-        for fig in report.figures(args.dir):
-            print(wrote(fig))
+    try:  # damaged results are one line (haic_mj/reader.py checks every file it reads)
+        read_runs(args.dir)  # checked even when no figure set reads it
+        text = f"{report.table(read_summary(args.dir))}\n{report.extra_tables(args.dir)}"
+        figs = [] if args.no_figures else report.figures(args.dir)
+    except ScenarioError as err:
+        return _fail(str(err))
+    print(text)
+    for fig in figs:
+        print(wrote(fig))
     return 0
 
 

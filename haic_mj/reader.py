@@ -214,8 +214,9 @@ def read_record(path: Path) -> Any:
         raise ScenarioError(f"{file}: damaged ({first_line(err)})") from None
 
 
-#: The files whose digests a complete summary.json holds (``files``), to verify them.
-VERIFIED = ("runs.csv", "timing.csv", "events.csv", "record.npz")
+#: The files whose digests a complete summary.json holds (``files``), to verify them:
+#: the results, not timing.csv, whose wall times would make two runs' summary.json differ.
+VERIFIED = ("runs.csv", "events.csv", "record.npz")
 
 
 def file_digests(directory: Path, rows: int | None = None) -> dict[str, dict]:

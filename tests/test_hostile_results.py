@@ -240,11 +240,6 @@ def test_the_report_refuses_damaged_results_in_one_line(case, results):
         assert w in line, (w, line)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="needs cli.cmd_report to print a ScenarioError as its one line with exit 2 "
-    "(an edit outside this branch's files; see its report)",
-)
 @pytest.mark.parametrize("case", ["truncated summary.json", "garbage runs.csv"])
 def test_haic_mj_report_exits_2_on_damaged_results(case, results):
     DAMAGE[case][0](results)
@@ -288,7 +283,9 @@ def test_summary_json_holds_the_digest_of_each_file(finished):
     summary = read_summary(finished)
     assert summary["files"]["runs.csv"].pop("rows") == 6 == len(read_runs(finished))
     assert summary["files"] == file_digests(finished)
-    assert set(summary["files"]) == {"runs.csv", "timing.csv", "events.csv", "record.npz"}
+    # the results; not timing.csv, whose wall times differ from run to run (summary.json
+    # stays the same for the same scenario and seed)
+    assert set(summary["files"]) == {"runs.csv", "events.csv", "record.npz"}
     assert list(summary)[:2] == ["haic_mj_version", "scenario"]  # is_results reads the head
 
 
@@ -330,9 +327,9 @@ RESUME_DAMAGE = {
         lambda o: _link(o / "runs.csv", "/dev/zero"),
         ("runs.csv: not a regular file",),
     ),
-    "timing.csv edited": (
-        lambda o: _flip_a_digit(o / "timing.csv"),
-        ("timing.csv: does not match summary.json",),
+    "events.csv edited": (
+        lambda o: _replace(o / "events.csv", (o / "events.csv").read_text() + 'v,0,1.0,"x"\n'),
+        ("events.csv: does not match summary.json",),
     ),
     "record.npz truncated": (
         lambda o: _replace(o / "record.npz", (o / "record.npz").read_bytes()[:100]),

@@ -293,6 +293,7 @@ def _finish(writer: ResultsWriter, state: State, rows: list[dict], rounds: int) 
                    frontier={"rounds": rounds, "runs": len(rows), "results": table})  # fmt: skip
     summary.pop("runs_done", None)
     summary.pop("runs_expected", None)
+    summary["files"] = record.file_digests(writer.dir, len(rows))  # what --resume verifies
     record.atomic_write(writer.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     shutil.rmtree(writer.dir / record.PARTS, ignore_errors=True)
     writer.complete = True
