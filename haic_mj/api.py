@@ -32,11 +32,13 @@ from tqdm import tqdm
 
 from haic_mj.data import SCENARIO_DIR
 from haic_mj.frontier.run import run_frontier
+from haic_mj.metrics import run_columns
 from haic_mj.ownership import API_NAMES, check_out
-from haic_mj.record import ResultsWriter, read_runs, read_summary, source
+from haic_mj.record import ERRORS, ResultsWriter, read_runs, read_summary, source
+from haic_mj.registry import ComponentError
 from haic_mj.runner.batches import check_budget, default_workers, plan_batches
 from haic_mj.runner.dask_executor import open_executor
-from haic_mj.runner.executors import BatchLost, Executor, LocalExecutor
+from haic_mj.runner.executors import BatchLost, Executor, LocalExecutor, RunFailed
 from haic_mj.runner.loop import Observer, preflight
 from haic_mj.runner.results import ScenarioResults
 from haic_mj.scenario import Scenario, ScenarioError, apply_override, from_mapping, load_scenario
@@ -215,6 +217,10 @@ def run(
         haic_mj.runner.executors.BatchLost: a batch whose worker died (more often than
             Dask allows); the runs finished before are kept in ``out``, and
             ``resume=True`` runs the rest.
+        haic_mj.runner.executors.RunFailed: a component broke during the run (status
+            ``error: ...`` in its batches' rows); every other batch is written to
+            ``out``, the tracebacks to ``out/errors.log``, and ``resume=True`` runs the
+            failed batches again once it is fixed.
     """
     obs = RunObserver() if observer is None else observer
     names = obs.names
@@ -238,6 +244,10 @@ def run(
             return Results(out)
         workers = None if workers is None else int(workers)
         check_budget(scenario, workers or default_workers(), force, names["force"])
+        try:
+            run_columns(scenario)  # runs.csv's header: no declared column is a core one
+        except ComponentError as err:
+            raise ScenarioError(f"{scenario.path or scenario.name}: {err}") from None
         if workers is not None and workers < 1:
             raise ScenarioError(f"{names['workers']}: must be >= 1, got {workers}")
         if writer is None:
@@ -278,8 +288,9 @@ def run_into(
     or resumed) on ``executor`` (kept open; default this process, which holds nothing to
     close), writing each as it finishes; a frontier search runs its rounds through here,
     on the same executor. An interruption (Ctrl-C, a lost batch) leaves the directory
-    resumable; a failed write leaves what was there as it was. Returns the whole
-    scenario's results."""
+    resumable; a failed write leaves what was there as it was. A batch whose component
+    broke is written as failed and the others run on; then :class:`RunFailed` is raised,
+    the directory left resumable. Returns the whole scenario's results."""
     ex = LocalExecutor() if executor is None else executor
     t0 = time.perf_counter()
     try:
@@ -289,8 +300,10 @@ def run_into(
             batches = plan_batches(writer.scenario, ex.workers, skip=writer.done())
             ex.map(writer.scenario, batches, progress, writer.add)
             writer.wall_s += time.perf_counter() - t0
+            if writer.failures:
+                raise RunFailed(writer.scenario, writer.failures, writer.out / ERRORS)
             writer.finish()
-    except (KeyboardInterrupt, BatchLost):
+    except (KeyboardInterrupt, BatchLost, RunFailed):
         writer.close(keep=True)  # a resumable partial, in place of what was there
         raise
     except BaseException:

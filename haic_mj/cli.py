@@ -30,7 +30,7 @@ from haic_mj.ownership import CLI_NAMES
 from haic_mj.params import describe
 from haic_mj.record import atomic_path, read_summary
 from haic_mj.runner.dask_executor import EXECUTORS
-from haic_mj.runner.executors import BatchLost
+from haic_mj.runner.executors import BatchLost, RunFailed
 from haic_mj.scenario import ScenarioError, load_scenario
 from haic_mj.version import __version__
 from haic_mj.viz import (
@@ -43,7 +43,8 @@ from haic_mj.viz import (
 )
 
 EXIT_BAD_INPUT = 2
-#: A run that failed while it ran (a batch whose Dask worker kept dying), not bad input.
+#: A run that failed while it ran (a component that broke, a batch whose worker kept
+#: dying), not bad input.
 EXIT_FAILED = 1
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
@@ -159,6 +160,13 @@ def _run(args, printer: Printer) -> int | None:
     except BatchLost as err:  # a runtime failure: what finished is on disk, resumable
         print(f"haic-mj: error: {err}; the results written so far are kept in {printer.out}; "
               f"continue with: haic-mj run --resume {printer.out}", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
+    except RunFailed as err:  # a component broke: the other batches are written, resumable
+        if args.debug:
+            print("".join(err.traces), end="", file=sys.stderr)
+        print(f"haic-mj: error: {err}; the other runs are in {printer.out} (tracebacks in "
+              f"{err.log}, or with --debug); once it is fixed, finish with: haic-mj run "
+              f"--resume {printer.out}", file=sys.stderr)  # fmt: skip
         return EXIT_FAILED
     except KeyboardInterrupt:
         if printer.writer is None:  # nothing written yet: main's one line
@@ -456,6 +464,12 @@ def parser() -> argparse.ArgumentParser:
         help="run beyond the work limit (runs x control periods); the memory limit stays",
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    run.add_argument(
+        "--debug",
+        action="store_true",
+        help="print the traceback of a component that broke during the run (always "
+        "written to DIR/errors.log)",
+    )
     run.add_argument("--report", action="store_true", help="also write the report figures")
     run.add_argument(
         "--rerun",

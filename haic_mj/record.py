@@ -10,7 +10,9 @@ A results directory holds (README, "Results directory"):
   hence kept out of runs.csv);
 * ``events.csv`` — every disturbance that fired: variant, run, t (s), what happened;
 * ``record.npz`` — time series per variant, keys ``"<variant>/<signal>"`` with shape
-  ``(runs, samples, ...)``, NaN after a run's end (unless the scenario switched it off).
+  ``(runs, samples, ...)``, NaN after a run's end (unless the scenario switched it off);
+* ``errors.log`` — only while a run holds batches whose component broke (status
+  ``error: ...``): each such batch, its fault and its traceback.
 
 Every file is written to a temp file and renamed into place, so no file is ever
 half-written; while a scenario runs, ``parts/`` holds each finished batch and
@@ -44,7 +46,7 @@ import yaml
 from haic_mj.disturbances.base import Event
 from haic_mj.metrics import TEXT_COLUMNS, declared_columns, run_columns
 from haic_mj.ownership import CLI_NAMES, Lock, check_out, private_to_umask, swap_in
-from haic_mj.runner.results import BatchResult, ScenarioResults, merge
+from haic_mj.runner.results import BatchResult, ScenarioResults, describe_batch, merge
 from haic_mj.scenario.errors import ScenarioError
 from haic_mj.stats import bootstrap_median, wilson
 from haic_mj.version import __version__
@@ -149,6 +151,7 @@ def _total(rows: list[dict], column: str) -> int | None:
 
 PARTS = "parts"
 SOURCE = "scenario.yaml"
+ERRORS = "errors.log"
 
 
 @contextmanager
@@ -225,6 +228,11 @@ class ResultsWriter:
     leaves a valid directory holding every finished run, and ``--resume DIR`` runs only
     the missing ones. :meth:`finish` writes record.npz and removes ``parts/``.
 
+    A failed batch (its component broke: :attr:`BatchResult.error`) gives its rows to
+    runs.csv but no part, so it is not :meth:`done` and ``--resume`` runs it again; its
+    fault and traceback go to errors.log (:data:`ERRORS`, rewritten atomically), which
+    :meth:`finish` removes once every batch ran.
+
     Ownership (:mod:`haic_mj.ownership`): a new directory is put in place at once (so a
     killed run leaves a resumable one); over existing results (``overwrite``) the run
     writes a temporary sibling (:attr:`dir`) and swaps it in only when it has finished or
@@ -242,6 +250,7 @@ class ResultsWriter:
         self.scenario = scenario
         self.digest = scenario_digest(scenario.resolved())
         self.parts: list[BatchResult] = []
+        self.failures: list[BatchResult] = []  # batches whose component broke: no part
         self.wall_s = 0.0
         self.complete = False
         #: True once a failed run dropped its sibling: ``out`` holds what it held before
@@ -317,7 +326,12 @@ class ResultsWriter:
         return {(p.variant, int(r)) for p in self.parts for r in p.runs}
 
     def add(self, part) -> None:
-        """Store one finished batch and refresh the tables."""
+        """Store one finished batch (a failed one in errors.log) and refresh the tables."""
+        if part.error is not None:
+            self.failures.append(part)
+            atomic_write(self.dir / ERRORS, self._errors())
+            self._refresh(complete=False)
+            return
         name = f"{part.variant:03d}-{int(part.runs[0]):07d}.npz"
         buf = io.BytesIO()
         np.savez(
@@ -337,7 +351,13 @@ class ResultsWriter:
         self._refresh(complete=False)
 
     def results(self) -> ScenarioResults:
-        return merge(self.scenario, self.parts, self.wall_s)
+        return merge(self.scenario, self.parts + self.failures, self.wall_s)
+
+    def _errors(self) -> str:
+        """errors.log: each failed batch, its fault in one line, then its traceback."""
+        failed = sorted(self.failures, key=lambda p: (p.variant, int(p.runs[0])))
+        return "".join(f"{describe_batch(self.scenario, p.variant, p.runs)}: {p.error}\n"
+                       f"{p.trace or ''}\n" for p in failed)  # fmt: skip
 
     def _refresh(self, complete: bool) -> None:
         """runs.csv, timing.csv, events.csv and summary.json of the parts so far (atomically)."""
@@ -378,6 +398,7 @@ class ResultsWriter:
         _write_record(self.dir, self.results())
         self._refresh(complete=True)
         shutil.rmtree(self.dir / PARTS, ignore_errors=True)
+        (self.dir / ERRORS).unlink(missing_ok=True)  # a resumed run's, now fixed
         self.complete = True
         self.close(keep=True)
         return self.out

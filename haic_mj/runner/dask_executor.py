@@ -33,10 +33,10 @@ from haic_mj.runner.executors import (
     Executor,
     LocalExecutor,
     bounded,
-    describe_batch,
     sigint_ignored,
 )
 from haic_mj.runner.loop import simulate_batch
+from haic_mj.runner.results import describe_batch
 from haic_mj.scenario import ScenarioError
 
 if TYPE_CHECKING:

@@ -28,9 +28,11 @@ import numpy as np
 
 from haic_mj.runner.batches import plan_batches
 from haic_mj.runner.loop import Observer, simulate_batch
-from haic_mj.runner.results import BatchResult, ScenarioResults, merge
+from haic_mj.runner.results import BatchResult, ScenarioResults, describe_batch, merge
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from typing_extensions import Self
 
     from haic_mj.scenario import Scenario
@@ -46,6 +48,26 @@ class BatchLost(RuntimeError):
     before it is on disk, so :func:`haic_mj.api.run_into` keeps the directory resumable, as after
     Ctrl-C, and ``--resume`` runs only what is missing.
     """
+
+
+class RunFailed(RuntimeError):
+    """Batches whose component broke while they ran: their runs' status is ``error: ...``
+    (:mod:`haic_mj.runner.loop`), every other batch ran and is written.
+
+    The directory stays resumable (summary.json says ``"complete": false``) and
+    ``--resume`` runs the failed batches again, once the component is fixed. ``str()``
+    is one line naming the first failed batch and what broke; :attr:`traces` holds the
+    tracebacks, which the directory's errors.log (:attr:`log`) keeps too.
+    """
+
+    def __init__(self, scenario: Scenario, failures: list[BatchResult], log: Path):
+        failures = sorted(failures, key=lambda p: (p.variant, int(p.runs[0])))
+        first = failures[0]
+        more = f" (and {len(failures) - 1} more failed batch(es))" if len(failures) > 1 else ""
+        where = describe_batch(scenario, first.variant, first.runs)
+        super().__init__(f"{where}: {first.error}{more}")
+        self.log = log
+        self.traces = [p.trace for p in failures if p.trace]
 
 
 class Executor(Protocol):
@@ -133,15 +155,6 @@ class LocalExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-
-
-def describe_batch(scenario: Scenario, vi: int, runs: np.ndarray) -> str:
-    """A batch in words for an error line: its variant's name and its runs."""
-    first, last = int(runs[0]), int(runs[-1])
-    which = f"run {first}" if len(runs) == 1 else f"runs {first}-{last}"
-    if len(runs) > 1 and last - first + 1 != len(runs):
-        which = "runs " + ", ".join(str(int(r)) for r in runs)
-    return f"the batch of variant {scenario.variants[vi].name!r}, {which}"
 
 
 def _pool_broken(scenario: Scenario, unfinished: list[tuple[int, np.ndarray]]) -> str:

@@ -12,11 +12,28 @@ runs, so a run's results are bitwise the same whatever batch or worker it lands 
 The loop knows no component by name: what a controller or plant emits, and which
 per-attempt columns it declares, comes from their specs (:mod:`haic_mj.metrics`); where a
 disturbance acts comes from its registered class's ``stage``.
+
+Faults are contained per batch (docs/reliability.md): what a component does wrong — it
+raises, returns another shape than ``(B, 2)`` or a pose than ``(B, 3)``, leaves out a
+declared signal or returns an undeclared one — ends the batch's unfinished runs with the
+status ``error: <one line>`` naming the component (:func:`describe_fault`), and the
+batch comes back with :attr:`~haic_mj.runner.results.BatchResult.error` set, its
+traceback beside it; a non-finite input ends only its own run that way. Nothing of it
+reaches another batch, so every other variant's runs are what they would have been.
+
+A run *diverges* (status ``diverged: ...``, its attempt ends, not reached) when its pose
+becomes non-finite, when its cost ``c[k]`` does, or when its position leaves the disc of
+radius :data:`DIVERGENCE_FACTOR` × (:data:`DIVERGENCE_FLOOR_M` + R) around the origin,
+R the farthest of its start and the scenario's goals from the origin: 2 km for a start
+and goals within 1 m. Each run's bound is its own (batch-independent), and far beyond
+anything a controller that drives to its goals reaches.
 """
 
 from __future__ import annotations
 
+import re
 import time
+import traceback
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
@@ -42,9 +59,20 @@ from haic_mj.scenario.errors import ScenarioError
 from haic_mj.scenario.tasks import FIRST_ENTRY_PART, DrawnEntry
 from haic_mj.sensors.faults import SensorFaults
 from haic_mj.sensors.pose import PoseSensor
+from haic_mj.signals import SignalSpec
 
 if TYPE_CHECKING:
-    from haic_mj.scenario import Scenario
+    from haic_mj.scenario import Scenario, Variant
+
+#: A run diverges beyond this many times (DIVERGENCE_FLOOR_M + the farthest of its start
+#: and the goals) from the origin (module docstring).
+DIVERGENCE_FACTOR = 1000.0
+DIVERGENCE_FLOOR_M = 1.0
+#: The longest fault line (runs.csv's status, the summary line).
+FAULT_CHARS = 240
+#: What a fault line may not hold: control characters (C0, DEL, C1), bidirectional and
+#: zero-width format characters, line and paragraph separators.
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2066-\u2069]")
 
 
 class Observer(Protocol):
@@ -149,8 +177,12 @@ class ClosedLoop:
         """Plant, sensor, disturbances, controller and metrics of the batch."""
         m, v, runs = scenario.model, self.variant, self.runs
         B = len(runs)
+        starts = self._start_poses(scenario)
         self.plant = make_plant(v.plant)
-        self.plant.reset(self._start_poses(scenario))
+        self.plant.reset(starts)
+        reach = np.maximum(np.hypot(starts[:, 0], starts[:, 1]),
+                           np.hypot(self.goals[:, 0], self.goals[:, 1]).max())  # fmt: skip
+        self.bound = DIVERGENCE_FACTOR * (DIVERGENCE_FLOOR_M + reach)
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances, m.seed, runs)
         self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
@@ -176,18 +208,34 @@ class ClosedLoop:
         self.fresh = np.ones(B, dtype=bool)  # an attempt begins this period
         self.override = np.full((B, 3), np.nan)  # a goal_change's goal, until its attempt ends
         self.status = np.array(["ok"] * B, dtype=object)
+        self.error: str | None = None  # the batch's first fault, one line
+        self.trace: str | None = None
         self.rows: list[dict] = []
         self.events: list[Event] = []
         self.step_s = np.zeros(self.k_max)
 
     def run(self) -> BatchResult:
-        """Step every period until each run has done its goals (or the last timeout)."""
-        while self.k < self.k_max and not self.done.all():
-            self.period(self.k)
-            self.k += 1
+        """Step every period until each run has done its goals (or the last timeout); a
+        component's fault ends the runs still going (:meth:`fail`)."""
+        try:
+            while self.k < self.k_max and not self.done.all():
+                self.period(self.k)
+                self.k += 1
+        except (Exception, SystemExit) as err:  # a component's fault: this batch's alone
+            self.fail(describe_fault(err, culprits(self.variant)), _trace(err))
         rec = self.recorder
         return BatchResult(self.vi, self.runs, self.rows, rec.series, rec.lengths,
-                           self.step_s[: self.k], events=self.events)  # fmt: skip
+                           self.step_s[: self.k], events=self.events, error=self.error,
+                           trace=self.trace)  # fmt: skip
+
+    def fail(self, line: str, trace: str | None) -> None:
+        """End every run still going with the status ``error: line``: a row for its
+        attempt so far (the rows of attempts that ended before stay as they were)."""
+        self.error, self.trace = self.error or line, self.trace or trace
+        for i in np.flatnonzero(~self.done):
+            self.status[i] = f"error: {line}"
+            self.rows.append(self._row(int(i), False, {}))
+        self.done[:] = True
 
     def period(self, k: int) -> None:
         """One control period of every active run."""
@@ -216,6 +264,7 @@ class ClosedLoop:
             self.override[jump] = new_goal[jump]
             goal = new_goal
             self.changed = self.changed | jump
+        self.goal = goal  # what health() measures the cost against
         return goal
 
     def observe(
@@ -223,6 +272,11 @@ class ClosedLoop:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The true global pose, and what the controller sees of it in the goal frame."""
         z_g = self.plant.pose
+        if np.shape(z_g) != (len(self.runs), 3):
+            raise registry.ComponentError(
+                f"plant {self.variant.plant.type!r}: pose has shape {np.shape(z_g)}, "
+                f"expected ({len(self.runs)}, 3)"
+            )
         self.metrics.begin(self.fresh, z_g)
         o_g, evs = self.faults(k, self.sensor.observe(z_g), active)
         self._note(k, evs)
@@ -235,23 +289,27 @@ class ClosedLoop:
         t0 = time.perf_counter()
         u = self.ctrl.step(Observation(pose=o, goal_changed=self.changed, active=active))
         self.step_s[k] = time.perf_counter() - t0
+        self._check_input(u)
         if k == 0:
-            self._check_output(u)
+            self._check_signals(self.ctrl.signals())
         return np.where(active[:, None], u, 0.0)
 
-    def _check_output(self, u: np.ndarray) -> None:
-        """The first step's input and signals must be what the controller declares.
-
-        A plugin that returns the wrong shape, or leaves out a declared signal, is told so
-        by name here instead of failing deep in the metrics or silently losing a series.
-        """
+    def _check_input(self, u: np.ndarray) -> None:
+        """Every step's input must be ``(B, 2)``: a plugin that returns another shape is
+        told so by name here, instead of failing deep in the metrics."""
         B, name = len(self.runs), self.variant.controller
         if np.shape(u) != (B, 2):
             raise registry.ComponentError(
                 f"controller {name!r}: step() returned shape {np.shape(u)}, expected ({B}, 2)"
             )
-        got = self.ctrl.signals()
-        for spec in controller_class(name).signal_specs:
+
+    def _check_signals(self, got: dict[str, np.ndarray]) -> None:
+        """The signals (checked at the first step and whenever they are recorded) must be
+        those the controller declares, in their shapes: a left-out one would silently lose
+        a series, an undeclared one be silently written."""
+        B, name = len(self.runs), self.variant.controller
+        specs: tuple[SignalSpec, ...] = controller_class(name).signal_specs
+        for spec in specs:
             if spec.name not in got:
                 raise registry.ComponentError(
                     f"controller {name!r}: signals() lacks the declared signal {spec.name!r}"
@@ -261,15 +319,41 @@ class ClosedLoop:
                     f"controller {name!r}: signal {spec.name!r} has shape "
                     f"{np.shape(got[spec.name])}, declared ({B}, *{spec.shape})"
                 )
+        extra = sorted(map(str, set(got) - {s.name for s in specs}))
+        if extra:
+            raise registry.ComponentError(f"controller {name!r}: signals() returned the "
+                                          f"undeclared signal {extra[0]!r}")  # fmt: skip
 
     def health(self, u: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """Runs that end now for a non-finite input or a sick plant; their input is zeroed."""
-        bad = active & ~np.isfinite(u).all(axis=1)
-        self.status[bad] = "diverged: non-finite input"
-        sick = active & ~bad & ~self.plant.ok
+        """Runs that end now, their status saying why; their input is zeroed.
+
+        In this order: a diverged pose (non-finite, or beyond the run's bound), a
+        non-finite input (the controller's fault: ``error``), a sick plant, a non-finite
+        cost (an input too large to square).
+        """
+        pose = self.plant.pose
+        finite = np.isfinite(pose).all(axis=1)
+        gone = active & ~(finite & (np.hypot(pose[:, 0], pose[:, 1]) <= self.bound))
+        for i in np.flatnonzero(gone):
+            far = f"position beyond {self.bound[i]:.3g} m of the origin"
+            self.status[i] = f"diverged: {far if finite[i] else 'non-finite pose'}"
+        nan_u = active & ~gone & ~np.isfinite(u).all(axis=1)
+        for i in np.flatnonzero(nan_u):
+            line = f"controller {self.variant.controller!r}: step() returned a non-finite input"
+            self.status[i] = f"error: {line}"
+            self.error = self.error or f"{line} (run {int(self.runs[i])})"
+        sick = active & ~gone & ~nan_u & ~self.plant.ok
         for i in np.flatnonzero(sick):
-            self.status[i] = "plant: " + "; ".join(self.plant.warnings(int(i)))
-        bad |= sick
+            self.status[i] = _UNPRINTABLE.sub(
+                "?", "plant: " + "; ".join(self.plant.warnings(int(i)))
+            )
+        bad = gone | nan_u | sick
+        cost = np.sum(
+            stage_cost(to_goal_frame(pose, self.goal), np.where(bad[:, None], 0.0, u)), axis=0
+        )
+        huge = active & ~bad & ~np.isfinite(cost)
+        self.status[huge] = "diverged: non-finite cost"
+        bad |= huge
         u[bad] = 0.0
         return bad
 
@@ -289,7 +373,9 @@ class ClosedLoop:
             "u": u,
             "c": np.sum(stage_cost(z, u), axis=0),
         }
-        for name, value in self.ctrl.signals().items():
+        signals = self.ctrl.signals()
+        self._check_signals(signals)
+        for name, value in signals.items():
             if name not in self.unrecorded:
                 frame[f"ctrl.{name}"] = value
         for name, value in self.plant.diagnostics.items():
@@ -351,7 +437,93 @@ def simulate_batch(
     # A diverging controller ends its run with status 'diverged'; numpy's overflow
     # warnings on the way there would only repeat that on stderr.
     with np.errstate(over="ignore", invalid="ignore"):
-        return ClosedLoop(scenario, vi, runs, progress, observer).run()
+        try:
+            loop = ClosedLoop(scenario, vi, runs, progress, observer)
+        except (Exception, SystemExit) as err:  # a component that cannot be built
+            return _unbuilt(scenario, vi, runs, err)
+        return loop.run()
+
+
+def _unbuilt(scenario: Scenario, vi: int, runs: np.ndarray, err: BaseException) -> BatchResult:
+    """The result of a batch whose components could not be built: an error row per run."""
+    m, v = scenario.model, scenario.variants[vi]
+    line = describe_fault(err, culprits(v))
+    rule = StopRule.of(v.stop, m.metrics.settle_window, m.dt)
+    rows_of = AttemptRows(v, len(m.goals), m.dt, rule, ())
+    metrics = AttemptMetrics(len(runs), m.metrics.conv_tol, m.metrics.settle_theta)
+    rows = [rows_of.row(metrics, i, run=int(r), attempt=0, reached=False,
+                        status=f"error: {line}", own={}) for i, r in enumerate(runs)]  # fmt: skip
+    return BatchResult(vi, runs, rows, {}, np.zeros(len(runs), dtype=np.int64), np.zeros(0),
+                       error=line, trace=_trace(err))  # fmt: skip
+
+
+# ------------------------------------------------------------------ faults in words
+
+
+def culprits(variant: Variant) -> dict[type, str]:
+    """The classes of a variant's components (and of its disturbances' parameters), each
+    with the name a fault line calls it by; empty when one does not resolve (its own
+    error then names it)."""
+    try:
+        plant = variant.plant.type
+        found = {controller_class(variant.controller): f"controller {variant.controller!r}",
+                 registry.get("plants", plant): f"plant {plant!r}"}  # fmt: skip
+        for d in variant.disturbances:
+            cls = registry.get("disturbances", d.type)
+            found.setdefault(cls, f"disturbance {d.type!r}")
+            found.setdefault(cls.Params, f"disturbance {d.type!r}")
+    except registry.ComponentError:
+        return {}
+    return found
+
+
+def _label(obj: object, found: dict[type, str]) -> str | None:
+    """The name of the component ``obj`` is (or whose class it is), None for another."""
+    for cls, label in found.items():
+        if isinstance(obj, cls) or (isinstance(obj, type) and issubclass(obj, cls)):
+            return label
+    return None
+
+
+def describe_fault(err: BaseException, found: dict[type, str]) -> str:
+    """One line for a fault: the component that broke and what it did.
+
+    A check's own :class:`~haic_mj.registry.ComponentError` already names it. Otherwise
+    the component is the outermost frame of the traceback that is a method of one of
+    ``found`` (the loop's call into it, e.g. ``step()``); an attribute that a component
+    lacks names that component, whoever looked it up (a plant declaring ``push`` without
+    the method). With no component frame the line says where it broke.
+    """
+    if isinstance(err, registry.ComponentError):
+        return one_line(str(err))
+    what = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+    frames = [f for f, _ in traceback.walk_tb(err.__traceback__)]
+    label, frame = None, frames[-1] if frames else None
+    for f in frames:
+        name = _label(f.f_locals.get("self", f.f_locals.get("cls")), found)
+        if name is not None:
+            label, frame = name, f
+            break
+    method = f"{frame.f_code.co_name}()" if frame is not None else "?"
+    if isinstance(err, AttributeError):
+        owner = _label(err.obj, found)
+        if owner is not None and owner != label:
+            by = label or "the runner"
+            return one_line(f"{owner}: has no attribute {err.name!r}, which {by} {method} uses")
+    if label is None:
+        module = frame.f_globals.get("__name__", "?") if frame is not None else "?"
+        return one_line(f"{what} (in {method} of {module})")
+    return one_line(f"{label}: {method} raised {what}")
+
+
+def one_line(text: str, limit: int = FAULT_CHARS) -> str:
+    """``text`` as one printable line of at most ``limit`` characters."""
+    text = _UNPRINTABLE.sub("?", " ".join(text.split()))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _trace(err: BaseException) -> str:
+    return "".join(traceback.format_exception(type(err), err, err.__traceback__))
 
 
 def replay(

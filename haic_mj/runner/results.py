@@ -28,6 +28,11 @@ class BatchResult:
     lengths: np.ndarray  # recorded samples per run
     step_s: np.ndarray  # wall time of controller.step per period, seconds (whole batch)
     events: list[Event] = field(default_factory=list)
+    #: A component's fault that ended the batch's runs (status ``error: ...``), one line;
+    #: None for a healthy batch. A failed batch's rows go to runs.csv, its series nowhere,
+    #: and ``--resume`` runs it again.
+    error: str | None = None
+    trace: str | None = None  # the fault's traceback, for errors.log (None: a check's own)
 
 
 @dataclass
@@ -49,7 +54,8 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
 
     Variants without any finished batch are left out (an interrupted run). A batch's rows
     carry only its own components' columns; here every row gets the whole runs.csv
-    header, the columns its components do not declare empty (None).
+    header, the columns its components do not declare empty (None). A failed batch
+    (:attr:`BatchResult.error`) gives its rows, not its series.
     """
     header = run_columns(scenario)
     parts = sorted(parts, key=lambda p: (p.variant, int(p.runs[0])))
@@ -67,7 +73,7 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
             (r for p in mine for r in p.rows), key=lambda r: (r["run"], r["lap"], r["goal"])
         )
         rows.extend({c: r.get(c) for c in header} for r in vrows)
-        merged, runs = _merge_series(mine)
+        merged, runs = _merge_series([p for p in mine if p.error is None])
         series.append(merged)
         series_runs.append(runs)
         timing.append({"variant": variant.name, **_timing(mine)})
@@ -83,6 +89,8 @@ def merge(scenario: Scenario, parts: list[BatchResult], wall_s: float = 0.0) -> 
 
 def _merge_series(mine: list[BatchResult]) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """One variant's series, rows ordered by run, and the run of each row."""
+    if not mine:
+        return {}, np.zeros(0, dtype=np.int64)
     k_used = max((int(p.lengths.max()) if len(p.lengths) else 0) for p in mine)
     # A resumed run's batches may interleave (0-4 + 10-18, then 5-9): order by run.
     order = np.argsort(np.concatenate([p.runs for p in mine]), kind="stable")
@@ -107,3 +115,12 @@ def _pad(arr: np.ndarray, k: int) -> np.ndarray:
         return arr[:, :k]
     pad = np.full((arr.shape[0], k - arr.shape[1], *arr.shape[2:]), np.nan)
     return np.concatenate([arr, pad], axis=1)
+
+
+def describe_batch(scenario: Scenario, vi: int, runs: np.ndarray) -> str:
+    """A batch in words for an error line: its variant's name and its runs."""
+    first, last = int(runs[0]), int(runs[-1])
+    which = f"run {first}" if len(runs) == 1 else f"runs {first}-{last}"
+    if len(runs) > 1 and last - first + 1 != len(runs):
+        which = "runs " + ", ".join(str(int(r)) for r in runs)
+    return f"the batch of variant {scenario.variants[vi].name!r}, {which}"
