@@ -1,13 +1,15 @@
-"""A controller whose output is not what it declares is named at the first step."""
+"""A controller whose output is not what it declares is named at the first step: the
+batch's runs end with the status ``error: <that line>`` (contained, not raised)."""
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 import pytest
 
 from haic_mj.controllers.base import Controller
 from haic_mj.params import ControllerParams
-from haic_mj.registry import ComponentError
 from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import from_mapping
 from haic_mj.signals import SignalSpec
@@ -50,6 +52,11 @@ class WrongSignalShape(_Base):
         return {"speed": np.zeros((self.B, 3))}
 
 
+class UndeclaredSignal(_Base):
+    def signals(self):
+        return {"speed": np.zeros(self.B), "secret": np.zeros(self.B)}
+
+
 def _scenario(cls: str):
     return from_mapping(
         {
@@ -72,8 +79,12 @@ def test_a_controller_that_meets_its_declaration_runs():
         ("NarrowInput", r"step\(\) returned shape \(2, 1\), expected \(2, 2\)"),
         ("MissingSignal", r"signals\(\) lacks the declared signal 'speed'"),
         ("WrongSignalShape", r"signal 'speed' has shape \(2, 3\)"),
+        ("UndeclaredSignal", r"signals\(\) returned the undeclared signal 'secret'"),
     ],
 )
 def test_output_that_breaks_the_declaration_names_the_controller(cls, message):
-    with pytest.raises(ComponentError, match=message):
-        simulate_batch(_scenario(cls), 0, np.arange(2))
+    res = simulate_batch(_scenario(cls), 0, np.arange(2))
+    assert res.error is not None and re.search(message, res.error), res.error
+    assert f"controller 'tests.test_controller_output_checks:{cls}'" in res.error
+    assert [r["status"] for r in res.rows] == [f"error: {res.error}"] * 2
+    assert "ctrl.secret" not in res.series
