@@ -48,7 +48,8 @@ if TYPE_CHECKING:
 #: Seconds to wait for a scheduler named by ``--scheduler``: the TCP connection, then
 #: Dask's handshake. A scheduler that does not answer within it is one error line.
 CONNECT_TIMEOUT_S = 10.0
-#: How many times a batch that raised is submitted again (Dask's ``retries``). A batch
+#: How many times a batch that raised is submitted again (Dask's ``retries``; a component's
+#: fault does not raise: it comes back as a failed batch, :mod:`haic_mj.runner.loop`). A batch
 #: whose worker died is rescheduled by Dask itself (up to ``distributed.scheduler.
 #: allowed-failures`` times), not counted here.
 RETRIES = 2

@@ -83,7 +83,8 @@ class Executor(Protocol):
         progress: Callable[[int], None] | None,
         done: Callable[[BatchResult], None],
     ) -> None:
-        """Run ``batches``, handing each result to ``done`` as soon as it is finished."""
+        """Run ``batches``, handing each result to ``done`` as soon as it is finished (a
+        batch whose component broke too: its :attr:`BatchResult.error` says so)."""
 
     def close(self) -> None:
         """Release what the executor holds (processes, a cluster, a connection)."""
