@@ -9,7 +9,11 @@ component and what it broke, the broken batch's status ``error: ...`` (or ``dive
 broken one. The tracebacks go to errors.log (``--debug`` prints them); ``--resume`` after
 the fix finishes the run. docs/reliability.md says it in prose.
 
-Short runs (dt 0.1, 2 s, 2 runs) on the unicycle keep this file fast.
+Containment is what is tested here, so the runs go through
+:func:`haic_mj.api.run_into` (what ``haic_mj.run`` does once its checks passed): the
+quick check of a plugin on first use would refuse some of these components before the
+run. The command-line cases use a component that breaks late in the run, after any
+quick check. Short runs (dt 0.1, 2 s, 2 runs) on the unicycle keep this file fast.
 """
 
 from __future__ import annotations
@@ -32,9 +36,9 @@ from haic_mj.disturbances.base import DisturbanceParams, WorldDisturbance
 from haic_mj.params import ControllerParams
 from haic_mj.plants.unicycle import Unicycle
 from haic_mj.record import ResultsWriter
-from haic_mj.runner.executors import RunFailed
+from haic_mj.runner.dask_executor import open_executor
+from haic_mj.runner.executors import Executor, RunFailed
 from haic_mj.runner.loop import FAULT_CHARS
-from haic_mj.scenario import ScenarioError
 from haic_mj.signals import SignalSpec
 from tests.conftest import REPO
 
@@ -77,10 +81,13 @@ class WideInput(Plugin):
 
 
 class Raises(Plugin):
+    """Raises from its 12th period on (unless fixed)."""
+
     def step(self, obs):
-        if os.environ.get(FIXED):
-            return super().step(obs)
-        raise RuntimeError("the plugin broke")
+        u = super().step(obs)
+        if self.steps >= 12 and not os.environ.get(FIXED):
+            raise RuntimeError("the plugin broke")
+        return u
 
 
 class LacksSignal(Plugin):
@@ -201,10 +208,11 @@ def scenario(*controllers: str, **keys) -> dict:
             "controllers": entries, "starts": STARTS, "stop": {"timeout": 2}, **keys}  # fmt: skip
 
 
-def run(mapping: dict, out: Path, **kw) -> RunFailed | None:
-    """Run ``mapping`` into ``out`` through the API; the RunFailed it raised, or None."""
+def run(mapping: dict, out: Path, executor: Executor | None = None) -> RunFailed | None:
+    """Run ``mapping`` into ``out`` (in this process, or on ``executor``) as
+    ``haic_mj.run`` does once its checks passed; the RunFailed it raised, or None."""
     try:
-        haic_mj.run(mapping, out=out, workers=1, **kw)
+        run_into(ResultsWriter.create(out, haic_mj.load(mapping)), executor)
     except RunFailed as err:
         return err
     return None
@@ -329,8 +337,8 @@ def test_a_counter_named_like_a_core_column_is_refused_before_the_run(tmp_path):
 
 
 def test_a_plant_declaring_push_without_the_method(tmp_path):
-    """Refused before the run (a contract check), or contained: the line names the plant
-    and the method it lacks; the nominal cell on the same plant is kept."""
+    """(A contract check may refuse it before the run.) Contained, the line names the
+    plant and the method it lacks, and the nominal cell on the same plant is kept."""
     plant = {"type": f"{HERE}:NoPush"}
     suite = {
         "nominal": {"none": []},
@@ -338,11 +346,7 @@ def test_a_plant_declaring_push_without_the_method(tmp_path):
     }
     base = run(scenario(plant=plant, suite={"nominal": suite["nominal"]}), tmp_path / "base")
     assert base is None
-    try:
-        err = run(scenario(plant=plant, suite=suite), tmp_path / "r")
-    except ScenarioError as refused:  # the first-use check
-        assert "NoPush" in str(refused) and "push" in str(refused)
-        return
+    err = run(scenario(plant=plant, suite=suite), tmp_path / "r")
     assert isinstance(err, RunFailed)
     line = str(err)
     assert f"plant '{HERE}:NoPush': has no attribute 'push'" in line, line
@@ -382,11 +386,10 @@ def test_a_plant_whose_apply_raises_mid_run(tmp_path):
 
 
 def test_a_controller_that_mixes_runs_leaves_the_others_alone(tmp_path, healthy):
-    """Mixing runs is caught by the first-use check before a run (haic_mj.testing); here
-    only what containment promises: the healthy variant is untouched. run_into skips
-    that check, so this holds whatever it does."""
+    """Mixing runs is caught by the quick check on first use, before a run; here only
+    what containment promises: the healthy variant is untouched."""
     out = tmp_path / "r"
-    run_into(ResultsWriter.create(out, haic_mj.load(scenario("Mixes"))))
+    assert run(scenario("Mixes"), out) is None
     assert_healthy_kept(out, healthy)
     assert len(statuses(out)) == 2
 
@@ -439,7 +442,7 @@ def test_a_fault_in_the_5th_period_keeps_the_attempts_before_and_resume_reruns(
     assert [b[2] for b in broken][::2] == ["ok", "ok"]
     assert all(b[2].startswith("error: ") for b in broken[1::2])
     monkeypatch.setenv(FIXED, "1")
-    res = haic_mj.run(None, out=out, workers=1, resume=True)
+    res = haic_mj.run(None, out=out, workers=1, resume=True)  # no first-use check on resume
     assert res.complete and not (out / "errors.log").exists()
     assert run(scenario("RaisesAt5", **goals), tmp_path / "fresh") is None
     assert (out / "runs.csv").read_bytes() == (tmp_path / "fresh" / "runs.csv").read_bytes()
@@ -469,6 +472,7 @@ def test_a_fault_line_is_one_bounded_printable_line(tmp_path, healthy):
 
 def test_the_dask_executor_contains_a_fault_too(tmp_path, healthy):
     pytest.importorskip("distributed")
-    err = run(scenario("Raises"), tmp_path / "r", executor="dask")
+    with open_executor("dask", 2) as ex:
+        err = run(scenario("Raises"), tmp_path / "r", ex)
     says = f"controller '{HERE}:Raises': step() raised RuntimeError: the plugin broke"
     assert_contained(err, tmp_path / "r", healthy, says)
