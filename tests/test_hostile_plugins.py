@@ -126,6 +126,13 @@ class Transposed(Plugin):
         return np.stack([-2.0 * rho * np.cos(th), -2.0 * th * (1.0 + rho)])
 
 
+class HugeInput(Plugin):
+    """A finite input too large to square: the cost c[k] is not finite."""
+
+    def step(self, obs):
+        return np.full((self.B, 2), 1e200)
+
+
 class NaNMidRun(Plugin):
     """Run 1's input turns NaN at the 5th period."""
 
@@ -167,6 +174,25 @@ class NoPush(Unicycle):
     """Declares the push capability without a push method."""
 
     capabilities = frozenset({"push"})
+
+
+class LosesItsPose(Unicycle):
+    """Run 0's pose turns NaN after the 3rd period."""
+
+    @property
+    def pose(self):
+        pose = super().pose.copy()
+        if self.steps_done >= 3:
+            pose[0] = np.nan
+        return pose
+
+    def apply(self, u, T, active=None):
+        self.steps_done += 1
+        super().apply(u, T, active)
+
+    def reset(self, pose0):
+        self.steps_done = 0
+        super().reset(pose0)
 
 
 class ApplyRaises(Unicycle):
@@ -408,6 +434,17 @@ def test_a_transposed_input_with_two_runs_diverges(tmp_path, healthy):
                if r["status"] != "ok")  # fmt: skip
     polar = [r for r in res.runs if r["variant"] == "polar"]
     assert len(polar) == 2 and all(r["status"] == "ok" for r in polar)
+
+
+def test_a_non_finite_cost_or_pose_is_diverged_not_ok(tmp_path):
+    out = tmp_path / "cost"
+    assert run(scenario("HugeInput"), out) is None
+    assert statuses(out) == ["diverged: non-finite cost"] * 2
+    out = tmp_path / "pose"
+    assert run(scenario(plant={"type": f"{HERE}:LosesItsPose"}), out) is None
+    header, rows = table(out)
+    cells = [(r[header.index("status")], r[header.index("steps")]) for r in rows]
+    assert cells == [("diverged: non-finite pose", "4"), ("ok", "20")], cells  # seen in the 4th
 
 
 def test_a_non_finite_input_mid_run_ends_that_run_alone(tmp_path, healthy):

@@ -182,7 +182,7 @@ class ClosedLoop:
         self.plant.reset(starts)
         reach = np.maximum(np.hypot(starts[:, 0], starts[:, 1]),
                            np.hypot(self.goals[:, 0], self.goals[:, 1]).max())  # fmt: skip
-        self.bound = DIVERGENCE_FACTOR * (DIVERGENCE_FLOOR_M + reach)
+        self.bound2 = (DIVERGENCE_FACTOR * (DIVERGENCE_FLOOR_M + reach)) ** 2  # squared: m²
         self.sensor = PoseSensor(v.sensor.variances(), run_rngs(m.seed, runs, SENSOR_NOISE))
         world, faults = split_disturbances(v.disturbances, m.seed, runs)
         self.schedule = DisturbanceSchedule(world, run_rngs(m.seed, runs, WORLD), m.dt)
@@ -264,7 +264,7 @@ class ClosedLoop:
             self.override[jump] = new_goal[jump]
             goal = new_goal
             self.changed = self.changed | jump
-        self.goal = goal  # what health() measures the cost against
+        self.goal = goal  # health() checks that the cost against it is finite
         return goal
 
     def observe(
@@ -329,14 +329,15 @@ class ClosedLoop:
 
         In this order: a diverged pose (non-finite, or beyond the run's bound), a
         non-finite input (the controller's fault: ``error``), a sick plant, a non-finite
-        cost (an input too large to square).
+        cost ``c[k]``: with a finite pose within its bound, that is an input too large to
+        square or a non-finite goal.
         """
-        pose = self.plant.pose
-        finite = np.isfinite(pose).all(axis=1)
-        gone = active & ~(finite & (np.hypot(pose[:, 0], pose[:, 1]) <= self.bound))
+        x, y, theta = self.plant.pose.T
+        gone = active & ~((x * x + y * y <= self.bound2) & np.isfinite(theta))
         for i in np.flatnonzero(gone):
-            far = f"position beyond {self.bound[i]:.3g} m of the origin"
-            self.status[i] = f"diverged: {far if finite[i] else 'non-finite pose'}"
+            finite = np.isfinite([x[i], y[i], theta[i]]).all()
+            why = f"position beyond {np.sqrt(self.bound2[i]):.3g} m of the origin"
+            self.status[i] = f"diverged: {why if finite else 'non-finite pose'}"
         nan_u = active & ~gone & ~np.isfinite(u).all(axis=1)
         for i in np.flatnonzero(nan_u):
             line = f"controller {self.variant.controller!r}: step() returned a non-finite input"
@@ -344,14 +345,11 @@ class ClosedLoop:
             self.error = self.error or f"{line} (run {int(self.runs[i])})"
         sick = active & ~gone & ~nan_u & ~self.plant.ok
         for i in np.flatnonzero(sick):
-            self.status[i] = _UNPRINTABLE.sub(
-                "?", "plant: " + "; ".join(self.plant.warnings(int(i)))
-            )
+            warnings = "; ".join(self.plant.warnings(int(i)))
+            self.status[i] = _UNPRINTABLE.sub("?", f"plant: {warnings}")
         bad = gone | nan_u | sick
-        cost = np.sum(
-            stage_cost(to_goal_frame(pose, self.goal), np.where(bad[:, None], 0.0, u)), axis=0
-        )
-        huge = active & ~bad & ~np.isfinite(cost)
+        cost_ok = np.isfinite(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]) & np.isfinite(self.goal).all(1)
+        huge = active & ~bad & ~cost_ok
         self.status[huge] = "diverged: non-finite cost"
         bad |= huge
         u[bad] = 0.0
