@@ -40,6 +40,7 @@ OWNED = (
     "scenario.yaml",
     "parts",
     "recording.rrd",
+    "errors.log",
 )
 
 #: How the command line names the options in its error lines; the Python API passes its

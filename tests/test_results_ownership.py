@@ -495,6 +495,17 @@ def test_overwrite_keeps_the_files_the_run_did_not_write(tiny, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]  # no leftovers
 
 
+def test_overwrite_takes_away_an_old_runs_errors_log(tiny, tmp_path):
+    """errors.log (a run's tracebacks of a broken component) is the run's own: an
+    --overwrite does not carry an old one into the new results."""
+    out = _results(tmp_path)
+    (out / "errors.log").write_text("controller 'x': step() raised\n")
+    proc = run_cli("run", str(tiny), "--out", str(out), "--overwrite", "--quiet",
+                   "--workers", "1", cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert not (out / "errors.log").exists() and read_summary(out)["complete"]
+
+
 def test_an_interrupted_overwrite_leaves_a_resumable_partial_with_the_users_files(tiny, tmp_path):
     whole = _results(tmp_path, "whole")
     out = _results(tmp_path)

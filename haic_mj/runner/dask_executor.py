@@ -33,10 +33,10 @@ from haic_mj.runner.executors import (
     Executor,
     LocalExecutor,
     bounded,
-    describe_batch,
     sigint_ignored,
 )
 from haic_mj.runner.loop import simulate_batch
+from haic_mj.runner.results import describe_batch
 from haic_mj.scenario import ScenarioError
 
 if TYPE_CHECKING:
@@ -48,7 +48,8 @@ if TYPE_CHECKING:
 #: Seconds to wait for a scheduler named by ``--scheduler``: the TCP connection, then
 #: Dask's handshake. A scheduler that does not answer within it is one error line.
 CONNECT_TIMEOUT_S = 10.0
-#: How many times a batch that raised is submitted again (Dask's ``retries``). A batch
+#: How many times a batch that raised is submitted again (Dask's ``retries``; a component's
+#: fault does not raise: it comes back as a failed batch, :mod:`haic_mj.runner.loop`). A batch
 #: whose worker died is rescheduled by Dask itself (up to ``distributed.scheduler.
 #: allowed-failures`` times), not counted here.
 RETRIES = 2
@@ -198,6 +199,7 @@ class DaskExecutor(Executor):
             BatchLost: a batch whose worker died more often than the scheduler's
                 ``distributed.scheduler.allowed-failures`` (Dask's ``KilledWorker``).
         """
+        scenario.model.check_workers()  # one line: workers would re-import an unguarded script
         futures = [
             self.client.submit(simulate_batch, scenario, vi, runs, pure=False, retries=RETRIES)
             for vi, runs in batches
