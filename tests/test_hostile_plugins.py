@@ -220,6 +220,27 @@ class Boom(WorldDisturbance):
         raise OSError("the disturbance broke")
 
 
+class GlobalRandom(Plugin):
+    """Draws from numpy's global generator: its runs depend on what ran before."""
+
+    def step(self, obs):
+        return super().step(obs) + 0.01 * np.random.standard_normal((self.B, 2))  # noqa: NPY002
+
+
+class _SensorParams(DisturbanceParams):
+    pass
+
+
+class SensorStaged(WorldDisturbance):
+    """Says it acts on the sensor, which only the sensor model's faults can."""
+
+    Params = _SensorParams
+    stage = "sensor"
+
+    def fire(self, ctx, idx):
+        pass
+
+
 # ------------------------------------------------------------------ scenarios and runs
 
 STARTS = {"type": "poses", "poses": [[1, 0.5, 0], [-0.5, 1, 1]]}
@@ -513,3 +534,28 @@ def test_the_dask_executor_contains_a_fault_too(tmp_path, healthy):
         err = run(scenario("Raises"), tmp_path / "r", ex)
     says = f"controller '{HERE}:Raises': step() raised RuntimeError: the plugin broke"
     assert_contained(err, tmp_path / "r", healthy, says)
+
+
+# ------------------------------------------------------------------ refused before the run
+
+#: Breaks a short run on four runs catches before anything is written (haic_mj.testing's
+#: first-use check): the whole command refuses, exit 2, one line naming the component.
+REFUSED = {
+    "mixes runs": (scenario("Mixes"), "no mixing"),
+    "global random state": (scenario("GlobalRandom"), "global"),
+    "a disturbance staged 'sensor'": (
+        {**scenario(), "disturbances": [{"type": f"{HERE}:SensorStaged"}]},
+        f"{HERE}:SensorStaged",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(REFUSED))
+def test_what_a_short_check_catches_is_refused_before_the_run(case, tmp_path):
+    mapping, says = REFUSED[case]
+    out = tmp_path / "r"
+    proc = cli("run", str(write(tmp_path, mapping)), "--out", str(out), "--quiet")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert says in line and HERE in line, line
+    assert not out.exists()
