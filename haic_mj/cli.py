@@ -14,10 +14,7 @@ line to stderr and exits with code 2, before anything is written.
 from __future__ import annotations
 
 import argparse
-import csv
 import importlib
-import ipaddress
-import math
 import os
 import sys
 import threading
@@ -40,23 +37,21 @@ from haic_mj.viz import (
     FIRST_RUNS,
     LiveError,
     RunSpecError,
+    first_event_time,
     parse_run_spec,
+    view_problem,
 )
 
 EXIT_BAD_INPUT = 2
 #: A run that failed while it ran (a component that broke, a batch whose worker kept
 #: dying), not bad input.
 EXIT_FAILED = 1
-#: The largest events.csv ``haic-mj view`` reads to find where to open (bytes).
-EVENTS_MAX_BYTES = 64 * 2**20
 #: Where the viewer ``haic-mj view`` starts listens unless ``--bind`` says otherwise.
 VIEW_BIND = "127.0.0.1"
 #: What ``haic-mj --help`` says the program is: the first line of this module's docstring.
 DESCRIPTION = (__doc__ or "").splitlines()[0]
 
 
-#: The first bytes of a Rerun recording (``RRF`` and a format version digit).
-RRD_MAGIC = b"RRF"
 #: The commented scenario ``haic-mj init`` writes.
 STARTER = DATA_DIR / "starter.yaml"
 
@@ -368,7 +363,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_view(args) -> int:
-    problem = _view_problem(args)
+    problem = view_problem(args.dir, args.time, args.screenshot, args.bind)
     if problem:
         return _fail(problem)
     rrd = args.dir / "recording.rrd"
@@ -390,60 +385,12 @@ def cmd_view(args) -> int:
     )
     if not has_display():
         return _fail(f"view: no display here (DISPLAY and WAYLAND_DISPLAY are unset); {instead}")
-    at = args.time if args.time is not None else _first_event(args.dir)
+    at = args.time if args.time is not None else first_event_time(args.dir)
     failed = run_viewer(rrd, args.bind, args.verbose, at)
     if failed:
         display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
         return _fail(f"view: the viewer could not open a window on {display} ({failed}); {instead}")
     return 0
-
-
-def _first_event(d: Path) -> float | None:
-    """The sim_time of the first disturbance in ``d``'s events.csv, where ``haic-mj view``
-    opens; None (the viewer's own start) when there is none or the file does not read."""
-    path = d / "events.csv"
-    try:
-        if not path.is_file() or path.stat().st_size > EVENTS_MAX_BYTES:
-            return None
-        with open(path, newline="") as f:
-            times = [float(row["t"]) for row in csv.DictReader(f)]
-    except (OSError, ValueError, KeyError, TypeError, csv.Error):
-        return None
-    return min((t for t in times if math.isfinite(t) and t >= 0), default=None)
-
-
-def _view_problem(args) -> str | None:
-    """What is wrong with ``haic-mj view``'s arguments (one line), before a viewer starts."""
-    d: Path = args.dir
-    rrd = d / "recording.rrd"
-    make = f"make one with haic-mj run SCENARIO --out {d} --rerun save"
-    if not d.is_dir():
-        return f"{d}: {'not a directory' if d.exists() else 'no such directory'}; {make}"
-    if not rrd.is_file():
-        return f"{d}: no recording (recording.rrd); {make}"
-    try:
-        with open(rrd, "rb") as f:
-            head = f.read(len(RRD_MAGIC) + 1)
-    except OSError as err:
-        return f"{rrd}: cannot read it ({err.strerror})"
-    if not (head.startswith(RRD_MAGIC) and head[-1:].isdigit()):
-        return f"{rrd}: not a Rerun recording (it does not start with RRF); {make}"
-    if args.time is not None:
-        if not math.isfinite(args.time) or args.time < 0:
-            return f"--time: must be a finite sim_time >= 0 (seconds), got {args.time}"
-    if args.screenshot is not None:
-        png: Path = args.screenshot
-        if png.suffix.lower() != ".png":
-            return f"--screenshot: {png}: the picture's name must end in .png"
-        if png.is_dir():
-            return f"--screenshot: {png}: is a directory; give a file name ending in .png"
-        if not png.parent.is_dir():
-            return f"--screenshot: {png.parent}: no such directory"
-    try:
-        ipaddress.ip_address(args.bind)
-    except ValueError:
-        return f"--bind: must be an IP address (127.0.0.1, 0.0.0.0, ::), got {args.bind!r}"
-    return None
 
 
 class _Parser(argparse.ArgumentParser):

@@ -365,7 +365,7 @@ def test_view_passes_bind_to_the_viewer(tmp_path, monkeypatch):
 def test_view_opens_at_the_first_disturbance(tmp_path):
     """Without ``--time``, ``haic-mj view`` puts the cursor at the first event in
     events.csv; a missing, empty or unreadable events.csv leaves the viewer's own start."""
-    from haic_mj.cli import _first_event
+    from haic_mj.viz import first_event_time as _first_event
 
     d = _results(tmp_path)
     assert _first_event(d) is None

@@ -2,7 +2,8 @@
 
 Modules, by concern, and what each imports from haic-mj and beyond numpy:
 
-* this package: ``--rerun-runs`` parsing, entity-path slugs, defaults; nothing;
+* this package: ``--rerun-runs`` parsing, entity-path slugs, defaults, the checks of
+  ``haic-mj view``'s arguments and where it opens (the first event); nothing;
 * ``geometry``: a plant's scene geoms as plain shapes; ``registry``, ``frames``;
 * ``layout``: each run's panels and series from declared signals, which runs get a
   subtree, the sweep timeline; ``registry``, ``controllers.base``, ``signals``,
@@ -60,7 +61,11 @@ the run's start) and on ``step`` (the control period k).
 
 from __future__ import annotations
 
+import csv
+import ipaddress
+import math
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -146,3 +151,58 @@ def slug(name: str) -> str:
     """
     out = re.sub(r"[^A-Za-z0-9.\-]+", "_", name).strip("_")
     return out or "variant"
+
+
+# ------------------------------------------------------------------ haic-mj view, before a viewer
+
+#: The first bytes of a Rerun recording (``RRF`` and a format version digit).
+RRD_MAGIC = b"RRF"
+#: The largest events.csv ``haic-mj view`` reads to find where to open (bytes).
+EVENTS_MAX_BYTES = 64 * 2**20
+
+
+def first_event_time(d: Path) -> float | None:
+    """The sim_time of the first disturbance in ``d``'s events.csv, where ``haic-mj view``
+    opens; None (the viewer's own start) when there is none or the file does not read."""
+    path = d / "events.csv"
+    try:
+        if not path.is_file() or path.stat().st_size > EVENTS_MAX_BYTES:
+            return None
+        with open(path, newline="") as f:
+            times = [float(row["t"]) for row in csv.DictReader(f)]
+    except (OSError, ValueError, KeyError, TypeError, csv.Error):
+        return None
+    return min((t for t in times if math.isfinite(t) and t >= 0), default=None)
+
+
+def view_problem(d: Path, time: float | None, screenshot: Path | None, bind: str) -> str | None:
+    """What is wrong with ``haic-mj view``'s arguments (one line), before a viewer starts."""
+    rrd = d / "recording.rrd"
+    make = f"make one with haic-mj run SCENARIO --out {d} --rerun save"
+    if not d.is_dir():
+        return f"{d}: {'not a directory' if d.exists() else 'no such directory'}; {make}"
+    if not rrd.is_file():
+        return f"{d}: no recording (recording.rrd); {make}"
+    try:
+        with open(rrd, "rb") as f:
+            head = f.read(len(RRD_MAGIC) + 1)
+    except OSError as err:
+        return f"{rrd}: cannot read it ({err.strerror})"
+    if not (head.startswith(RRD_MAGIC) and head[-1:].isdigit()):
+        return f"{rrd}: not a Rerun recording (it does not start with RRF); {make}"
+    if time is not None:
+        if not math.isfinite(time) or time < 0:
+            return f"--time: must be a finite sim_time >= 0 (seconds), got {time}"
+    if screenshot is not None:
+        png = screenshot
+        if png.suffix.lower() != ".png":
+            return f"--screenshot: {png}: the picture's name must end in .png"
+        if png.is_dir():
+            return f"--screenshot: {png}: is a directory; give a file name ending in .png"
+        if not png.parent.is_dir():
+            return f"--screenshot: {png.parent}: no such directory"
+    try:
+        ipaddress.ip_address(bind)
+    except ValueError:
+        return f"--bind: must be an IP address (127.0.0.1, 0.0.0.0, ::), got {bind!r}"
+    return None
