@@ -39,6 +39,9 @@ FLOORS = {"y_N": 1e-3, "t_reached": 0.1, "slip_left_peak": 0.01, "slip_right_pea
 #: Successes may differ from the reference's by this many per 20 attempts.
 SUCCESS_PER_20 = 1
 ALPHA = 0.05
+#: Rounding slack on a margin: t_reached moves in whole periods, so a shift of one period
+#: is 0.1 s give or take the last bit of a float, and must meet a 0.1 s margin.
+SLACK = 1e-9
 #: Bootstrap resamples of a difference of medians (a fixed seed: the same table each time).
 RESAMPLES = 2000
 
@@ -63,7 +66,8 @@ class Verdict:
     def equivalent(self) -> bool:
         limit = SUCCESS_PER_20 * max(1, round(self.n / 20))
         same_rate = abs(self.reached - self.reached_ref) <= limit and self.p >= ALPHA
-        within = all(s is None or abs(s) <= self.margins[c] for c, s in self.shifts.items())
+        within = all(s is None or abs(s) <= self.margins[c] + SLACK
+                     for c, s in self.shifts.items())  # fmt: skip
         return same_rate and within and self.unhealthy == 0
 
 
