@@ -72,6 +72,7 @@ class Printer(RunObserver):
         self.periods = args.rerun in ("spawn", "connect")  # a live stream: periods here
         self.picked = None  # the runs that get a Rerun subtree
         self.live = None  # the live Rerun stream, closed by cmd_run
+        self.never_settles: str | None = None  # why its runs cannot settle, if they cannot
 
     def scenario(self, scenario, out):
         super().scenario(scenario, out)
@@ -88,9 +89,13 @@ class Printer(RunObserver):
                                 "process, so it needs --executor local (--rerun save works "
                                 f"with --executor {args.executor})")  # fmt: skip
         self.picked = _rerun_runs(args, scenario)
-        never = scenario.model.settle_problem()  # the 20 s default window: said, not refused
-        if never:
-            _notes([f"haic-mj: note: {never}; its 'settled' column will be false"], args.quiet)
+        self.never_settles = scenario.model.settle_problem()  # the 20 s default: said
+
+    def writing(self, writer):
+        super().writing(writer)
+        if self.never_settles:  # said once the run starts, not beside a refusal
+            note = f"haic-mj: note: {self.never_settles}; its 'settled' column will be false"
+            _notes([note], self.args.quiet)
 
     def period_observer(self, scenario):
         args = self.args

@@ -28,7 +28,8 @@ from haic_mj.scenario import load_scenario
 from tests.conftest import REPO, run_cli
 
 SHIPPED = (
-    "aic_limit", "arena_deadband", "compare", "policy_vs_haic", "robustness", "robustness_frontier",
+    "aic_limit", "arena_deadband", "compare", "numerics_arena", "policy_vs_haic", "robustness",
+    "robustness_frontier",
     "thesis_arena", "thesis_arena_calibrated", "thesis_calibration", "thesis_noise",
     "thesis_sweep", "tuning_mpc_deployable", "tuning_mpc_deployable_arena", "tuning_polar",
     "tuning_robust_haic", "tuning_robust_haic_small_eps",

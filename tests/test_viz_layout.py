@@ -15,7 +15,7 @@ import pytest
 from haic_mj import registry
 from haic_mj.controllers.base import Controller
 from haic_mj.frames import quat_matrix, quat_yaw, xyzw, yaw_quat
-from haic_mj.params import ControllerParams
+from haic_mj.params import ControllerParams, StrictModel
 from haic_mj.plants.base import Plant
 from haic_mj.registry import controller_class
 from haic_mj.runner.loop import replay
@@ -224,10 +224,15 @@ def test_shapes_from_geom_descriptions():
     assert [s.name for s in shapes(geoms, "robot")] == ["geom_2"]
 
 
-class NoScene(Plant):
-    """A plant class whose scene cannot be described."""
+class _NoSceneParams(StrictModel):
+    pass
 
-    Params = dict
+
+class NoScene(Plant):
+    """A plant class whose scene cannot be described (its Params a pydantic model, as the
+    registry's contract check requires of every plant)."""
+
+    Params = _NoSceneParams
     batched = True
     capabilities = frozenset()
     diagnostic_specs = ()

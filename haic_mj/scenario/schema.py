@@ -312,9 +312,13 @@ class ScenarioModel(_Strict):
 
     @model_validator(mode="after")
     def _can_settle(self) -> ScenarioModel:
-        """A ``settle_window`` the file sets that no duration run is longer than."""
+        """A ``settle_window`` the file sets, other than the default, that no duration run
+        is longer than. (A resolved scenario, summary.json's, writes the default out: the
+        report rebuilds it, so the default is never refused, only said by the caller.)"""
         problem = self.settle_problem()
-        if problem is not None and "settle_window" in self.metrics.model_fields_set:
+        default = type(self.metrics).model_fields["settle_window"].default
+        chosen = "settle_window" in self.metrics.model_fields_set
+        if problem is not None and chosen and self.metrics.settle_window != default:
             raise _error_at(("metrics", "settle_window"), problem)
         return self
 
