@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from haic_mj import SCENARIO_DIR
 from haic_mj.metrics import run_columns
@@ -106,6 +107,7 @@ def test_noise_report_draws_figures_4_14_to_4_17(tmp_path):
     assert len(list((out / "figures").glob("noise_*.png"))) == 6
 
 
+@pytest.mark.slow  # 17-29 s: CI reached 916 s of its 900 (session 8)
 def test_killed_run_resumes_to_the_same_runs_csv(tmp_path):
     """Kill `haic-mj run` once some runs are on disk; --resume completes it identically."""
     import signal

@@ -165,6 +165,7 @@ def _files(d) -> dict[str, bytes]:
     return out
 
 
+@pytest.mark.slow  # 17-29 s: CI reached 916 s of its 900 (session 8)
 def test_unicycle_search_writes_frontier_and_resumes_to_the_same_bytes(
     tmp_path, write_scenario, monkeypatch
 ):

@@ -20,6 +20,7 @@ def _rows(results, variant):
     return [r for r in results.rows if r["variant"] == variant]
 
 
+@pytest.mark.slow  # 17-29 s: CI reached 916 s of its 900 (session 8)
 def test_goal_sequence_rows_and_attempt_starts_on_the_unicycle():
     sc = load_scenario(ARENA, ["plant.type=unicycle", "laps=2"])  # one key swaps the plant
     res = run_scenario(sc, workers=1)

@@ -128,6 +128,7 @@ def test_worker_exits_when_its_parent_is_gone():
     assert proc.returncode == 1 and time.monotonic() - t0 < 20
 
 
+@pytest.mark.slow  # 17-29 s: CI reached 916 s of its 900 (session 8)
 def test_a_killed_pool_worker_is_one_line_exit_1_and_resumable(tmp_path):
     """A pool process killed mid-run (the out-of-memory killer, a stray ``kill -9``)
     breaks the pool: one line naming a lost batch, exit code 1, no traceback; what
