@@ -172,7 +172,7 @@ class StepLoop(ClosedLoop):
         k, active = self.k, ~self.done
         self.action = np.array(action, dtype=float).reshape(len(self.runs), 2)
         u = self.act(k, self.o, active)
-        bad = self.health(u, active)
+        bad = self.health(u, self.goal, active)
         z = to_goal_frame(self.z_g, self.goal)
         self.record(k, self.goal, self.z_g, z, self.o, u, active)
         reached, ended = self.rule.judge(self.metrics, active, z, u, bad)

@@ -244,7 +244,7 @@ class ClosedLoop:
         goal = self.goals_now(k, active)
         z_g, o = self.observe(k, goal, active)
         u = self.act(k, o, active)
-        bad = self.health(u, active)
+        bad = self.health(u, goal, active)
         z = to_goal_frame(z_g, goal)
         self.record(k, goal, z_g, z, o, u, active)
         reached, ended = self.rule.judge(self.metrics, active, z, u, bad)
@@ -265,7 +265,6 @@ class ClosedLoop:
             self.override[jump] = new_goal[jump]
             goal = new_goal
             self.changed = self.changed | jump
-        self.goal = goal  # health() checks that the cost against it is finite
         return goal
 
     def observe(
@@ -325,7 +324,7 @@ class ClosedLoop:
             raise registry.ComponentError(f"controller {name!r}: signals() returned the "
                                           f"undeclared signal {extra[0]!r}")  # fmt: skip
 
-    def health(self, u: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def health(self, u: np.ndarray, goal: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Runs that end now, their status saying why; their input is zeroed.
 
         In this order: a diverged pose (non-finite, or beyond the run's bound), a
@@ -349,7 +348,7 @@ class ClosedLoop:
             warnings = "; ".join(self.plant.warnings(int(i)))
             self.status[i] = _UNPRINTABLE.sub("?", f"plant: {warnings}")
         bad = gone | nan_u | sick
-        cost_ok = np.isfinite(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]) & np.isfinite(self.goal).all(1)
+        cost_ok = np.isfinite(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]) & np.isfinite(goal).all(1)
         huge = active & ~bad & ~cost_ok
         self.status[huge] = "diverged: non-finite cost"
         bad |= huge
