@@ -160,7 +160,8 @@ def _key(row: dict) -> tuple:
 
 def numerics_table(found: list[Verdict]) -> str:
     """The verdicts as a Markdown table, reference 1 ms implicitfast, with the margins."""
-    head = ["cell", "setting", "reached (ref)", "McNemar p", *[f"Δ median {c}" for c in FLOORS],
+    head = ["cell", "setting", "reached (ref)", "McNemar p (unit: attempt)",
+            *[f"Δ median {c} [95 %] ≤ margin, Mann–Whitney p (attempts)" for c in FLOORS],
             "unhealthy", "equivalent"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for v in found:
