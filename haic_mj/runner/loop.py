@@ -493,7 +493,7 @@ def describe_fault(err: BaseException, found: dict[type, str]) -> str:
     the method). With no component frame the line says where it broke.
     """
     if isinstance(err, registry.ComponentError):
-        return one_line(str(err))
+        return _fault_line(str(err))
     what = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
     frames = [f for f, _ in traceback.walk_tb(err.__traceback__)]
     label, frame = None, frames[-1] if frames else None
@@ -507,15 +507,17 @@ def describe_fault(err: BaseException, found: dict[type, str]) -> str:
         owner = _label(err.obj, found)
         if owner is not None and owner != label:
             by = label or "the runner"
-            return one_line(f"{owner}: has no attribute {err.name!r}, which {by} {method} uses")
+            return _fault_line(f"{owner}: has no attribute {err.name!r}, which {by} {method} uses")
     if label is None:
         module = frame.f_globals.get("__name__", "?") if frame is not None else "?"
-        return one_line(f"{what} (in {method} of {module})")
-    return one_line(f"{label}: {method} raised {what}")
+        return _fault_line(f"{what} (in {method} of {module})")
+    return _fault_line(f"{label}: {method} raised {what}")
 
 
-def one_line(text: str, limit: int = FAULT_CHARS) -> str:
-    """``text`` as one printable line of at most ``limit`` characters."""
+def _fault_line(text: str, limit: int = FAULT_CHARS) -> str:
+    """``text`` as one printable line of at most ``limit`` characters (non-printables as
+    ``?``, cut with ``...``): a status cell. Not :func:`haic_mj.scenario.errors.one_line`,
+    which escapes them, whole, for an error line that must keep every character."""
     text = _UNPRINTABLE.sub("?", " ".join(text.split()))
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
