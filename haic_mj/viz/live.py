@@ -45,6 +45,7 @@ from haic_mj.viz.viewer import (
     SPAWN_PORT,
     SPAWN_WAIT_S,
     has_display,
+    last_error,
     probe,
     spawn_local,
     wait_for,
@@ -157,6 +158,25 @@ _DO_INSTEAD = (
 )
 
 
+def _spawn_viewer(url: str, log: str) -> None:
+    """Start a viewer on the spawn port unless one answers there; wait until it does."""
+    if probe(url, timeout=1.0) is None:  # a viewer is there already: reuse it
+        return
+    if not has_display():
+        raise LiveError(
+            "--rerun spawn: no display here (DISPLAY and WAYLAND_DISPLAY are unset), "
+            f"so no viewer window can open; {_DO_INSTEAD}, or start a viewer "
+            "elsewhere and use --rerun connect --rerun-url URL"
+        )
+    try:
+        spawn_local(SPAWN_PORT, log=log)
+    except (RuntimeError, OSError) as err:  # no `rerun` executable, ...
+        raise LiveError(f"--rerun spawn: could not start `rerun` ({err})") from None
+    why = wait_for(url, SPAWN_WAIT_S, log)
+    if why is not None:
+        raise LiveError(f"--rerun spawn: the viewer did not start ({why}); {_DO_INSTEAD}")
+
+
 def open_live(
     scenario: Scenario, picked: np.ndarray, mode: str, url: str | None = None
 ) -> tuple[LiveObserver, list[str]]:
@@ -170,52 +190,45 @@ def open_live(
         LiveError: no viewer (no display to spawn one, nothing answering at ``url``), in
             one line that says what to do instead.
     """
-    if mode == "spawn":
-        url = f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy"
-        if probe(url, timeout=1.0) is not None:  # no viewer there yet: start one
-            if not has_display():
+    with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
+        log = str(Path(tmp) / "viewer.log")  # a spawned viewer's output, read if it dies
+        if mode == "spawn":
+            url = f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy"
+            _spawn_viewer(url, log)
+        elif mode == "connect":
+            url = DEFAULT_URL if url is None else url
+            why = probe(url)
+            if why is not None:
                 raise LiveError(
-                    "--rerun spawn: no display here (DISPLAY and WAYLAND_DISPLAY are unset), "
-                    f"so no viewer window can open; {_DO_INSTEAD}, or start a viewer "
-                    "elsewhere and use --rerun connect --rerun-url URL"
+                    f"--rerun connect: no Rerun viewer at {url} ({why}); start one with "
+                    "`rerun` first, or check --rerun-url"
                 )
-            with tempfile.TemporaryDirectory(prefix="haic-mj-viewer.") as tmp:
-                log = str(Path(tmp) / "viewer.log")
-                try:
-                    spawn_local(SPAWN_PORT, log=log)
-                except (RuntimeError, OSError) as err:  # no `rerun` executable, ...
-                    raise LiveError(f"--rerun spawn: could not start `rerun` ({err})") from None
-                why = wait_for(url, SPAWN_WAIT_S, log)
-                if why is not None:
-                    raise LiveError(
-                        f"--rerun spawn: the viewer did not start ({why}); {_DO_INSTEAD}"
-                    )
-    elif mode == "connect":
-        url = DEFAULT_URL if url is None else url
-        why = probe(url)
-        if why is not None:
+        else:
+            raise ValueError(f"live mode must be 'spawn' or 'connect', got {mode!r}")
+        layout = Layout(scenario, picked)
+        blueprint = make_blueprint(layout)
+        rec = new_stream()
+
+        def connect() -> None:
+            rec.connect_grpc(url, default_blueprint=blueprint)
+            log_scene(rec, layout)
+            rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
+
+        failed = bounded(connect, CONNECT_WAIT_S, "haic-mj-live-connect")
+        if failed is not None:
+            stuck = isinstance(failed, TimeoutError)
+            if not stuck:
+                rec.disconnect()
+            # A viewer that cannot open its window may answer the probe first, then die:
+            # its log, not the lost connection, says why.
+            died = last_error(log) if mode == "spawn" else ""
+            if died:
+                raise LiveError(
+                    f"--rerun spawn: the viewer did not start ({died}); {_DO_INSTEAD}",
+                    stuck=stuck,
+                ) from None
             raise LiveError(
-                f"--rerun connect: no Rerun viewer at {url} ({why}); start one with `rerun` "
-                "first, or check --rerun-url"
-            )
-    else:
-        raise ValueError(f"live mode must be 'spawn' or 'connect', got {mode!r}")
-    layout = Layout(scenario, picked)
-    blueprint = make_blueprint(layout)
-    rec = new_stream()
-
-    def connect() -> None:
-        rec.connect_grpc(url, default_blueprint=blueprint)
-        log_scene(rec, layout)
-        rec.flush(timeout_sec=CONNECT_WAIT_S / 2)
-
-    failed = bounded(connect, CONNECT_WAIT_S, "haic-mj-live-connect")
-    if failed is not None:
-        stuck = isinstance(failed, TimeoutError)
-        if not stuck:
-            rec.disconnect()
-        raise LiveError(
-            f"--rerun {mode}: the viewer at {url} stopped answering ({failed}); {_DO_INSTEAD}",
-            stuck=stuck,
-        ) from None
+                f"--rerun {mode}: the viewer at {url} stopped answering ({failed}); {_DO_INSTEAD}",
+                stuck=stuck,
+            ) from None
     return LiveObserver(rec, layout), layout.notes
