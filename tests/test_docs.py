@@ -232,9 +232,9 @@ def test_the_readme_is_a_front_door():
     first, second = (code.strip() for _, code in _blocks(text)[:2])
     install = 'pip install -e ".[dev]"'
     assert first == f"python3 -m venv .venv && . .venv/bin/activate && {install} && haic-mj run"
-    assert second == f'{install} && python -m pytest -q -m "not slow"'
+    assert second == f'{install} && python -m pytest -q -n auto -m "not slow"'
     assert "A virtual environment is the recommended setup" in text
-    assert 'python -m pytest -q -m "not slow"' in (REPO / ".ci" / "run").read_text()
+    assert 'python -m pytest -q -n auto -m "not slow"' in (REPO / ".ci" / "run").read_text()
     for doc in ("reproduction", "performance", "reliability", "scenarios"):
         assert f"(docs/{doc}.md)" in text
 
