@@ -313,6 +313,11 @@ def cmd_components(args) -> int:
                 continue
             where = f"{cls.__module__}:{cls.__qualname__}"
             lines.append(f"  {name}  [{registry.source(k, name)}: {where}]")
+            lines += [
+                f"    hidden: the entry point {name!r} of {claim}, named like this one; "
+                "this one wins, so a scenario reaches it by its dotted path"
+                for claim in registry.hidden(k, name)
+            ]
             lines += _component_lines(k, cls)
         lines.append("")
     print("\n".join(lines), end="")

@@ -141,6 +141,15 @@ def source(kind: Kind, name: str) -> str:
     return "dotted path"
 
 
+def hidden(kind: Kind, name: str) -> list[str]:
+    """The installed entry points that claim ``name`` although it is registered here (a
+    built-in's name): the registered one wins, so each is reached only by its dotted path
+    (``type: package.module:Class``); ``"<dist> (<value>)"`` for each."""
+    if name not in _REGISTERED[kind]:
+        return []
+    return sorted(f"{_dist(ep)} ({ep.value})" for ep in _entry_points(kind).get(name, []))
+
+
 @overload
 def get(kind: Literal["controllers"], name: str) -> type[Controller]: ...
 @overload

@@ -8,7 +8,8 @@ interpreter that sees them (as tests/test_package.py lists a plugin). Installed 
 * ``broken-wind``: a controller, a plant and a disturbance whose module does not import;
 * ``wind-a`` and ``wind-b``: both claim the disturbance name ``breeze``;
 * ``odd-parts``: an entry point that is a function, a plant that lacks most of its
-  contract, and a controller whose ``Params`` drops ``T``.
+  contract, and a controller whose ``Params`` drops ``T``;
+* ``copycat``: a controller named ``polar``, like a built-in, which the built-in hides.
 
 With all of them installed a scenario of built-ins runs, ``haic-mj components`` lists
 each broken one with its error in one line, and a scenario that names one is exit 2 with
@@ -77,6 +78,7 @@ DISTRIBUTIONS = {
     "wind-b": "[haic_mj.disturbances]\nbreeze = wind_b:Breeze\n",
     "odd-parts": "[haic_mj.controllers]\nfactory = odd_parts:make_controller\n"
     "no_period = odd_parts:NoPeriod\n\n[haic_mj.plants]\nhalf = odd_parts:HalfPlant\n",
+    "copycat": "[haic_mj.controllers]\npolar = odd_parts:PlainParams\n",
 }
 
 #: A run of built-ins only (a built-in disturbance included: the disturbance union is
@@ -218,7 +220,13 @@ def test_components_lists_each_broken_one_with_its_error(site, tmp_path):
         assert lines[i + 1].startswith("    error: ") and error in lines[i + 1], lines[i + 1]
         after = lines[i + 2] if i + 2 < len(lines) else ""
         assert not after.startswith("    "), after  # the error is its one line
-    assert "  polar  [built-in: haic_mj.controllers.polar:Polar]" in lines  # the rest as before
+    i = lines.index("  polar  [built-in: haic_mj.controllers.polar:Polar]")  # as before
+    # copycat's polar is hidden by the built-in (TINY, run above, gets the built-in), and
+    # the listing says so under the built-in's name, with the way to reach it
+    assert lines[i + 1] == (
+        "    hidden: the entry point 'polar' of copycat (odd_parts:PlainParams), named like "
+        "this one; this one wins, so a scenario reaches it by its dotted path"
+    ), lines[i + 1]
 
 
 # ------------------------------------------------------------------ worker processes
