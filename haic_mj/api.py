@@ -262,7 +262,7 @@ def run(
             raise ScenarioError(f"{names['workers']}: must be >= 1, got {workers}")
         if writer is None:
             check_out(out, overwrite, names)
-            preflight(scenario)
+        preflight(scenario)  # on resume too: a plugin changed since may break its contract
         obs.checked(scenario)
         if obs.periods and executor != "local":
             raise ScenarioError(f"{names['prefix']}executor {executor}: an observer of every "

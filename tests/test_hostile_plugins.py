@@ -153,6 +153,14 @@ class RaisesAt5(Plugin):
         return u
 
 
+class FixedIntoMixing(RaisesAt5):
+    """Raises in its 5th period; its "fix" gives every run the batch's mean input."""
+
+    def step(self, obs):
+        u = super().step(obs)
+        return np.broadcast_to(u.mean(axis=0), u.shape).copy() if os.environ.get(FIXED) else u
+
+
 class BrokenInit(Plugin):
     def __init__(self, params):
         raise KeyError("gain")
@@ -500,7 +508,7 @@ def test_a_fault_in_the_5th_period_keeps_the_attempts_before_and_resume_reruns(
     assert [b[2] for b in broken][::2] == ["ok", "ok"]
     assert all(b[2].startswith("error: ") for b in broken[1::2])
     monkeypatch.setenv(FIXED, "1")
-    res = haic_mj.run(None, out=out, workers=1, resume=True)  # no first-use check on resume
+    res = haic_mj.run(None, out=out, workers=1, resume=True)
     assert res.complete and not (out / "errors.log").exists()
     assert run(scenario("RaisesAt5", **goals), tmp_path / "fresh") is None
     assert (out / "runs.csv").read_bytes() == (tmp_path / "fresh" / "runs.csv").read_bytes()
@@ -559,3 +567,17 @@ def test_what_a_short_check_catches_is_refused_before_the_run(case, tmp_path):
     (line,) = proc.stderr.strip().splitlines()
     assert says in line and HERE in line, line
     assert not out.exists()
+
+
+def test_resume_checks_a_plugin_again_before_it_runs(tmp_path):
+    """A resumed run puts a plugin through the first-use check again: a fix that broke its
+    contract is refused in one line before anything runs, the directory as it was."""
+    goals = {"goals": [[0, 0, 0], [0.5, 0, 0]], "stop": {"timeout": 0.3, "hold": 0.1}}
+    out = tmp_path / "r"
+    assert isinstance(run(scenario("FixedIntoMixing", **goals), out), RunFailed)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    proc = cli("run", "--resume", str(out), "--quiet", fixed=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert "no mixing" in line and f"{HERE}:FixedIntoMixing" in line, line
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
