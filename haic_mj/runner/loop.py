@@ -31,7 +31,6 @@ anything a controller that drives to its goals reaches.
 
 from __future__ import annotations
 
-import re
 import time
 import traceback
 from collections.abc import Callable
@@ -56,6 +55,7 @@ from haic_mj.registry import controller_class, make_controller
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.scenario.errors import ScenarioError
+from haic_mj.scenario.limits import printable
 from haic_mj.scenario.tasks import FIRST_ENTRY_PART, DrawnEntry
 from haic_mj.sensors.faults import SensorFaults
 from haic_mj.sensors.pose import PoseSensor
@@ -71,11 +71,10 @@ DIVERGENCE_FACTOR = 1000.0
 DIVERGENCE_FLOOR_M = 1.0
 #: The longest fault line (runs.csv's status, the summary line).
 FAULT_CHARS = 240
+
+
 #: What a fault line may not hold: control characters (C0, DEL, C1), bidirectional and
 #: zero-width format characters, line and paragraph separators.
-_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2066-\u2069]")
-
-
 class Observer(Protocol):
     """Watches a batch as it runs (the live Rerun stream uses it); it must not change data.
 
@@ -346,7 +345,7 @@ class ClosedLoop:
         sick = active & ~gone & ~nan_u & ~self.plant.ok
         for i in np.flatnonzero(sick):
             warnings = "; ".join(self.plant.warnings(int(i)))
-            self.status[i] = _UNPRINTABLE.sub("?", f"plant: {warnings}")
+            self.status[i] = printable(f"plant: {warnings}")
         bad = gone | nan_u | sick
         cost_ok = np.isfinite(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]) & np.isfinite(goal).all(1)
         huge = active & ~bad & ~cost_ok
@@ -518,7 +517,7 @@ def _fault_line(text: str, limit: int = FAULT_CHARS) -> str:
     """``text`` as one printable line of at most ``limit`` characters (non-printables as
     ``?``, cut with ``...``): a status cell. Not :func:`haic_mj.scenario.errors.one_line`,
     which escapes them, whole, for an error line that must keep every character."""
-    text = _UNPRINTABLE.sub("?", " ".join(text.split()))
+    text = printable(" ".join(text.split()))
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

@@ -117,6 +117,13 @@ def bad_char(text: str) -> str | None:
     return next((c for c in text if c in "/\\" or not c.isprintable()), None)
 
 
+def printable(text: str, mark: str = "?") -> str:
+    """``text`` with ``mark`` for every character that is not printable (a control
+    character, an escape, a bidi override, a line separator): what :func:`bad_char` finds,
+    but kept as a mark, for text that reaches a terminal or a status cell."""
+    return "".join(c if c.isprintable() else mark for c in text)
+
+
 def safe_name(text: str) -> str:
     """``text`` as a name :func:`name_problem` accepts, for names made by code.
 
