@@ -35,8 +35,13 @@ does). With ``a = ωT/2``:
 
 (``sinc(a) = sin(a)/a``, its Taylor series for |a| < 1e-3 so it and its derivatives stay
 finite at ω = 0). ``discretisation="rk4"`` uses one classical RK4 step instead. The NLP
-is built once per controller and solved with IPOPT (CasADi ``nlpsol``). It is
-warm-started from the shifted previous solution, primal and (by default) dual. θ is not
+is built once per controller and solved with CasADi ``nlpsol``: IPOPT by default, or
+fatrop (``solver="fatrop"``), an interior-point method that exploits the stage
+structure. fatrop finds it itself (``structure_detection: auto``): for it, and only for
+it, w is ordered stage by stage, ``[z_0, u_0, z_1, u_1, …, z_N]``. The solve is
+warm-started from the shifted previous solution: primal always, dual too (by default)
+where the solver takes it, which IPOPT does and fatrop does not (it computes its
+equality multipliers itself). θ is not
 wrapped inside the NLP, because the cost (M2) is not periodic. The observation's θ is
 wrapped to (−π, π] and the warm start is moved by a multiple of 2π to match it.
 
@@ -48,20 +53,21 @@ it at once near the origin, where ℓ ~ |z|⁴ ~ 1e-12, and the closed loop stal
 from z0 = [1, 0, 0]: still not converged after 60 s, with a median of 0 IPOPT
 iterations per step.
 
-Solver failures are never silent. Each step records, per run, whether IPOPT returned an
-acceptable solution, its iteration count and its return status. A failed solve applies
+Solver failures are never silent. Each step records, per run, whether the solver returned
+an acceptable solution, its iteration count and its return status, as a code that names
+the solver and its reason (:data:`STATUS_TEXT`). A failed solve applies
 the shifted previous plan instead (zero input once that is used up, or when there is
-none). The applied input is clipped to the bounds, because IPOPT's bound relaxation
-(1e-8) can overshoot them by a hair.
+none). The applied input is clipped to the bounds, because an interior-point solver's bound
+relaxation (IPOPT's 1e-8) can overshoot them by a hair.
 
 Signals (after each :meth:`MPC.step`, leading axis B):
 
 ================  ===============================================  ======  ==========
 name              meaning                                          unit    source
 ================  ===============================================  ======  ==========
-solver_ok         IPOPT status code 0 or 1 (solved / acceptable)   bool    —
-solver_iters      IPOPT iterations of this step's solve            —       —
-solver_status     return status code, see :data:`STATUS_CODES`     —       —
+solver_ok         the solve succeeded (status in :data:`OK_CODES`)  bool    —
+solver_iters      solver iterations of this step's solve           —       —
+solver_status     return status code, see :data:`STATUS_TEXT`      —       —
 solver_failures   cumulative count of failed solves since reset    —       —
 cost              optimal value V_N(z(t)) of (M1), unscaled;       —       (M1), (M2)
                   ``nan`` after a failed solve
@@ -117,8 +123,31 @@ STATUS_NOT_SOLVED = -1
 STATUS_OTHER = 10
 STATUS_EXCEPTION = 11
 STATUS_BAD_OBSERVATION = 12
-#: Codes that count as a successful solve.
-OK_CODES = frozenset({0, 1})
+#: fatrop's return flag (``fatrop::IpSolverReturnFlag``, by position) → its name; the
+#: status recorded is ``FATROP_BASE + flag``.
+FATROP_FLAGS = (
+    "Success",
+    "MaxIterExceeded",
+    "StopAtAcceptablePoint",
+    "LocalInfeasibility",
+    "LineSearchFailed",
+    "ErrorInStepComputation",
+    "Unknown",
+)
+FATROP_BASE = 20
+#: Codes that count as a successful solve: solved, or stopped at an acceptable point.
+OK_CODES = frozenset({0, 1, FATROP_BASE, FATROP_BASE + 2})
+#: Every code → what it says, naming the solver: ``"fatrop: MaxIterExceeded"``.
+STATUS_TEXT: dict[int, str] = {
+    **{c: f"ipopt: {name}" for name, c in reversed(STATUS_CODES.items())},
+    **{FATROP_BASE + i: f"fatrop: {name}" for i, name in enumerate(FATROP_FLAGS)},
+    STATUS_NOT_SOLVED: "not solved yet",
+    STATUS_OTHER: "ipopt: another return status",
+    STATUS_EXCEPTION: "CasADi raised while solving",
+    STATUS_BAD_OBSERVATION: "observed pose not finite: not solved",
+}
+#: The NLP solvers ``MPCParams.solver`` may name (docs/mpc-deployable.md, "Solvers").
+SOLVERS = ("ipopt", "fatrop")
 
 _COSTS = ("worthmann", "quadratic")
 _DISCRETISATIONS = ("exact", "rk4")
@@ -191,7 +220,11 @@ class MPCParams(ControllerParams):
             iterations (worst 25) with it, 6 (worst 14) without it, and the same
             closed loop.
         max_iter: IPOPT's iteration limit per solve. Hitting it counts as a failure.
-        tol: IPOPT's convergence tolerance (IPOPT's default, 1e-8).
+        tol: the solver's convergence tolerance (IPOPT's default, 1e-8).
+        solver: the NLP solver, one of :data:`SOLVERS`: ``"ipopt"`` (the default, which
+            every shipped result used) or ``"fatrop"`` (the same optimum, about 3× less
+            time per step, docs/mpc-deployable.md, "Solvers"). fatrop starts its barrier
+            at ``mu_init = 1e-3``, as IPOPT does with the dual warm start.
     """
 
     cost: Annotated[str, _one_of(_COSTS)] = "worthmann"
@@ -212,6 +245,7 @@ class MPCParams(ControllerParams):
     tol: Annotated[Real, _POSITIVE, in_range(0.0, THRESHOLD_MAX, low_open=True)] = Field(
         1e-8, json_schema_extra={"unit": "—"}
     )
+    solver: Annotated[str, _one_of(SOLVERS)] = "ipopt"
 
 
 def _sinc(a: ca.SX) -> ca.SX:
@@ -262,10 +296,54 @@ def _stage_cost(p: MPCParams, z: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
     return state + p.r_v * u[0] ** e + p.r_omega * u[1] ** e, state
 
 
+def _status_code(solver: str, stats: dict[str, Any]) -> int:
+    """The ``solver_status`` code of a finished solve, from the solver's own stats."""
+    status = stats.get("return_status")
+    if solver == "fatrop":  # its return flag, an int (FATROP_FLAGS)
+        flag = status if isinstance(status, int) and 0 <= status < len(FATROP_FLAGS) else -1
+        return FATROP_BASE + (flag % len(FATROP_FLAGS))
+    return STATUS_CODES.get(str(status), STATUS_OTHER)
+
+
+def _stage_order(N: int) -> np.ndarray:
+    """Indices that take ``w = [z_0..z_N, u_0..u_{N-1}]`` to ``[z_0, u_0, …, z_N]``."""
+    nz = 3 * (N + 1)
+    stages = [np.r_[3 * k : 3 * k + 3, nz + 2 * k : nz + 2 * k + 2] for k in range(N)]
+    return np.concatenate([*stages, np.arange(3 * N, nz)])
+
+
+def _solver_options(p: MPCParams, ng: int) -> dict[str, Any]:
+    """The ``nlpsol`` options of ``p.solver``, with its iteration limit and tolerance."""
+    if p.solver == "fatrop":
+        return {
+            "print_time": False,
+            "structure_detection": "auto",
+            "equality": [True] * ng,  # every constraint of (M1) is an equality
+            "fatrop": {"print_level": 0, "max_iter": p.max_iter, "tol": p.tol, "mu_init": 1e-3},
+        }
+    opts: dict[str, Any] = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": p.max_iter,
+        "ipopt.tol": p.tol,
+    }
+    if p.dual_warm_start:
+        opts.update(
+            {
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.warm_start_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": 1e-9,
+                "ipopt.mu_init": 1e-3,
+            }
+        )
+    return opts
+
+
 class MPC(Controller):
     """Batched nonlinear MPC (Worthmann et al. 2016) with one warm start per run.
 
-    The NLP and its IPOPT instance are built once, in the constructor, and shared by all
+    The NLP and its solver instance are built once, in the constructor, and shared by all
     runs. The runs are solved one after another and each keeps its own warm start, so a
     run's inputs do not depend on the other runs in the batch. The batch size B is
     taken from the observation passed to :meth:`reset`.
@@ -278,9 +356,10 @@ class MPC(Controller):
     #: The runs are solved one after another: big batches buy nothing.
     batched: ClassVar[bool] = False
     signal_specs: ClassVar[tuple[SignalSpec, ...]] = (
-        SignalSpec("solver_ok", group="solver", doc="IPOPT status 0 or 1 (solved/acceptable)"),
-        SignalSpec("solver_iters", group="solver", doc="IPOPT iterations of this step's solve"),
-        SignalSpec("solver_status", group="solver", doc="IPOPT return status (STATUS_CODES)"),
+        SignalSpec("solver_ok", group="solver", doc="the solve succeeded (status in OK_CODES)"),
+        SignalSpec("solver_iters", group="solver", doc="solver iterations of this step's solve"),
+        SignalSpec("solver_status", group="solver",
+                   doc="return status; STATUS_TEXT names the solver and its reason"),
         SignalSpec("solver_failures", kind="counter", group="solver",
                    doc="failed solves since reset; runs.csv counts them per attempt"),
         SignalSpec("cost", group="cost_mpc", labels=("V_N",),
@@ -313,31 +392,20 @@ class MPC(Controller):
         if terminal is not None:  # none here: (M1) has no terminal cost
             J += terminal
         # vec stacks columns (z_0, z_1, …, then u_0, u_1, …): a row-major reshape to
-        # (N+1, 3) and (N, 2) reads the blocks back.
+        # (N+1, 3) and (N, 2) reads the blocks back. fatrop gets the same entries stage
+        # by stage: w = w_vec[order], and w_vec = w[argsort(order)].
         w = ca.vertcat(ca.vec(Z), ca.vec(U))
         self._nz = 3 * (N + 1)
+        self._order = _stage_order(N) if p.solver == "fatrop" else np.arange(self._nz + 2 * N)
+        self._unorder = np.argsort(self._order)
+        if p.solver == "fatrop":
+            w = w[self._order.tolist()]
         nlp = {"x": w, "f": P[3] * J, "g": ca.vertcat(*g), "p": P}
-        opts: dict[str, Any] = {
-            "print_time": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": p.max_iter,
-            "ipopt.tol": p.tol,
-        }
-        if p.dual_warm_start:
-            opts.update(
-                {
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.warm_start_bound_push": 1e-9,
-                    "ipopt.warm_start_mult_bound_push": 1e-9,
-                    "ipopt.mu_init": 1e-3,
-                }
-            )
-        self._solver = ca.nlpsol("mpc", "ipopt", nlp, opts)
+        self._solver = ca.nlpsol("mpc", p.solver, nlp, _solver_options(p, 3 * (N + 1)))
         self._u_max = np.array([p.v_max, p.omega_max])
         ub = np.tile(self._u_max, N)
-        self._lbw = np.concatenate([np.full(self._nz, -np.inf), -ub])
-        self._ubw = np.concatenate([np.full(self._nz, np.inf), ub])
+        self._lbw = np.concatenate([np.full(self._nz, -np.inf), -ub])[self._order]
+        self._ubw = np.concatenate([np.full(self._nz, np.inf), ub])[self._order]
         self._g0 = np.zeros(3 * (N + 1))
 
     def _terminal_cost(self, z_N: ca.SX) -> ca.SX | None:
@@ -424,13 +492,16 @@ class MPC(Controller):
     def _solve(
         self, b: int, z: np.ndarray, Zg: np.ndarray, Ug: np.ndarray
     ) -> tuple[dict | None, int, int]:
-        """Run IPOPT once for run b. Return ``(solution or None, status code, iterations)``."""
+        """Solve once for run b. Return ``(solution or None, status code, iterations)``.
+
+        The solution's ``x`` and ``lam_x`` come back in the layout of ``w_vec``.
+        """
         p, N = self.params, self.params.N
         scale = 1.0
         if p.scale_objective:
             scale = 1.0 / max(float(self._ell_star(z)), _SCALE_FLOOR)
         args = {
-            "x0": np.concatenate([Zg.ravel(), Ug.ravel()]),
+            "x0": np.concatenate([Zg.ravel(), Ug.ravel()])[self._order],
             "p": np.concatenate([z, [scale]]),
             "lbx": self._lbw,
             "ubx": self._ubw,
@@ -444,15 +515,14 @@ class MPC(Controller):
             lu = self._lam_x[b, self._nz :].reshape(N, 2)
             lx = np.zeros_like(self._lam_x[b])
             lx[self._nz :] = np.vstack([lu[1:], np.zeros((1, 2))]).ravel()
-            args["lam_x0"] = lx
+            args["lam_x0"] = lx[self._order]
         try:
             sol = self._solver(**args)
         except RuntimeError:
             return None, STATUS_EXCEPTION, 0
         stats = self._solver.stats()
-        status = STATUS_CODES.get(stats.get("return_status", ""), STATUS_OTHER)
         sol["cost"] = float(sol["f"]) / scale
-        return sol, status, int(stats.get("iter_count", 0))
+        return sol, _status_code(p.solver, stats), int(stats.get("iter_count", 0))
 
     def _step_one(self, b: int, z: np.ndarray) -> None:
         """Solve for run b, or fall back on its shifted plan, and set its input."""
@@ -464,14 +534,14 @@ class MPC(Controller):
             sol, status, iters = None, STATUS_BAD_OBSERVATION, 0
         ok = False
         if sol is not None and status in OK_CODES:
-            w = np.asarray(sol["x"]).ravel()
+            w = np.asarray(sol["x"]).ravel()[self._unorder]
             ok = bool(np.all(np.isfinite(w)))
         self._status[b], self._iters[b], self._ok[b] = status, iters, ok
         if ok and sol is not None:  # ok implies a solution; said again for the type checker
             self._Zp[b] = w[: self._nz].reshape(N + 1, 3)
             self._Up[b] = w[self._nz :].reshape(N, 2)
             self._lam_g[b] = np.asarray(sol["lam_g"]).ravel()
-            self._lam_x[b] = np.asarray(sol["lam_x"]).ravel()
+            self._lam_x[b] = np.asarray(sol["lam_x"]).ravel()[self._unorder]
             self._cost[b] = sol["cost"]
             self._dual_ok[b] = True
         else:
