@@ -4,8 +4,11 @@ Each controller is stepped for one robot along the same recorded closed-loop tra
 (HAIC from a sweep start on the unicycle), so all see identical observations. Prints µs
 per step (median, p95), the ratio MPC / HAIC, and the wall time of
 ``haic-mj run scenarios/compare.yaml`` with 1 and 2 workers, all measured in this run.
+``--solver fatrop`` (or a list) also times the MPC with each named NLP solver and prints
+its median against IPOPT's, measured in the same run on the same states.
 
-Usage: ``python benchmarks/controller_cost.py [--steps N]``
+Usage: ``taskset -c 0 python benchmarks/controller_cost.py [--steps N] [--solver NAME ...]
+[--no-wall] [--cpu]``
 """
 
 from __future__ import annotations
@@ -19,10 +22,12 @@ import numpy as np
 from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR
-from haic_mj.controllers.base import Observation, controller_params, make_controller
+from haic_mj.controllers.base import Observation
 from haic_mj.controllers.haic import HAIC, HAICParams
 from haic_mj.controllers.haic_single import HAICSingle
+from haic_mj.controllers.mpc import SOLVERS
 from haic_mj.plants.unicycle import Unicycle
+from haic_mj.registry import controller_params, make_controller
 
 
 def trajectory(steps: int) -> np.ndarray:
@@ -38,15 +43,20 @@ def trajectory(steps: int) -> np.ndarray:
     return np.array(poses)
 
 
-def time_batched(name: str, poses: np.ndarray) -> np.ndarray:
-    ctrl = make_controller(name, controller_params(name, {}, dt=0.1))
+#: The step clock: the wall clock, or with ``--cpu`` this thread's CPU time, which a
+#: shared machine's other processes disturb less.
+clock = time.perf_counter
+
+
+def time_batched(name: str, poses: np.ndarray, params: dict | None = None) -> np.ndarray:
+    ctrl = make_controller(name, controller_params(name, params or {}, dt=0.1))
     ctrl.reset(Observation.first(poses[0]))
     no = np.zeros(1, bool)
     out = np.empty(len(poses))
     for k, z in enumerate(poses):
-        t0 = time.perf_counter()
+        t0 = clock()
         ctrl.step(Observation(z, no))
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out * 1e6
 
 
@@ -56,9 +66,9 @@ def time_single(poses: np.ndarray) -> np.ndarray:
     out = np.empty(len(poses))
     for k, z in enumerate(poses):
         x, y, th = z[0]
-        t0 = time.perf_counter()
+        t0 = clock()
         ctrl.step(x, y, th)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out * 1e6
 
 
@@ -75,7 +85,18 @@ def wall(workers: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600)
+    ap.add_argument(
+        "--solver",
+        nargs="+",
+        default=[],
+        choices=SOLVERS,
+        help="also time the MPC with these NLP solvers (IPOPT is the baseline)",
+    )
+    ap.add_argument("--no-wall", action="store_true", help="skip the compare.yaml wall times")
+    ap.add_argument("--cpu", action="store_true", help="time steps by CPU time, not wall time")
     args = ap.parse_args()
+    global clock
+    clock = time.thread_time if args.cpu else time.perf_counter
     poses = trajectory(args.steps)
     rows = {
         "aic (batched, B=1)": time_batched("aic", poses),
@@ -83,16 +104,23 @@ def main() -> None:
         "haic (HAICSingle)": time_single(poses),
         "polar (batched, B=1)": time_batched("polar", poses),
         "mpc (CasADi/IPOPT)": time_batched("mpc", poses),
+        **{f"mpc ({s})": time_batched("mpc", poses, {"solver": s}) for s in args.solver},
     }
-    print(
-        f"{'controller':<24} {'median us':>12} {'p95 us':>12}   ({args.steps} steps, same states)"
-    )
+    what = "CPU time" if args.cpu else "wall time"
+    print(f"{'controller':<24} {'median us':>12} {'p95 us':>12}   ({args.steps} steps, same "
+          f"states, {what})")  # fmt: skip
     for name, us in rows.items():
         print(f"{name:<24} {np.median(us):12.1f} {np.percentile(us, 95):12.1f}")
     mpc = np.median(rows["mpc (CasADi/IPOPT)"])
     print(f"ratio MPC / HAIC (batched):   {mpc / np.median(rows['haic (batched, B=1)']):8.0f} x")
     print(f"ratio MPC / HAIC (single):    {mpc / np.median(rows['haic (HAICSingle)']):8.0f} x"
           "  (goal >= 300)")  # fmt: skip
+    for s in args.solver:
+        fast = np.median(rows[f"mpc ({s})"])
+        print(f"ratio MPC IPOPT / MPC {s}: {mpc / fast:8.2f} x"
+              f"  (median {fast:.1f} us, goal <= 300)")  # fmt: skip
+    if args.no_wall:
+        return
     w1, w2 = wall(1), wall(2)
     print(f"haic-mj run compare.yaml: {w1:.2f} s with 1 worker, {w2:.2f} s with 2 "
           f"(speed-up {w1 / w2:.2f})")  # fmt: skip
