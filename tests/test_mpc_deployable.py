@@ -11,7 +11,7 @@ import pytest
 
 from haic_mj import api
 from haic_mj.controllers.base import Observation
-from haic_mj.controllers.mpc import MPC, MPCParams
+from haic_mj.controllers.mpc import MPC, SOLVERS, STATUS_TEXT, MPCParams
 from haic_mj.controllers.mpc_deployable import (
     STATUS_GOAL_REGION,
     MPCDeployable,
@@ -51,9 +51,10 @@ def test_params_are_validated():
     assert controller_params("mpc_deployable", {"rho_stop": 0.02}, T).rho_stop == 0.02
 
 
-def test_reaches_the_goal_on_the_unicycle_and_holds_still():
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_reaches_the_goal_on_the_unicycle_and_holds_still(solver):
     """From the suite's start (goal 0.7 m away, 45° aside) it arrives and then stops dead."""
-    ctrl = MPCDeployable()
+    ctrl = MPCDeployable(MPCDeployableParams(solver=solver))
     z, inputs, signals = drive(ctrl, np.array([[-0.5, -0.5, 0.0]]), 300)
     assert abs(z[0, 0]) < X_TOL and abs(z[0, 2]) < THETA_TOL
     inside = np.array([s["goal_region"][0] for s in signals])
@@ -79,8 +80,9 @@ def test_turns_to_the_goal_heading_inside_the_region():
     assert all(s["goal_region"][0] for s in signals)
 
 
-def test_a_push_out_of_the_region_restarts_the_mpc_but_an_outlier_does_not():
-    p = MPCDeployableParams()
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_a_push_out_of_the_region_restarts_the_mpc_but_an_outlier_does_not(solver):
+    p = MPCDeployableParams(solver=solver)
     ctrl = MPCDeployable(p)
     z = np.array([[0.0, 0.0, 0.0]])
     ctrl.reset(Observation.first(z))
@@ -113,25 +115,37 @@ def test_terminal_cost_is_optional():
     assert vf == pytest.approx(10.0 * ell_star)
 
 
-def test_outside_the_region_it_solves_like_the_paper_mpc_with_its_params():
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_outside_the_region_it_solves_like_the_paper_mpc_with_its_params(solver):
     """Far from the goal the first input is exactly that of ``mpc`` with the same params."""
     z = np.array([[-0.5, -0.5, 0.0], [0.8, 0.3, 2.0]])
-    dep = MPCDeployable(MPCDeployableParams(N=10))
-    ref = MPC(MPCParams(N=10))
+    dep = MPCDeployable(MPCDeployableParams(N=10, solver=solver))
+    ref = MPC(MPCParams(N=10, solver=solver))
     for c in (dep, ref):
         c.reset(Observation.first(z))
     assert np.array_equal(dep.step(Observation.first(z)), ref.step(Observation.first(z)))
 
 
-def test_reaches_the_nominal_goal_on_mujoco_cody(tmp_path):
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_reaches_the_nominal_goal_on_mujoco_cody(tmp_path, solver):
     """The robustness suite's nominal cell, one seed: success, where ``mpc`` has 0 %."""
     scenario = api.load(
         "robustness",
-        ["controllers=[{type: mpc_deployable}]", "suite={nominal: {none: []}}", "repeats=1",
-         "stop.timeout=30", "report.primary=null"],
+        [f"controllers=[{{type: mpc_deployable, params: {{solver: {solver}}}}}]",
+         "suite={nominal: {none: []}}", "repeats=1", "stop.timeout=30", "report.primary=null"],
     )  # fmt: skip
     res = api.run(scenario, out=tmp_path / "results", workers=1)
     (row,) = res.runs
     assert row["reached"], row
     assert abs(row["x_end"]) < X_TOL and abs(row["theta_end"]) < THETA_TOL
     assert row["solver_failures"] == 0
+
+
+def test_a_failed_solve_outside_the_region_names_the_solver():
+    ctrl = MPCDeployable(MPCDeployableParams(solver="fatrop", max_iter=1))
+    z = np.array([[-0.5, -0.5, 0.0]])
+    ctrl.reset(Observation.first(z))
+    assert np.array_equal(ctrl.step(Observation.first(z)), np.zeros((1, 2)))  # no plan: u = 0
+    s = ctrl.signals()
+    assert not s["solver_ok"][0] and s["solver_failures"][0] == 1
+    assert STATUS_TEXT[int(s["solver_status"][0])] == "fatrop: MaxIterExceeded"

@@ -223,8 +223,9 @@ class MPCParams(ControllerParams):
         tol: the solver's convergence tolerance (IPOPT's default, 1e-8).
         solver: the NLP solver, one of :data:`SOLVERS`: ``"ipopt"`` (the default, which
             every shipped result used) or ``"fatrop"`` (the same optimum, about 3× less
-            time per step, docs/mpc-deployable.md, "Solvers"). fatrop starts its barrier
-            at ``mu_init = 1e-3``, as IPOPT does with the dual warm start.
+            time per step, docs/mpc-deployable.md, "Solvers"). fatrop keeps its own
+            ``mu_init`` (0.1): with IPOPT's 1e-3 one step of the benchmark trajectory
+            found another local optimum (|Δu| = 0.14), with 0.1 none (|Δu| < 1e-6).
     """
 
     cost: Annotated[str, _one_of(_COSTS)] = "worthmann"
@@ -319,7 +320,7 @@ def _solver_options(p: MPCParams, ng: int) -> dict[str, Any]:
             "print_time": False,
             "structure_detection": "auto",
             "equality": [True] * ng,  # every constraint of (M1) is an equality
-            "fatrop": {"print_level": 0, "max_iter": p.max_iter, "tol": p.tol, "mu_init": 1e-3},
+            "fatrop": {"print_level": 0, "max_iter": p.max_iter, "tol": p.tol},
         }
     opts: dict[str, Any] = {
         "print_time": False,

@@ -22,8 +22,8 @@ would run on that robot instead. It adds two things, chosen by measurement
   measurements showed it did not change the outcome (docs/mpc-deployable.md).
 
 Outside the region the optimisation is that of :class:`~haic_mj.controllers.mpc.MPC`
-with the parameters of :class:`MPCDeployableParams` (the same cost, bounds, warm start
-and failure handling); its module docstring has the equations (M1)–(M4).
+with the parameters of :class:`MPCDeployableParams` (the same cost, bounds, NLP solver,
+warm start and failure handling); its module docstring has the equations (M1)–(M4).
 
 Signals: those of the paper's MPC, plus
 
