@@ -49,7 +49,12 @@ clock = time.perf_counter
 
 
 def time_batched(name: str, poses: np.ndarray, params: dict | None = None) -> np.ndarray:
-    ctrl = make_controller(name, controller_params(name, params or {}, dt=0.1))
+    return time_batched_ctrl(
+        make_controller(name, controller_params(name, params or {}, 0.1)), poses
+    )
+
+
+def time_batched_ctrl(ctrl, poses: np.ndarray) -> np.ndarray:
     ctrl.reset(Observation.first(poses[0]))
     no = np.zeros(1, bool)
     out = np.empty(len(poses))
@@ -70,6 +75,56 @@ def time_single(poses: np.ndarray) -> np.ndarray:
         ctrl.step(x, y, th)
         out[k] = clock() - t0
     return out * 1e6
+
+
+class _TimedSolver:
+    """Stands in for an MPC's solver buffer: times each solve and each ``stats()``."""
+
+    def __init__(self, ctrl) -> None:
+        self.evaluate, self.buffer = ctrl._evaluate, ctrl._buffer
+        self.call_s: list[float] = []
+        self.stats_s: list[float] = []
+        self.stats_seen: list[dict] = []
+        ctrl._evaluate, ctrl._buffer = self, self
+
+    def __call__(self) -> None:
+        t0 = clock()
+        self.evaluate()
+        self.call_s.append(clock() - t0)
+
+    def ret(self) -> int:
+        return self.buffer.ret()
+
+    def stats(self) -> dict:
+        t0 = clock()
+        out = self.buffer.stats()
+        self.stats_s.append(clock() - t0)
+        self.stats_seen.append(out)
+        return out
+
+
+def breakdown(solver: str, poses: np.ndarray) -> str:
+    """Where the median MPC step goes: the solver call, its stats(), the controller's Python."""
+    ctrl = make_controller("mpc", controller_params("mpc", {"solver": solver}, dt=0.1))
+    timed = _TimedSolver(ctrl)
+    step = time_batched_ctrl(ctrl, poses) / 1e6
+    call, stats = np.median(timed.call_s), np.median(timed.stats_s)
+    iters = np.median([s["iter_count"] for s in timed.stats_seen])
+    rest = np.median(step) - call - stats
+    line = (f"  {solver}: step {np.median(step) * 1e6:.0f} = solver call {call * 1e6:.0f} + "
+            f"stats() {stats * 1e6:.0f} + controller Python {rest * 1e6:.0f}"
+            f" us; {iters:.0f} iterations")  # fmt: skip
+    if solver == "fatrop":  # fatrop times its own parts, by the wall clock
+        inner = [s["fatrop"] for s in timed.stats_seen]
+        total = np.median([f["time_total"] for f in inner])
+        sd = np.median([f["compute_sd_time"] for f in inner])
+        ev = np.median([sum(v for k, v in f.items() if k.startswith("eval_") and
+                            k.endswith("_time")) for f in inner])  # fmt: skip
+        line += (
+            f"\n    fatrop's own wall clock: {total * 1e6:.0f} us in all, of which search "
+            f"directions {sd * 1e6:.0f} and CasADi function evaluations {ev * 1e6:.0f}"
+        )
+    return line
 
 
 def wall(workers: int) -> float:
@@ -119,6 +174,10 @@ def main() -> None:
         fast = np.median(rows[f"mpc ({s})"])
         print(f"ratio MPC IPOPT / MPC {s}: {mpc / fast:8.2f} x"
               f"  (median {fast:.1f} us, goal <= 300)")  # fmt: skip
+    if args.solver:
+        print("median MPC step, split (us):")
+        for s in ("ipopt", *args.solver):
+            print(breakdown(s, poses))
     if args.no_wall:
         return
     w1, w2 = wall(1), wall(2)

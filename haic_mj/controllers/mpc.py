@@ -297,6 +297,25 @@ def _stage_cost(p: MPCParams, z: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
     return state + p.r_v * u[0] ** e + p.r_omega * u[1] ** e, state
 
 
+def _bound(f: ca.Function) -> tuple[Any, Any, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Bind numpy arrays to ``f``'s inputs and outputs, by name, for ``evaluate()``.
+
+    Returns ``(buffer, evaluate, inputs, outputs)``; the caller keeps all four alive, as
+    ``evaluate`` reads and writes them through pointers. Evaluating through the buffer
+    skips CasADi's conversion of Python arguments and results, measured at about
+    75 µs per call, and 3 × 40 µs to read a solution's vectors back.
+    """
+    buffer, evaluate = f.buffer()
+    ins = {name: np.zeros(f.nnz_in(i)) for i, name in enumerate(f.name_in())}
+    outs = {name: np.zeros(f.nnz_out(i)) for i, name in enumerate(f.name_out())}
+    # The wheel's stubs ask for a size as well, which the binding itself refuses.
+    for i, a in enumerate(ins.values()):
+        buffer.set_arg(i, a.data)  # type: ignore[call-arg]
+    for i, a in enumerate(outs.values()):
+        buffer.set_res(i, a.data)  # type: ignore[call-arg]
+    return buffer, evaluate, ins, outs
+
+
 def _status_code(solver: str, stats: dict[str, Any]) -> int:
     """The ``solver_status`` code of a finished solve, from the solver's own stats."""
     status = stats.get("return_status")
@@ -383,7 +402,7 @@ class MPC(Controller):
         zs, us = ca.SX.sym("zs", 3), ca.SX.sym("us", 2)
         ell, ell_star = _stage_cost(p, zs, us)
         ell_f = ca.Function("ell", [zs, us], [ell])
-        self._ell_star = ca.Function("ell_star", [zs], [ell_star])
+        self._ell_star = ca.Function("ell_star", [zs], [ell_star], ["z"], ["ell_star"])
         J: ca.SX | int = 0
         g = [Z[:, 0] - P[:3]]
         for k in range(N):
@@ -405,9 +424,11 @@ class MPC(Controller):
         self._solver = ca.nlpsol("mpc", p.solver, nlp, _solver_options(p, 3 * (N + 1)))
         self._u_max = np.array([p.v_max, p.omega_max])
         ub = np.tile(self._u_max, N)
-        self._lbw = np.concatenate([np.full(self._nz, -np.inf), -ub])[self._order]
-        self._ubw = np.concatenate([np.full(self._nz, np.inf), ub])[self._order]
-        self._g0 = np.zeros(3 * (N + 1))
+        self._buffer, self._evaluate, self._args, self._out = _bound(self._solver)
+        self._args["lbx"][:] = np.concatenate([np.full(self._nz, -np.inf), -ub])[self._order]
+        self._args["ubx"][:] = np.concatenate([np.full(self._nz, np.inf), ub])[self._order]
+        # lbg = ubg = 0: every constraint is an equality; their arrays stay zero.
+        self._ell_buffer, self._ell_eval, self._ell_in, self._ell_out = _bound(self._ell_star)
 
     def _terminal_cost(self, z_N: ca.SX) -> ca.SX | None:
         """A terminal cost V_f(z_N) added to (M1); None: the paper's MPC has none.
@@ -500,29 +521,30 @@ class MPC(Controller):
         p, N = self.params, self.params.N
         scale = 1.0
         if p.scale_objective:
-            scale = 1.0 / max(float(self._ell_star(z)), _SCALE_FLOOR)
-        args = {
-            "x0": np.concatenate([Zg.ravel(), Ug.ravel()])[self._order],
-            "p": np.concatenate([z, [scale]]),
-            "lbx": self._lbw,
-            "ubx": self._ubw,
-            "lbg": self._g0,
-            "ubg": self._g0,
-        }
+            self._ell_in["z"][:] = z
+            self._ell_eval()
+            scale = 1.0 / max(float(self._ell_out["ell_star"][0]), _SCALE_FLOOR)
+        args = self._args
+        args["x0"][:] = np.concatenate([Zg.ravel(), Ug.ravel()])[self._order]
+        args["p"][:] = (*z, scale)
+        args["lam_g0"][:] = args["lam_x0"][:] = 0.0  # CasADi's default: no dual guess
         if p.dual_warm_start and self._dual_ok[b]:
             # Costates shift like the states; the bound multipliers of u like the inputs.
             lg = self._lam_g[b].reshape(N + 1, 3)
-            args["lam_g0"] = np.vstack([lg[1:], np.zeros((1, 3))]).ravel()
+            args["lam_g0"][:] = np.vstack([lg[1:], np.zeros((1, 3))]).ravel()
             lu = self._lam_x[b, self._nz :].reshape(N, 2)
             lx = np.zeros_like(self._lam_x[b])
             lx[self._nz :] = np.vstack([lu[1:], np.zeros((1, 2))]).ravel()
-            args["lam_x0"] = lx[self._order]
+            args["lam_x0"][:] = lx[self._order]
         try:
-            sol = self._solver(**args)
+            self._evaluate()
         except RuntimeError:
             return None, STATUS_EXCEPTION, 0
-        stats = self._solver.stats()
-        sol["cost"] = float(sol["f"]) / scale
+        if self._buffer.ret() != 0:
+            return None, STATUS_EXCEPTION, 0
+        stats = self._buffer.stats()
+        sol = {k: self._out[k].copy() for k in ("x", "lam_x", "lam_g")}
+        sol["cost"] = float(self._out["f"][0]) / scale
         return sol, _status_code(p.solver, stats), int(stats.get("iter_count", 0))
 
     def _step_one(self, b: int, z: np.ndarray) -> None:
