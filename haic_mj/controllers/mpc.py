@@ -218,7 +218,7 @@ class MPCParams(ControllerParams):
             solution (``warm_start_init_point``, ``mu_init = 1e-3``). The primal warm
             start is always on. Measured on the five sweep starts: median 5 IPOPT
             iterations (worst 25) with it, 6 (worst 14) without it, and the same
-            closed loop.
+            closed loop. fatrop takes no dual guess: for it this changes nothing.
         max_iter: IPOPT's iteration limit per solve. Hitting it counts as a failure.
         tol: the solver's convergence tolerance (IPOPT's default, 1e-8).
         solver: the NLP solver, one of :data:`SOLVERS`: ``"ipopt"`` (the default, which
