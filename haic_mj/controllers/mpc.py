@@ -104,8 +104,8 @@ from haic_mj.signals import Panel, SignalSpec
 #: IPOPT return status → the small integer recorded in ``solver_status``.
 #: Other codes: :data:`STATUS_NOT_SOLVED` (−1, after :meth:`MPC.reset`),
 #: :data:`STATUS_OTHER` (10, any other IPOPT status), :data:`STATUS_EXCEPTION` (11,
-#: CasADi raised while solving), :data:`STATUS_BAD_OBSERVATION` (12, the observed pose
-#: was not finite, so no solve was attempted).
+#: CasADi's evaluation of the solver failed), :data:`STATUS_BAD_OBSERVATION` (12, the
+#: observed pose was not finite, so no solve was attempted); fatrop's: :data:`FATROP_FLAGS`.
 STATUS_CODES: dict[str, int] = {
     "Solve_Succeeded": 0,
     "Solved_To_Acceptable_Level": 1,
@@ -143,7 +143,7 @@ STATUS_TEXT: dict[int, str] = {
     **{FATROP_BASE + i: f"fatrop: {name}" for i, name in enumerate(FATROP_FLAGS)},
     STATUS_NOT_SOLVED: "not solved yet",
     STATUS_OTHER: "ipopt: another return status",
-    STATUS_EXCEPTION: "CasADi raised while solving",
+    STATUS_EXCEPTION: "CasADi's evaluation of the solver failed",
     STATUS_BAD_OBSERVATION: "observed pose not finite: not solved",
 }
 #: The NLP solvers ``MPCParams.solver`` may name (docs/mpc-deployable.md, "Solvers").
@@ -538,9 +538,10 @@ class MPC(Controller):
             args["lam_x0"][:] = lx[self._order]
         try:
             self._evaluate()
+            failed = self._buffer.ret() != 0  # the evaluation's return code
         except RuntimeError:
-            return None, STATUS_EXCEPTION, 0
-        if self._buffer.ret() != 0:
+            failed = True
+        if failed:
             return None, STATUS_EXCEPTION, 0
         stats = self._buffer.stats()
         sol = {k: self._out[k].copy() for k in ("x", "lam_x", "lam_g")}
