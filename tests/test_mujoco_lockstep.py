@@ -5,6 +5,8 @@
 * a run is bitwise the same alone (B = 1) and in a batch of 32, and whatever the number
   of stepping threads, with per-run disturbances (kidnap spread, push, friction patch,
   sensor noise) that make every run different;
+* one batch call on two threads leaves every run's whole data (warm start, contacts and
+  constraint forces included) where its own plain loop does, period after period;
 * one worker, two, and a two-worker Dask ``LocalCluster`` give byte-identical runs.csv.
 """
 
@@ -15,7 +17,8 @@ import numpy as np
 import pytest
 
 from haic_mj import constants as C
-from haic_mj.plants.mujoco.stepping import Lockstep
+from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
+from haic_mj.plants.mujoco.stepping import Lockstep, derive
 from haic_mj.runner.loop import simulate_batch
 from haic_mj.scenario import from_mapping
 
@@ -72,6 +75,53 @@ def test_a_warning_mid_period_goes_on_as_the_plain_loop():
     assert plain.warning[bad].number > 0
     assert stepped.warning[bad].number == plain.warning[bad].number
     assert _same_data(plain, stepped)
+
+
+def _same_solve(a: mujoco.MjData, b: mujoco.MjData) -> bool:
+    """The last substep's contacts and constraint forces: what ``contacts()`` reads."""
+    return (
+        a.ncon == b.ncon
+        and a.nefc == b.nefc
+        and np.array_equal(a.contact.pos, b.contact.pos)
+        and np.array_equal(a.efc_force, b.efc_force)
+        and np.array_equal(a.warning.number, b.warning.number)
+    )
+
+
+def test_two_threads_step_a_batch_in_one_call_as_each_runs_plain_loop():
+    """Eight runs on the floor, one on its own model (low friction), one pushed for three
+    periods, one left out for three: with 1 and 2 threads every run's data is its own
+    plain ``mj_step`` loop's after every period. The loops carry their own warm start, so
+    a period that started from another run's, or from none, would differ."""
+    poses = np.array([[0.3 * j, 0.1 * (j % 3), 0.4 * j - 1.0] for j in range(8)])
+    plants = [MujocoRobot(MujocoParams(threads=t)) for t in (1, 2)]
+    for plant in plants:
+        plant.reset(poses)
+        plant.set_floor_friction(3, 0.3)
+    models, ref = plants[0]._models, plants[0]
+    twins = []
+    for m, d in zip(models, ref.data, strict=True):
+        twins.append(mujoco.MjData(m))
+        mujoco.mj_copyData(twins[-1], m, d)
+    for k in range(12):
+        u = np.array([[0.1 + 0.02 * j, 0.8 * np.sin(k + j)] for j in range(8)])
+        push = (0.0, 4.0) if 3 <= k < 6 else (0.0, 0.0)
+        active = np.array([not (j == 5 and 6 <= k < 9) for j in range(8)])
+        for plant in plants:
+            plant.push(2, push, 0.2)
+            plant.apply(u, 0.1, active=active)
+        for j in np.flatnonzero(active):
+            twin, m = twins[j], models[j]
+            twin.ctrl[:] = ref.data[j].ctrl  # the wheel commands apply set
+            twin.xfrc_applied[:] = ref.data[j].xfrc_applied
+            mujoco.mj_step(m, twin, N_STEP)
+            derive(m, twin)
+        for j, twin in enumerate(twins):
+            for plant in plants:
+                d = plant.data[j]
+                assert _same_data(d, twin) and _same_solve(d, twin), f"period {k}, run {j}"
+    assert all(d.ncon > 0 for d in ref.data)  # the wheels and casters touch the floor
+    assert len({d.qpos[0] for d in ref.data}) == 8
 
 
 def _scenario(repeats: int, threads: int = 1):

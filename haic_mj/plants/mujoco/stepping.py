@@ -1,37 +1,42 @@
 """Lockstep physics for the MuJoCo plant: one control period of many runs, stepped in C.
 
 :meth:`MujocoRobot.apply <haic_mj.plants.mujoco.robot.MujocoRobot.apply>` hands every
-active run's ``MjModel``/``MjData`` to :class:`Lockstep`, which steps each run through the
-period with ``mujoco.rollout`` and returns the state after every substep, so the slip
-diagnostics are read from one array of the whole batch instead of being sampled between
-Python calls of ``mj_step``.
+active run's ``MjModel``/``MjData`` to :class:`Lockstep`, which steps all of them through
+the period in one call of a ``mujoco.batch.Batch`` and returns the state after every
+substep, so the slip diagnostics are read from one array of the whole batch instead of
+being sampled between Python calls of ``mj_step``.
 
-Why one rollout per run, on the run's own ``MjData``: a rollout restarts from the
-``mjSTATE_FULLPHYSICS`` state, which leaves out the solver's warm start; handing it the
-run's own data, with its warm start as ``initial_warmstart`` and every user input
-(``mjSTATE_USER``: controls, applied forces) as the control, steps exactly the
-``mj_step`` sequence of a plain loop and leaves the data where that loop would, warm start
-included — bitwise, checked by ``tests/test_mujoco_lockstep.py``. A pooled rollout
-(``nthread`` > 0) steps runs on scratch data and would lose that warm start.
+Why it stays bitwise the plain ``mj_step`` loop of each run, at any thread count: a batch
+simulation is its ``mjSTATE_INTEGRATION`` row — the full physics state, every user input
+(controls, applied forces) and the solver's warm start (``mjSTATE_WARMSTART``). Each
+period loads every run's row from its own data, steps the rows on the batch's threads
+(each simulation on its own ``MjData``: the batch is persistent) and copies each
+simulation's whole data back into the run's, warm start, contacts and warning counters
+included. ``mujoco.rollout`` cannot do this with ``nthread`` > 0: it starts each run
+from a given warm start but keeps the warm start it ends with only in a scratch data
+shared by the runs of a thread, so the next period would start from the wrong one.
+``tests/test_mujoco_lockstep.py`` checks the period against the plain loop, a run in any
+batch and with 1 or 2 threads.
 
-A rollout stops at a run's first MuJoCo warning and pads the rest of its output; then
-the rest of that period is stepped one ``mj_step`` at a time, as before lockstep, so a run
-with a warning goes on bitwise as it always did and still ends with its reason.
+Like a rollout, the batch stops a run at its first MuJoCo warning of the period and pads
+the rest of its output (each period's warning counters start from zero, as a rollout's
+do); then the rest of that period is stepped one ``mj_step`` at a time, as before
+lockstep, so a run with a warning goes on bitwise as it always did and still ends with
+its reason.
 
-With ``threads`` > 1 the runs are shared among Python threads; MuJoCo releases the GIL
-while it steps, so two cores step two runs at once (``benchmarks/mujoco_loop.py``).
+With ``threads`` > 1 the batch's threads (the caller's among them) share the runs, all in
+C; only the copies in and out of the rows run on the calling thread
+(``benchmarks/mujoco_loop.py --threads-only`` measures what two threads gain).
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import mujoco
 import numpy as np
-from mujoco import rollout
+from mujoco import batch
 
 _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-_INPUTS = int(mujoco.mjtState.mjSTATE_USER)
+_ROW = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # state, inputs and warm start
 
 
 class Lockstep:
@@ -39,16 +44,15 @@ class Lockstep:
 
     Args:
         model: the shared model (all per-run copies have its sizes).
-        threads: Python threads that step runs at once (1: the calling thread only).
+        threads: threads that step runs at once, the calling thread included (1: it alone).
     """
 
     def __init__(self, model: mujoco.MjModel, threads: int = 1) -> None:
+        self.model = model
         self.nstate = mujoco.mj_stateSize(model, _STATE)
-        self.ninput = mujoco.mj_stateSize(model, _INPUTS)
         self.nq, self.nv = model.nq, model.nv
         self.threads = max(1, int(threads))
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
-        self._scratch = [_Scratch(self) for _ in range(self.threads)]
+        self._batch: batch.Batch | None = None  # made at the first period, grown as needed
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -68,53 +72,44 @@ class Lockstep:
             (time, qpos, qvel, ...). Each data is left after its last substep, with its
             positions and position and velocity sensors brought up to date (:func:`derive`).
         """
-        states = np.empty((len(datas), nstep, self.nstate))
-
-        def share(t: int) -> None:  # thread t steps runs t, t + threads, ...
-            for j in range(t, len(datas), self.threads):
-                self._scratch[t].period(models[j], datas[j], states[j : j + 1])
-
-        if self._pool is None:
-            share(0)
-        else:
-            list(self._pool.map(share, range(self.threads)))
+        n = len(datas)
+        states = np.empty((n, nstep, self.nstate))
+        if n == 0:
+            return states
+        b = self._sized(n)
+        for j, (m, d) in enumerate(zip(models, datas, strict=True)):
+            mujoco.mj_getState(m, d, b.state[j], _ROW)
+            b.warning[j, :, 0] = d.warning.lastinfo  # numbers start from zero, as a rollout's
+        b.warning[:n, :, 1] = 0
+        b.set_models(list(models) + [self.model] * (b.nsim - n))
+        b.rollout(nstep, record=(_STATE,), ids=None if n == b.nsim else np.arange(n),
+                  out={_STATE: states})  # fmt: skip
+        for j, (m, d) in enumerate(zip(models, datas, strict=True)):
+            b.get_data(j, d)
+            _finish(m, d, states[j])
         return states
 
     def close(self) -> None:
-        """Stop the threads (the plant does this when it is reset or dropped)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        """Stop the batch's threads (they also stop when the plant is dropped)."""
+        self._batch = None
+
+    def _sized(self, n: int) -> batch.Batch:
+        """The batch, with room for ``n`` runs (made again only when a call needs more)."""
+        if self._batch is None or self._batch.nsim < n:
+            self._batch = batch.Batch(self.model, n, nthread=self.threads, persistent=True)
+        return self._batch
 
 
-class _Scratch:
-    """One thread's rollout and input arrays, reused every period (no allocation per run)."""
-
-    def __init__(self, lock: Lockstep) -> None:
-        self.roll = rollout.Rollout(nthread=0)
-        self.start = np.empty((1, lock.nstate))
-        self.warm = np.empty((1, lock.nv))
-        self.inputs = np.empty((1, 0, lock.ninput))
-
-    def period(self, m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
-        """One run's period: a rollout on its own data, then the rest after a warning."""
-        nstep = out.shape[1]
-        if self.inputs.shape[1] != nstep:
-            self.inputs = np.empty((1, nstep, self.inputs.shape[2]))
-        mujoco.mj_getState(m, d, self.start[0], _STATE)
-        mujoco.mj_getState(m, d, self.inputs[0, 0], _INPUTS)
-        self.inputs[0, 1:] = self.inputs[0, 0]  # held over the period
-        self.warm[0] = d.qacc_warmstart
-        self.roll.rollout(
-            [m], [d], self.start, self.inputs, control_spec=_INPUTS, skip_checks=True,
-            nstep=nstep, initial_warmstart=self.warm, state=out, sensordata=None,
-        )  # fmt: skip
-        times = out[0, :, 0]
-        done = nstep if nstep < 2 or times[-1] != times[-2] else _steps_done(times)
-        for t in range(done, nstep):  # stopped at a warning: go on as a plain loop would
-            mujoco.mj_step(m, d)
-            mujoco.mj_getState(m, d, out[0, t], _STATE)
-        derive(m, d)
+def _finish(m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
+    """After the batch: the rest of a period it stopped at a warning, stepped as a plain
+    loop would, then the positions and sensors at the state reached (:func:`derive`)."""
+    nstep = out.shape[0]
+    times = out[:, 0]
+    done = nstep if nstep < 2 or times[-1] != times[-2] else _steps_done(times)
+    for t in range(done, nstep):
+        mujoco.mj_step(m, d)
+        mujoco.mj_getState(m, d, out[t], _STATE)
+    derive(m, d)
 
 
 def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -133,7 +128,7 @@ def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
 
 
 def _steps_done(times: np.ndarray) -> int:
-    """Substeps a rollout took: after a warning it pads its output with copies of the
+    """Substeps the batch took: after a warning it pads its output with copies of the
     last state, so time repeats exactly (a real substep always moves it, even MuJoCo's
     reset after a bad acceleration)."""
     stalled = np.flatnonzero(times[1:] == times[:-1])
