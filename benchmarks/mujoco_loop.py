@@ -22,13 +22,19 @@ the 2-core development machine), so two figures taken minutes apart do not make 
   share of the per-run path that is physics (1 / share bounds the ratio at fixed physics);
 * the wall time of ``haic-mj run thesis_arena --workers 2`` (the whole 10-lap scenario).
 
+``--threads-only`` measures just what two threads gain on one batch, in under two
+minutes: the plant's period alone (``apply`` on B runs driving on the floor) and the
+closed loop of B arena runs of 4 s a goal, each with 1 and 2 threads back to back,
+alternating, beside the two-core ceiling of the moment; it prints the load average.
+
 Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--rounds 3] [--suite-seeds 20]
-[--suite-stride 16] [--no-arena] [--no-suite]``
+[--suite-stride 16] [--no-arena] [--no-suite] [--threads-only]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -39,6 +45,7 @@ import numpy as np
 from _bench import fresh_out
 
 from haic_mj import SCENARIO_DIR, constants
+from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.runner.batches import plan_batches
 from haic_mj.runner.loop import make_plant, simulate_batch
 from haic_mj.scenario import load_scenario
@@ -102,14 +109,45 @@ class Replay:
         return int(self.periods.sum()) * SUBSTEPS / wall
 
 
-def arena(batch: int, threads: int = 1, record: bool = False):
+def arena(batch: int, threads: int = 1, record: bool = False, per_goal: float | None = None):
     """One lap of the arena for ``batch`` seeds of HAIC (ε = 0.05), recording off unless
-    ``record`` (the replay's inputs)."""
+    ``record`` (the replay's inputs); ``per_goal``: each goal held that many seconds."""
+    short = [] if per_goal is None else ["stop.rule=duration", f"stop.timeout={per_goal}"]
     return load_scenario(
         SCENARIO_DIR / "thesis_arena.yaml",
         ["laps=1", "controllers=[{type: haic, params: {eps: 0.05}}]", f"repeats={batch}",
-         f"record.enabled={str(record).lower()}", f"plant.threads={threads}"],
+         f"record.enabled={str(record).lower()}", f"plant.threads={threads}", *short],
     )  # fmt: skip
+
+
+def period_rate(batch: int, threads: int, periods: int = 100) -> float:
+    """Physics steps/s of the plant's period alone: ``batch`` runs spread over the floor,
+    each driving its own arc, ``periods`` periods of ``apply``."""
+    plant = MujocoRobot(MujocoParams(threads=threads))
+    plant.reset(np.array([[0.2 * (j % 4), 0.2 * (j // 4), 0.4 * j] for j in range(batch)]))
+    u = np.array([[0.1 + 0.01 * j, 0.5 - 0.06 * j] for j in range(batch)])
+    t0 = time.perf_counter()
+    for _ in range(periods):
+        plant.apply(u, 0.1)
+    return periods * batch * SUBSTEPS / (time.perf_counter() - t0)
+
+
+def threads_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
+    """2 threads against 1 on one batch, paired per round in alternating order."""
+    runs, out = np.arange(batch), {}
+    loop = {t: arena(batch, threads=t, per_goal=4.0) for t in (1, 2)}
+    with ProcessPoolExecutor(2) as pool:
+        pool.map(bare_steps_per_s, [0.05, 0.05])  # start both workers before timing
+        for k in range(rounds):
+            order = (2, 1) if k % 2 else (1, 2)
+            period = {t: period_rate(batch, t) for t in order}
+            closed = {t: rate(lambda t=t: [simulate_batch(loop[t], 0, runs)]) for t in order}
+            bare = bare_steps_per_s(1.0)
+            two = sum(pool.map(bare_steps_per_s, [1.0, 1.0]))
+            for key, val in (("period", period[2] / period[1]), ("loop", closed[2] / closed[1]),
+                             ("ceiling", two / bare), ("period1", period[1])):  # fmt: skip
+                out.setdefault(key, []).append(val)
+    return out
 
 
 def _physics_steps(results) -> int:
@@ -214,7 +252,23 @@ def main() -> None:
     ap.add_argument("--no-suite", action="store_true", help="skip the robustness-suite cut")
     ap.add_argument("--suite-seeds", type=int, default=20, help="seeds per cell of the cut")
     ap.add_argument("--suite-stride", type=int, default=16, help="every k-th cell of the cut")
+    ap.add_argument("--threads-only", action="store_true", help="only 2 threads vs 1 (< 2 min)")
     args = ap.parse_args()
+    if args.threads_only:
+        load = os.getloadavg()[0]
+        t = threads_ratios(args.batch, args.rounds)
+        print(f"2 threads vs 1 on one batch of {args.batch}, median over {args.rounds} paired "
+              f"rounds [min, max]; load average {load:.2f} before, {os.getloadavg()[0]:.2f} "
+              f"after, on {os.cpu_count()} cores")  # fmt: skip
+        for key, what in (
+            ("period", "the plant's period alone (apply), 2 threads / 1"),
+            ("loop", "closed loop, arena lap at 4 s a goal, 2 threads / 1 (goal >= 1.7)"),
+            ("ceiling", "2 bare mj_step processes at once / one: this machine's ceiling"),
+        ):  # fmt: skip
+            print(f"  {what:66} {_median(t[key])}")
+        print(f"  {'the period alone, 1 thread: k steps/s':66} "
+              f"{_median([x / 1e3 for x in t['period1']])}")  # fmt: skip
+        return
     r = loop_ratios(args.batch, args.rounds)
     print(f"median over {args.rounds} paired rounds [min, max], one core: bare mj_step "
           f"{_median([x / 1e3 for x in r['bare']])} k steps/s driving straight, "

@@ -118,10 +118,17 @@ def test_two_threads_step_a_batch_in_one_call_as_each_runs_plain_loop():
             derive(m, twin)
         for j, twin in enumerate(twins):
             for plant in plants:
-                d = plant.data[j]
-                assert _same_data(d, twin) and _same_solve(d, twin), f"period {k}, run {j}"
-    assert all(d.ncon > 0 for d in ref.data)  # the wheels and casters touch the floor
+                d, solve = plant.data[j], plant._lockstep.solved(j, plant.data[j])
+                assert _same_data(d, twin) and _same_solve(solve, twin), f"period {k}, run {j}"
+                assert np.array_equal(plant.warnings(j), [])
+            one, two = plants[0].contacts(j), plants[1].contacts(j)
+            assert np.array_equal(one.points, two.points) and np.array_equal(one.normal, two.normal)
+            assert np.array_equal(one.friction, two.friction)
+            assert len(one.points) == twin.ncon > 0  # the wheels and casters touch the floor
     assert len({d.qpos[0] for d in ref.data}) == 8
+    ref.set_pose(np.arange(8) == 0, poses[1:2])  # moved since its last step: its own contacts
+    assert ref._lockstep.solved(0, ref.data[0]) is ref.data[0]
+    assert ref._lockstep.solved(1, ref.data[1]) is not ref.data[1]
 
 
 def _scenario(repeats: int, threads: int = 1):

@@ -206,7 +206,7 @@ class MujocoRobot(Plant):
             self.data[i].ctrl[f.act] = cmd[i]
             self._apply_patches(i)
         states = self._lockstep.step(
-            [self._models[i] for i in rows], [self.data[i] for i in rows], n
+            [self._models[i] for i in rows], [self.data[i] for i in rows], n, rows
         )
         diag = empty_diagnostics(self.batch_size)
         diag["saturated"] = saturated
@@ -354,7 +354,7 @@ class MujocoRobot(Plant):
         """Run ``i``'s active contacts as the last physics step of the period solved them
         (positions at that step's start, 2 ms before the period's end; the forces MuJoCo
         applied over it), each force the one acting on the robot, in the world frame."""
-        m, d = self._models[i], self.data[i]
+        m, d = self._models[i], self._lockstep.solved(i, self.data[i])
         n = d.ncon
         points, normal, friction = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         f6 = np.zeros(6)

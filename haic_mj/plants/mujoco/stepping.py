@@ -53,6 +53,9 @@ class Lockstep:
         self.nq, self.nv = model.nq, model.nv
         self.threads = max(1, int(threads))
         self._batch: batch.Batch | None = None  # made at the first period, grown as needed
+        self._models: list[mujoco.MjModel] = []  # each simulation's model, as last stepped
+        self._solved = mujoco.MjData(model)  # a simulation's whole data, for solved()
+        self._held: list[mujoco.MjData] = []  # the data each simulation last stepped
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -63,9 +66,16 @@ class Lockstep:
         return states[..., 1 + self.nq : 1 + self.nq + self.nv]
 
     def step(
-        self, models: list[mujoco.MjModel], datas: list[mujoco.MjData], nstep: int
+        self,
+        models: list[mujoco.MjModel],
+        datas: list[mujoco.MjData],
+        nstep: int,
+        sims: np.ndarray | None = None,
     ) -> np.ndarray:
         """Step ``datas[j]`` (with ``models[j]``) ``nstep`` times, inputs held as set.
+
+        ``sims`` (sorted, default ``0, 1, ...``) are the batch's simulations the runs use;
+        the plant passes each run's index, so that :meth:`solved` finds a run's last solve.
 
         Returns:
             ``(len(datas), nstep, nstate)``: the full physics state after every substep
@@ -76,40 +86,61 @@ class Lockstep:
         states = np.empty((n, nstep, self.nstate))
         if n == 0:
             return states
-        b = self._sized(n)
-        for j, (m, d) in enumerate(zip(models, datas, strict=True)):
-            mujoco.mj_getState(m, d, b.state[j], _ROW)
-            b.warning[j, :, 0] = d.warning.lastinfo  # numbers start from zero, as a rollout's
-        b.warning[:n, :, 1] = 0
-        b.set_models(list(models) + [self.model] * (b.nsim - n))
-        b.rollout(nstep, record=(_STATE,), ids=None if n == b.nsim else np.arange(n),
+        sims = np.arange(n, dtype=np.int32) if sims is None else np.asarray(sims, np.int32)
+        b = self._sized(int(sims[-1]) + 1)
+        warnings = [d.warning for d in datas]
+        for s, m, d in zip(sims.tolist(), models, datas, strict=True):
+            mujoco.mj_getState(m, d, b.state[s], _ROW)
+            self._models[s], self._held[s] = m, d
+        before = np.array([w.number for w in warnings])
+        b.warning[sims, :, 0] = [w.lastinfo for w in warnings]
+        b.warning[sims, :, 1] = 0  # each period counts from zero, as a rollout does
+        b.set_models(self._models)
+        b.rollout(nstep, record=(_STATE,), ids=None if n == b.nsim else sims,
                   out={_STATE: states})  # fmt: skip
-        for j, (m, d) in enumerate(zip(models, datas, strict=True)):
-            b.get_data(j, d)
-            _finish(m, d, states[j])
+        for s, m, d, out in zip(sims.tolist(), models, datas, states, strict=True):
+            self._finish(b, s, out)
+            mujoco.mj_setState(m, d, b.state[s], _ROW)
+            derive(m, d)
+        after = b.warning[sims]
+        for j in np.flatnonzero(after[:, :, 1].any(axis=1) | before.any(axis=1)):
+            warnings[j].lastinfo[:], warnings[j].number[:] = after[j, :, 0], after[j, :, 1]
         return states
+
+    def solved(self, sim: int, d: mujoco.MjData) -> mujoco.MjData:
+        """Simulation ``sim``'s whole data after the last substep it took — contacts,
+        constraint forces — if it last stepped ``d`` and ``d`` has not moved since (else
+        ``d``): the period copies only each run's state back, this the rest on demand."""
+        if sim >= len(self._held) or self._held[sim] is not d:
+            return d
+        assert self._batch is not None
+        full = self._solved
+        self._batch.get_data(sim, full)
+        moved = full.time != d.time or not np.array_equal(full.qpos, d.qpos)
+        return d if moved or not np.array_equal(full.qvel, d.qvel) else full
 
     def close(self) -> None:
         """Stop the batch's threads (they also stop when the plant is dropped)."""
-        self._batch = None
+        self._batch, self._models, self._held = None, [], []
 
-    def _sized(self, n: int) -> batch.Batch:
-        """The batch, with room for ``n`` runs (made again only when a call needs more)."""
-        if self._batch is None or self._batch.nsim < n:
-            self._batch = batch.Batch(self.model, n, nthread=self.threads, persistent=True)
+    def _sized(self, nsim: int) -> batch.Batch:
+        """The batch, with room for ``nsim`` simulations (made again only when needed)."""
+        if self._batch is None or self._batch.nsim < nsim:
+            self._batch = batch.Batch(self.model, nsim, nthread=self.threads, persistent=True)
+            self._models, self._held = [self.model] * nsim, [self._solved] * nsim  # none yet
         return self._batch
 
-
-def _finish(m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
-    """After the batch: the rest of a period it stopped at a warning, stepped as a plain
-    loop would, then the positions and sensors at the state reached (:func:`derive`)."""
-    nstep = out.shape[0]
-    times = out[:, 0]
-    done = nstep if nstep < 2 or times[-1] != times[-2] else _steps_done(times)
-    for t in range(done, nstep):
-        mujoco.mj_step(m, d)
-        mujoco.mj_getState(m, d, out[t], _STATE)
-    derive(m, d)
+    @staticmethod
+    def _finish(b: batch.Batch, sim: int, out: np.ndarray) -> None:
+        """The rest of a period the batch stopped at a warning, stepped on as a plain loop
+        would: a call per further warning, each taking at least the step that warned."""
+        nstep = out.shape[0]
+        done = nstep if nstep < 2 or out[-1, 0] != out[-2, 0] else _steps_done(out[:, 0])
+        while done < nstep:
+            rest = b.rollout(nstep - done, record=(_STATE,), ids=[sim])[_STATE][0]
+            took = _steps_done(rest[:, 0])
+            out[done : done + took] = rest[:took]
+            done += took
 
 
 def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
