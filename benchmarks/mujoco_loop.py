@@ -34,6 +34,7 @@ Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--rounds 3] [--suite-see
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import subprocess
 import sys
@@ -43,6 +44,7 @@ from concurrent.futures import ProcessPoolExecutor
 import mujoco
 import numpy as np
 from _bench import fresh_out
+from mujoco import batch as mjbatch
 
 from haic_mj import SCENARIO_DIR, constants
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
@@ -120,31 +122,64 @@ def arena(batch: int, threads: int = 1, record: bool = False, per_goal: float | 
     )  # fmt: skip
 
 
-def period_rate(batch: int, threads: int, periods: int = 100) -> float:
+class BatchShare:
+    """Within ``with``: the share of this process's CPU time spent in the batch call (the
+    physics, which threads share; the rest runs on the calling thread), so that on one
+    thread ``1 / (1 - share / 2)`` bounds what two free cores can give."""
+
+    def __enter__(self) -> BatchShare:
+        self.inside, self._orig = 0.0, mjbatch.Batch.rollout
+
+        def timed(b, *args, **kwargs):
+            t0 = time.process_time()
+            try:
+                return self._orig(b, *args, **kwargs)
+            finally:
+                self.inside += time.process_time() - t0
+
+        mjbatch.Batch.rollout = timed  # type: ignore[method-assign]
+        self._t0 = time.process_time()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        mjbatch.Batch.rollout = self._orig  # type: ignore[method-assign]
+        self.share = self.inside / (time.process_time() - self._t0)
+
+
+def period_rate(batch: int, threads: int, share: BatchShare | None = None) -> float:
     """Physics steps/s of the plant's period alone: ``batch`` runs spread over the floor,
-    each driving its own arc, ``periods`` periods of ``apply``."""
+    each driving its own arc, 100 periods of ``apply`` (within ``share`` if given)."""
     plant = MujocoRobot(MujocoParams(threads=threads))
     plant.reset(np.array([[0.2 * (j % 4), 0.2 * (j // 4), 0.4 * j] for j in range(batch)]))
     u = np.array([[0.1 + 0.01 * j, 0.5 - 0.06 * j] for j in range(batch)])
-    t0 = time.perf_counter()
-    for _ in range(periods):
-        plant.apply(u, 0.1)
-    return periods * batch * SUBSTEPS / (time.perf_counter() - t0)
+    with share or contextlib.nullcontext():
+        t0 = time.perf_counter()
+        for _ in range(100):
+            plant.apply(u, 0.1)
+        wall = time.perf_counter() - t0
+    return 100 * batch * SUBSTEPS / wall
 
 
 def threads_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
-    """2 threads against 1 on one batch, paired per round in alternating order."""
+    """2 threads against 1 on one batch, paired per round in alternating order; the CPU
+    share of the batch call on the 1-thread side (:class:`BatchShare`)."""
     runs, out = np.arange(batch), {}
     loop = {t: arena(batch, threads=t, per_goal=4.0) for t in (1, 2)}
     with ProcessPoolExecutor(2) as pool:
         pool.map(bare_steps_per_s, [0.05, 0.05])  # start both workers before timing
         for k in range(rounds):
             order = (2, 1) if k % 2 else (1, 2)
-            period = {t: period_rate(batch, t) for t in order}
-            closed = {t: rate(lambda t=t: [simulate_batch(loop[t], 0, runs)]) for t in order}
+            p_share, l_share = BatchShare(), BatchShare()
+            period = {t: period_rate(batch, t, p_share if t == 1 else None) for t in order}
+            closed = {}
+            for t in order:
+                with l_share if t == 1 else contextlib.nullcontext():
+                    closed[t] = rate(lambda t=t: [simulate_batch(loop[t], 0, runs)])
             bare = bare_steps_per_s(1.0)
             two = sum(pool.map(bare_steps_per_s, [1.0, 1.0]))
             for key, val in (("period", period[2] / period[1]), ("loop", closed[2] / closed[1]),
+                             ("period bound", 1 / (1 - p_share.share / 2)),
+                             ("loop bound", 1 / (1 - l_share.share / 2)),
                              ("ceiling", two / bare), ("period1", period[1])):  # fmt: skip
                 out.setdefault(key, []).append(val)
     return out
@@ -263,6 +298,8 @@ def main() -> None:
         for key, what in (
             ("period", "the plant's period alone (apply), 2 threads / 1"),
             ("loop", "closed loop, arena lap at 4 s a goal, 2 threads / 1 (goal >= 1.7)"),
+            ("period bound", "the period: most two free cores can give (1-thread CPU share)"),
+            ("loop bound", "the closed loop: most two free cores can give (same)"),
             ("ceiling", "2 bare mj_step processes at once / one: this machine's ceiling"),
         ):  # fmt: skip
             print(f"  {what:66} {_median(t[key])}")

@@ -8,21 +8,24 @@ being sampled between Python calls of ``mj_step``.
 
 Why it stays bitwise the plain ``mj_step`` loop of each run, at any thread count: a batch
 simulation is its ``mjSTATE_INTEGRATION`` row — the full physics state, every user input
-(controls, applied forces) and the solver's warm start (``mjSTATE_WARMSTART``). Each
-period loads every run's row from its own data, steps the rows on the batch's threads
-(each simulation on its own ``MjData``: the batch is persistent) and copies each
-simulation's whole data back into the run's, warm start, contacts and warning counters
-included. ``mujoco.rollout`` cannot do this with ``nthread`` > 0: it starts each run
-from a given warm start but keeps the warm start it ends with only in a scratch data
-shared by the runs of a thread, so the next period would start from the wrong one.
-``tests/test_mujoco_lockstep.py`` checks the period against the plain loop, a run in any
-batch and with 1 or 2 threads.
+(controls, applied forces) and the solver's warm start (``mjSTATE_WARMSTART``) — and
+``mj_step`` reads nothing else. Each period loads every run's row from its own data,
+steps the rows on the batch's threads and loads each row back into the run's data, warm
+start and warning counters included. Simulation ``i`` is run ``i`` and the batch is
+persistent (an ``MjData`` per simulation), so the rest of the last substep's data
+(contacts, constraint forces), which only ``contacts()`` reads, is fetched on demand
+(:meth:`Lockstep.solved`) instead of copied every period. ``mujoco.rollout`` cannot do
+this with ``nthread`` > 0: it starts each run from a given warm start, but the one a run
+ends with stays in a scratch data shared by the runs of a thread, so the next period
+would start from the wrong one. ``tests/test_mujoco_lockstep.py`` checks the period
+against the plain loop, warm start and contacts included, a run in any batch, and 1 and
+2 threads.
 
 Like a rollout, the batch stops a run at its first MuJoCo warning of the period and pads
 the rest of its output (each period's warning counters start from zero, as a rollout's
-do); then the rest of that period is stepped one ``mj_step`` at a time, as before
-lockstep, so a run with a warning goes on bitwise as it always did and still ends with
-its reason.
+do); the rest of that period is then stepped on, a call per further warning, as the plain
+loop goes on, so a run with a warning goes on bitwise as it always did and still ends
+with its reason.
 
 With ``threads`` > 1 the batch's threads (the caller's among them) share the runs, all in
 C; only the copies in and out of the rows run on the calling thread
@@ -56,6 +59,7 @@ class Lockstep:
         self._models: list[mujoco.MjModel] = []  # each simulation's model, as last stepped
         self._solved = mujoco.MjData(model)  # a simulation's whole data, for solved()
         self._held: list[mujoco.MjData] = []  # the data each simulation last stepped
+        self._rows: list[np.ndarray] = []
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -88,9 +92,9 @@ class Lockstep:
             return states
         sims = np.arange(n, dtype=np.int32) if sims is None else np.asarray(sims, np.int32)
         b = self._sized(int(sims[-1]) + 1)
-        warnings = [d.warning for d in datas]
+        rows, warnings = self._rows, [d.warning for d in datas]
         for s, m, d in zip(sims.tolist(), models, datas, strict=True):
-            mujoco.mj_getState(m, d, b.state[s], _ROW)
+            mujoco.mj_getState(m, d, rows[s], _ROW)
             self._models[s], self._held[s] = m, d
         before = np.array([w.number for w in warnings])
         b.warning[sims, :, 0] = [w.lastinfo for w in warnings]
@@ -98,9 +102,10 @@ class Lockstep:
         b.set_models(self._models)
         b.rollout(nstep, record=(_STATE,), ids=None if n == b.nsim else sims,
                   out={_STATE: states})  # fmt: skip
-        for s, m, d, out in zip(sims.tolist(), models, datas, states, strict=True):
-            self._finish(b, s, out)
-            mujoco.mj_setState(m, d, b.state[s], _ROW)
+        for j in np.flatnonzero(b.warning[sims, :, 1].any(axis=1)):  # stopped at a warning
+            self._finish(b, int(sims[j]), states[j])
+        for s, m, d in zip(sims.tolist(), models, datas, strict=True):
+            mujoco.mj_setState(m, d, rows[s], _ROW)
             derive(m, d)
         after = b.warning[sims]
         for j in np.flatnonzero(after[:, :, 1].any(axis=1) | before.any(axis=1)):
@@ -127,6 +132,7 @@ class Lockstep:
         """The batch, with room for ``nsim`` simulations (made again only when needed)."""
         if self._batch is None or self._batch.nsim < nsim:
             self._batch = batch.Batch(self.model, nsim, nthread=self.threads, persistent=True)
+            self._rows = list(self._batch.state)  # each simulation's row, a view
             self._models, self._held = [self.model] * nsim, [self._solved] * nsim  # none yet
         return self._batch
 
