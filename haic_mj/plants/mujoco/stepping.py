@@ -126,7 +126,7 @@ class Lockstep:
 
     def close(self) -> None:
         """Stop the batch's threads (they also stop when the plant is dropped)."""
-        self._batch, self._models, self._held = None, [], []
+        self._batch, self._rows, self._models, self._held = None, [], [], []
 
     def _sized(self, nsim: int) -> batch.Batch:
         """The batch, with room for ``nsim`` simulations (made again only when needed)."""
