@@ -155,8 +155,8 @@ def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     mocap pose, the wheel encoders). The same numbers ``mj_forward`` gives them, at a
     fraction of its cost: the collision and constraint solve it would add are redone by
     the next step anyway, and nothing here changes the state, inputs or warm start the step starts
-    from. Acceleration-stage quantities (``qacc``, contact forces, acceleration
-    sensors) are left as the last substep computed them."""
+    from. Acceleration-stage quantities of the last substep (``qacc``, contacts and their
+    forces, acceleration sensors) stay in the batch: :meth:`Lockstep.solved`."""
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
     mujoco.mj_sensorPos(m, d)
