@@ -1,37 +1,45 @@
 """Lockstep physics for the MuJoCo plant: one control period of many runs, stepped in C.
 
 :meth:`MujocoRobot.apply <haic_mj.plants.mujoco.robot.MujocoRobot.apply>` hands every
-active run's ``MjModel``/``MjData`` to :class:`Lockstep`, which steps each run through the
-period with ``mujoco.rollout`` and returns the state after every substep, so the slip
-diagnostics are read from one array of the whole batch instead of being sampled between
-Python calls of ``mj_step``.
+active run's ``MjModel``/``MjData`` to :class:`Lockstep`, which steps all of them through
+the period in one call of a ``mujoco.batch.Batch`` and returns the state after every
+substep, so the slip diagnostics are read from one array of the whole batch instead of
+being sampled between Python calls of ``mj_step``.
 
-Why one rollout per run, on the run's own ``MjData``: a rollout restarts from the
-``mjSTATE_FULLPHYSICS`` state, which leaves out the solver's warm start; handing it the
-run's own data, with its warm start as ``initial_warmstart`` and every user input
-(``mjSTATE_USER``: controls, applied forces) as the control, steps exactly the
-``mj_step`` sequence of a plain loop and leaves the data where that loop would, warm start
-included — bitwise, checked by ``tests/test_mujoco_lockstep.py``. A pooled rollout
-(``nthread`` > 0) steps runs on scratch data and would lose that warm start.
+Why it stays bitwise the plain ``mj_step`` loop of each run, at any thread count: a batch
+simulation is its ``mjSTATE_INTEGRATION`` row — the full physics state, every user input
+(controls, applied forces) and the solver's warm start (``mjSTATE_WARMSTART``) — and
+``mj_step`` reads nothing else. Each period loads every run's row from its own data,
+steps the rows on the batch's threads and loads each row back into the run's data, warm
+start and warning counters included. Simulation ``i`` is run ``i`` and the batch is
+persistent (an ``MjData`` per simulation), so the rest of the last substep's data
+(contacts, constraint forces), which only ``contacts()`` reads, is fetched on demand
+(:meth:`Lockstep.solved`) instead of copied every period. ``mujoco.rollout`` cannot do
+this with ``nthread`` > 0: it starts each run from a given warm start, but the one a run
+ends with stays in a scratch data shared by the runs of a thread, so the next period
+would start from the wrong one. ``tests/test_mujoco_lockstep.py`` checks the period
+against the plain loop, warm start and contacts included, a run in any batch, and 1 and
+2 threads.
 
-A rollout stops at a run's first MuJoCo warning and pads the rest of its output; then
-the rest of that period is stepped one ``mj_step`` at a time, as before lockstep, so a run
-with a warning goes on bitwise as it always did and still ends with its reason.
+Like a rollout, the batch stops a run at its first MuJoCo warning of the period and pads
+the rest of its output (each period's warning counters start from zero, as a rollout's
+do); the rest of that period is then stepped on, a call per further warning, as the plain
+loop goes on, so a run with a warning goes on bitwise as it always did and still ends
+with its reason.
 
-With ``threads`` > 1 the runs are shared among Python threads; MuJoCo releases the GIL
-while it steps, so two cores step two runs at once (``benchmarks/mujoco_loop.py``).
+With ``threads`` > 1 the batch's threads (the caller's among them) share the runs, all in
+C; only the copies in and out of the rows run on the calling thread
+(``benchmarks/mujoco_loop.py --threads-only`` measures what two threads gain).
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import mujoco
 import numpy as np
-from mujoco import rollout
+from mujoco import batch
 
 _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-_INPUTS = int(mujoco.mjtState.mjSTATE_USER)
+_ROW = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # state, inputs and warm start
 
 
 class Lockstep:
@@ -39,16 +47,19 @@ class Lockstep:
 
     Args:
         model: the shared model (all per-run copies have its sizes).
-        threads: Python threads that step runs at once (1: the calling thread only).
+        threads: threads that step runs at once, the calling thread included (1: it alone).
     """
 
     def __init__(self, model: mujoco.MjModel, threads: int = 1) -> None:
+        self.model = model
         self.nstate = mujoco.mj_stateSize(model, _STATE)
-        self.ninput = mujoco.mj_stateSize(model, _INPUTS)
         self.nq, self.nv = model.nq, model.nv
         self.threads = max(1, int(threads))
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
-        self._scratch = [_Scratch(self) for _ in range(self.threads)]
+        self._batch: batch.Batch | None = None  # made at the first period, grown as needed
+        self._models: list[mujoco.MjModel] = []  # each simulation's model, as last stepped
+        self._solved = mujoco.MjData(model)  # a simulation's whole data, for solved()
+        self._held: list[mujoco.MjData] = []  # the data each simulation last stepped
+        self._rows: list[np.ndarray] = []
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -59,62 +70,83 @@ class Lockstep:
         return states[..., 1 + self.nq : 1 + self.nq + self.nv]
 
     def step(
-        self, models: list[mujoco.MjModel], datas: list[mujoco.MjData], nstep: int
+        self,
+        models: list[mujoco.MjModel],
+        datas: list[mujoco.MjData],
+        nstep: int,
+        sims: np.ndarray | None = None,
     ) -> np.ndarray:
         """Step ``datas[j]`` (with ``models[j]``) ``nstep`` times, inputs held as set.
+
+        ``sims`` (sorted, default ``0, 1, ...``) are the batch's simulations the runs use;
+        the plant passes each run's index, so that :meth:`solved` finds a run's last solve.
 
         Returns:
             ``(len(datas), nstep, nstate)``: the full physics state after every substep
             (time, qpos, qvel, ...). Each data is left after its last substep, with its
             positions and position and velocity sensors brought up to date (:func:`derive`).
         """
-        states = np.empty((len(datas), nstep, self.nstate))
-
-        def share(t: int) -> None:  # thread t steps runs t, t + threads, ...
-            for j in range(t, len(datas), self.threads):
-                self._scratch[t].period(models[j], datas[j], states[j : j + 1])
-
-        if self._pool is None:
-            share(0)
-        else:
-            list(self._pool.map(share, range(self.threads)))
+        n = len(datas)
+        states = np.empty((n, nstep, self.nstate))
+        if n == 0:
+            return states
+        sims = np.arange(n, dtype=np.int32) if sims is None else np.asarray(sims, np.int32)
+        b = self._sized(int(sims[-1]) + 1)
+        rows, warnings = self._rows, [d.warning for d in datas]
+        for s, m, d in zip(sims.tolist(), models, datas, strict=True):
+            mujoco.mj_getState(m, d, rows[s], _ROW)
+            self._models[s], self._held[s] = m, d
+        before = np.array([w.number for w in warnings])
+        b.warning[sims, :, 0] = [w.lastinfo for w in warnings]
+        b.warning[sims, :, 1] = 0  # each period counts from zero, as a rollout does
+        b.set_models(self._models)
+        b.rollout(nstep, record=(_STATE,), ids=None if n == b.nsim else sims,
+                  out={_STATE: states})  # fmt: skip
+        for j in np.flatnonzero(b.warning[sims, :, 1].any(axis=1)):  # stopped at a warning
+            self._finish(b, int(sims[j]), states[j])
+        for s, m, d in zip(sims.tolist(), models, datas, strict=True):
+            mujoco.mj_setState(m, d, rows[s], _ROW)
+            derive(m, d)
+        after = b.warning[sims]
+        for j in np.flatnonzero(after[:, :, 1].any(axis=1) | before.any(axis=1)):
+            warnings[j].lastinfo[:], warnings[j].number[:] = after[j, :, 0], after[j, :, 1]
         return states
 
+    def solved(self, sim: int, d: mujoco.MjData) -> mujoco.MjData:
+        """Simulation ``sim``'s whole data after the last substep it took — contacts,
+        constraint forces — if it last stepped ``d`` and ``d`` has not moved since (else
+        ``d``): the period copies only each run's state back, this the rest on demand."""
+        if sim >= len(self._held) or self._held[sim] is not d:
+            return d
+        assert self._batch is not None
+        full = self._solved
+        self._batch.get_data(sim, full)
+        moved = full.time != d.time or not np.array_equal(full.qpos, d.qpos)
+        return d if moved or not np.array_equal(full.qvel, d.qvel) else full
+
     def close(self) -> None:
-        """Stop the threads (the plant does this when it is reset or dropped)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        """Stop the batch's threads (they also stop when the plant is dropped)."""
+        self._batch, self._rows, self._models, self._held = None, [], [], []
 
+    def _sized(self, nsim: int) -> batch.Batch:
+        """The batch, with room for ``nsim`` simulations (made again only when needed)."""
+        if self._batch is None or self._batch.nsim < nsim:
+            self._batch = batch.Batch(self.model, nsim, nthread=self.threads, persistent=True)
+            self._rows = list(self._batch.state)  # each simulation's row, a view
+            self._models, self._held = [self.model] * nsim, [self._solved] * nsim  # none yet
+        return self._batch
 
-class _Scratch:
-    """One thread's rollout and input arrays, reused every period (no allocation per run)."""
-
-    def __init__(self, lock: Lockstep) -> None:
-        self.roll = rollout.Rollout(nthread=0)
-        self.start = np.empty((1, lock.nstate))
-        self.warm = np.empty((1, lock.nv))
-        self.inputs = np.empty((1, 0, lock.ninput))
-
-    def period(self, m: mujoco.MjModel, d: mujoco.MjData, out: np.ndarray) -> None:
-        """One run's period: a rollout on its own data, then the rest after a warning."""
-        nstep = out.shape[1]
-        if self.inputs.shape[1] != nstep:
-            self.inputs = np.empty((1, nstep, self.inputs.shape[2]))
-        mujoco.mj_getState(m, d, self.start[0], _STATE)
-        mujoco.mj_getState(m, d, self.inputs[0, 0], _INPUTS)
-        self.inputs[0, 1:] = self.inputs[0, 0]  # held over the period
-        self.warm[0] = d.qacc_warmstart
-        self.roll.rollout(
-            [m], [d], self.start, self.inputs, control_spec=_INPUTS, skip_checks=True,
-            nstep=nstep, initial_warmstart=self.warm, state=out, sensordata=None,
-        )  # fmt: skip
-        times = out[0, :, 0]
-        done = nstep if nstep < 2 or times[-1] != times[-2] else _steps_done(times)
-        for t in range(done, nstep):  # stopped at a warning: go on as a plain loop would
-            mujoco.mj_step(m, d)
-            mujoco.mj_getState(m, d, out[0, t], _STATE)
-        derive(m, d)
+    @staticmethod
+    def _finish(b: batch.Batch, sim: int, out: np.ndarray) -> None:
+        """The rest of a period the batch stopped at a warning, stepped on as a plain loop
+        would: a call per further warning, each taking at least the step that warned."""
+        nstep = out.shape[0]
+        done = nstep if nstep < 2 or out[-1, 0] != out[-2, 0] else _steps_done(out[:, 0])
+        while done < nstep:
+            rest = b.rollout(nstep - done, record=(_STATE,), ids=[sim])[_STATE][0]
+            took = _steps_done(rest[:, 0])
+            out[done : done + took] = rest[:took]
+            done += took
 
 
 def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -123,8 +155,8 @@ def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     mocap pose, the wheel encoders). The same numbers ``mj_forward`` gives them, at a
     fraction of its cost: the collision and constraint solve it would add are redone by
     the next step anyway, and nothing here changes the state, inputs or warm start the step starts
-    from. Acceleration-stage quantities (``qacc``, contact forces, acceleration
-    sensors) are left as the last substep computed them."""
+    from. Acceleration-stage quantities of the last substep (``qacc``, contacts and their
+    forces, acceleration sensors) stay in the batch: :meth:`Lockstep.solved`."""
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
     mujoco.mj_sensorPos(m, d)
@@ -133,7 +165,7 @@ def derive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
 
 
 def _steps_done(times: np.ndarray) -> int:
-    """Substeps a rollout took: after a warning it pads its output with copies of the
+    """Substeps the batch took: after a warning it pads its output with copies of the
     last state, so time repeats exactly (a real substep always moves it, even MuJoCo's
     reset after a bad acceleration)."""
     stalled = np.flatnonzero(times[1:] == times[:-1])
