@@ -7,11 +7,13 @@ large on purpose, so that the clip to the robot's limits (L2) is exercised.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 import haic_mj
-from haic_mj.controllers.policy import ACTION_HIGH, OBS_DIM, Policy, PolicyParams
+from haic_mj.controllers.policy import ACTION_HIGH, OBS_DIM, Policy, PolicyParams, mlp_policy
 from haic_mj.scenario import ScenarioError
 
 #: a = W obs + b, obs = (x, y, cos θ, sin θ).
@@ -137,3 +139,70 @@ def test_onnx_policy_runs_when_the_extra_is_installed(tmp_path):
     ctrl.step(obs)
     expected = linear(ctrl.signals()["observation"])
     np.testing.assert_allclose(ctrl.signals()["action"], expected, rtol=1e-5, atol=1e-6)
+
+
+#: A tiny MLP (L3), two tanh units: h = (tanh x, tanh(y + 0.5)), v from h₀, ω from h₁.
+HIDDEN = [[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.5]]
+OUT = [[2.0, 0.0, 0.0], [0.0, -1.0, 0.25]]
+MLP = f"{{type: policy, label: mlp, params: {{mlp: {{hidden: {HIDDEN}, out: {OUT}}}}}}}"
+ONE = f"{{type: policy, label: one, params: {{callable: '{HERE}:mlp_one'}}}}"
+
+
+def mlp_one(obs: np.ndarray) -> np.ndarray:
+    """The tiny MLP for one observation only (it refuses a batch)."""
+    if np.shape(obs) != (OBS_DIM,):
+        raise TypeError("one observation at a time")
+    return mlp_policy(HIDDEN, OUT)(obs)
+
+
+def test_a_hand_written_mlp_gives_its_action():
+    ctrl = Policy(PolicyParams(T=0.1, mlp={"hidden": HIDDEN, "out": OUT}))
+    obs = haic_mj.controllers.base.Observation.first(np.array([[0.3, -0.2, np.pi / 2]]))
+    ctrl.reset(obs)
+    u = ctrl.step(obs)
+    v = 1.0 * math.tanh(2.0 * math.tanh(0.3))  # V_MAX = 1 m/s
+    omega = 2 * 0.05 * 20 / 0.27 * math.tanh(-math.tanh(-0.2 + 0.5) + 0.25)
+    np.testing.assert_allclose(u, [[v, omega]], rtol=1e-14)
+    np.testing.assert_allclose(ctrl.signals()["observation"], [[0.3, -0.2, 0.0, 1.0]], atol=1e-15)
+
+
+def test_mlp_is_the_same_batched_and_per_run(tmp_path):
+    """The controller's batch of 8 against each run alone, and a suite cut's runs
+    against the same MLP called per run."""
+    rng = np.random.default_rng(5)
+    poses = rng.uniform(-2, 2, (8, 3))
+    weights = {
+        "hidden": rng.normal(0, 2, (8, 5)).tolist(),
+        "out": rng.normal(0, 2, (2, 9)).tolist(),
+    }
+    ctrl = Policy(PolicyParams(T=0.1, mlp=weights))
+    ctrl.reset(haic_mj.controllers.base.Observation.first(poses))
+    batch = ctrl.step(haic_mj.controllers.base.Observation.first(poses))
+    for i in range(8):
+        one = haic_mj.controllers.base.Observation.first(poses[i : i + 1])
+        ctrl.reset(one)
+        np.testing.assert_array_equal(ctrl.step(one), batch[i : i + 1])
+    scenario = haic_mj.load("robustness", [
+        f"controllers=[{MLP}, {ONE}]",
+        "report.primary=null", "suite={floor: {hard: [{type: friction, scale: 0.08}]}}",
+        "repeats=3", "stop.timeout=3", "record.enabled=true",
+    ])  # fmt: skip
+    results = haic_mj.run(scenario, out=tmp_path / "run", workers=1)
+    mlp, one = (results.series(f"{n} floor:hard", "pose") for n in ("mlp", "one"))
+    assert mlp.shape[0] == 3 and np.abs(mlp[:, -1] - mlp[:, 0]).max() > 0.05
+    np.testing.assert_array_equal(mlp, one)
+
+
+def test_bad_mlp_shapes_are_one_line_errors():
+    def error(mlp: str) -> str:
+        with pytest.raises(ScenarioError) as err:
+            controllers = f"controllers=[{{type: policy, params: {{mlp: {mlp}}}}}]"
+            haic_mj.load("robustness", [controllers, "report.primary=null"])
+        assert "\n" not in str(err.value)
+        return str(err.value)
+
+    assert "each row holds 3 numbers" in error(f"{{hidden: {HIDDEN}, out: [[1, 2], [3, 4]]}}")
+    assert "1 to 64 rows" in error("{hidden: [], out: [[0], [0]]}")
+    assert "params.mlp: Field required (got [1, 2])" in error(
+        "{hidden: [[1, 2]], out: [[0, 0], [0, 0]]}"
+    )

@@ -29,13 +29,23 @@ An ONNX file (``onnx: policy.onnx``) runs through ``onnxruntime``, the optional 
 ``pip install "haic-mj[onnx]"``: its first input takes float32 ``(n, 4)``, its first
 output is ``(n, 2)``. onnxruntime is imported only when such a controller is built.
 
+Two small policies are written into the scenario itself, their weights in the YAML:
+``linear``, ``a = W (obs, 1)``, and ``mlp``, one tanh hidden layer of H units whose
+output is squashed into the limits (L2),
+
+    h = tanh(W₁ (obs, 1)),   a = (V_MAX, OMEGA_MAX) · tanh(W₂ (h, 1))                  (L3)
+
+Both write their sums out, one weight column at a time over the batch, and use only
+element-wise numpy, so a run is bitwise the same in any batch; ``examples/train_cma.py``
+trains either with CMA-ES.
+
 Signals (after each :meth:`Policy.step`, leading axis B):
 
 ===========  ==========================================================  ===========
 name         meaning                                                     source
 ===========  ==========================================================  ===========
 observation  what the policy saw, (x, y, cos θ, sin θ)                    (L1)
-action       what it returned, before the clip to the robot's limits      (L2)
+action       what it returned, before the clip to the robot's limits      (L2), (L3)
 ===========  ==========================================================  ===========
 """
 
@@ -51,7 +61,7 @@ import numpy as np
 from pydantic import field_validator, model_validator
 
 from haic_mj.controllers.base import Controller, Observation, checked_pose
-from haic_mj.params import GAIN_MAX, ControllerParams, Real, in_range
+from haic_mj.params import GAIN_MAX, ControllerParams, Real, StrictModel, in_range
 from haic_mj.signals import Panel, SignalSpec
 
 #: (L2): the wheel-speed command range, rad/s, the wheel radius and the track, m.
@@ -61,6 +71,8 @@ OMEGA_MAX = 2.0 * WHEEL_RADIUS * WHEEL_SPEED_MAX / TRACK
 #: The bounds of an action (v, ω), (L2).
 ACTION_LOW, ACTION_HIGH = np.array([-V_MAX, -OMEGA_MAX]), np.array([V_MAX, OMEGA_MAX])
 OBS_DIM = 4
+#: The parameters that name a policy's source, at most one given.
+SOURCES = ("callable", "onnx", "linear", "mlp")
 #: Longest dotted path or file name a scenario may give.
 _MAX_NAME = 1000
 
@@ -104,24 +116,64 @@ def _onnx_file(value: str) -> bool:
     return len(value) <= _MAX_NAME and value.endswith(".onnx") and Path(value).is_file()
 
 
-#: A weight of a linear policy: finite, at most GAIN_MAX; a row holds one per input.
+#: A weight of a linear or MLP policy: finite, at most GAIN_MAX; a row holds one per
+#: input, then the bias.
 Weight = Annotated[Real, in_range(-GAIN_MAX, GAIN_MAX)]
 Weights = tuple[Weight, Weight, Weight, Weight, Weight]
+#: Most hidden units of an ``mlp`` policy.
+HIDDEN_MAX = 64
+
+
+def affine(weights: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``W (x, 1)`` for ``(…, n)`` inputs and ``W`` of shape ``(m, n + 1)``: ``(…, m)``.
+
+    The sum over the n inputs is written out, one input at a time in the same order for
+    every element, so no reduction spans the batch and its size cannot change the rounding.
+    """
+    n = weights.shape[1] - 1
+    return sum(weights[:, j] * x[..., j, None] for j in range(n)) + weights[:, n]
 
 
 def linear_policy(weights: Any) -> Callable[[np.ndarray], np.ndarray]:
-    """``a = W (obs, 1)`` for ``(…, 4)`` observations, the sums written out (batch-safe)."""
+    """``a = W (obs, 1)`` for ``(…, 4)`` observations, batch-safe (:func:`affine`)."""
     W = np.array(weights, dtype=float)
+    return lambda obs: affine(W, obs)
 
-    def act(obs: np.ndarray) -> np.ndarray:
-        rows = [sum(W[i, j] * obs[..., j] for j in range(OBS_DIM)) + W[i, OBS_DIM] for i in (0, 1)]
-        return np.stack(rows, axis=-1)
 
-    return act
+def mlp_policy(hidden: Any, out: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """(L3) for ``(…, 4)`` observations: ``hidden`` is W₁ ``(H, 5)``, ``out`` W₂ ``(2, H + 1)``;
+    batch-safe (:func:`affine`, and ``tanh`` element by element)."""
+    W1, W2 = np.array(hidden, dtype=float), np.array(out, dtype=float)
+    return lambda obs: ACTION_HIGH * np.tanh(affine(W2, np.tanh(affine(W1, obs))))
+
+
+class MLPWeights(StrictModel):
+    """The weights of an ``mlp`` policy (L3), each row a unit's weights, then its bias.
+
+    Attributes:
+        hidden: W₁, one row of five per tanh unit: its weights on (x, y, cos θ, sin θ),
+            then its bias; 1 to 64 rows.
+        out: W₂, two rows (v, ω) of H + 1: the weights on the H hidden units, then the
+            bias; the row's tanh is scaled to the limits (L2).
+    """
+
+    hidden: tuple[Weights, ...]
+    out: tuple[tuple[Weight, ...], tuple[Weight, ...]]
+
+    @model_validator(mode="after")
+    def _shapes(self) -> MLPWeights:
+        units = len(self.hidden)
+        if not 1 <= units <= HIDDEN_MAX:
+            raise ValueError(f"hidden: 1 to {HIDDEN_MAX} rows, got {units}")
+        if any(len(row) != units + 1 for row in self.out):
+            raise ValueError(f"out: each row holds {units + 1} numbers ({units} hidden units "
+                             f"and the bias), got {[len(row) for row in self.out]}")  # fmt: skip
+        return self
 
 
 class PolicyParams(ControllerParams):
-    """Where the policy comes from: at most one of ``callable``, ``onnx`` and ``linear``;
+    """Where the policy comes from: at most one of ``callable``, ``onnx``, ``linear`` and
+    ``mlp``;
     none is :func:`stand_still`, the zero action, the floor a learned policy must beat.
 
     Attributes:
@@ -134,11 +186,14 @@ class PolicyParams(ControllerParams):
         linear: the weights ``W`` of a linear policy ``a = W (x, y, cos θ, sin θ, 1)``,
             two rows (v, ω) of five numbers: a small policy written into the scenario
             itself (:func:`linear_policy`; ``examples/train_cma.py`` trains one).
+        mlp: the weights of a one-hidden-layer tanh policy (L3), ``{hidden: W₁, out:
+            W₂}`` (:class:`MLPWeights`; ``train_cma.py --policy mlp`` trains one).
     """
 
     callable: str | None = None
     onnx: str | None = None
     linear: tuple[Weights, Weights] | None = None
+    mlp: MLPWeights | None = None
 
     @field_validator("callable")
     @classmethod
@@ -156,9 +211,9 @@ class PolicyParams(ControllerParams):
 
     @model_validator(mode="after")
     def _one_source(self) -> PolicyParams:
-        given = [k for k in ("callable", "onnx", "linear") if getattr(self, k) is not None]
+        given = [k for k in SOURCES if getattr(self, k) is not None]
         if len(given) > 1:
-            raise ValueError(f"PolicyParams: give one of 'callable', 'onnx' and 'linear', "
+            raise ValueError(f"PolicyParams: give one of 'callable', 'onnx', 'linear' and 'mlp', "
                              f"not {' and '.join(given)}")  # fmt: skip
         if self.callable is not None:
             resolve(self.callable)
@@ -204,6 +259,8 @@ class Policy(Controller):
             self.fn = onnx_policy(params.onnx)
         elif params.linear is not None:
             self.fn = linear_policy(params.linear)
+        elif params.mlp is not None:
+            self.fn = mlp_policy(params.mlp.hidden, params.mlp.out)
         else:
             self.fn = resolve(params.callable) if params.callable else stand_still
         self.batch = 0
