@@ -15,13 +15,17 @@ CMA-ES (the ``cma`` package, ``pip install "haic-mj[cma]"``) searches the weight
 candidate's cost is, over ``--tasks`` episodes of the robustness suite's task
 distribution drawn at scenario seed 2000 (which no evaluation uses), anew each generation:
 
-    mean Σ c[k]  +  --miss-cost × (share of episodes not reached)
+    mean over episodes of  Σ c[k]  +  --near × Σ dt (log(1 + ρ/ρ_tol) + log(1 + |θ|/θ_tol))
+                        +  --miss-cost × (not reached)
 
-``Σ c[k]`` is the env's return with the sign flipped (J (4-4) of the whole episode);
-*reached* is the suite's own verdict at the episode's end (the whole pose within 2 cm and
-0.1 rad, at rest, over the final 2 s), so the search pays for parking, not only for
-getting close fast. ``--miss-cost 0 --seconds 30`` is the cost the shipped linear policy
-was trained with.
+``Σ c[k]`` is the env's return with the sign flipped (J (4-4) of the whole episode).
+Quadratic, it hardly tells a robot parked 5 cm off from one parked 1 cm off (600 periods
+of 0.0025 against 0.0001); the second term, on the observed pose (ρ its distance, θ its
+heading, ρ_tol = 2 cm and θ_tol = 0.1 rad the suite's tolerance), is graded down to the
+millimetre and counts seconds, so the search pays for getting inside the tolerance early
+and staying there. *reached* is the suite's own verdict at the episode's end (the whole
+pose within the tolerance, at rest, over the final 2 s). ``--near 0 --miss-cost 0
+--seconds 30`` is the cost the shipped linear policy was trained with.
 
 Every candidate of a generation on every task is one sub-env of one lockstep vector env
 (``gymnasium.make_vec``), on the ideal unicycle with the suite's sensor: one batch of
@@ -47,6 +51,14 @@ from haic_mj.controllers.policy import OBS_DIM, linear_policy, mlp_policy
 
 #: Scenario seed of the training tasks, and the first run index of the held-out tasks.
 SEED, HELD_OUT = 2000, 10000
+#: The suite's tolerance on the distance (m) and the heading (rad), and the period (s).
+RHO_TOL, THETA_TOL, DT = 0.02, 0.1, 0.1
+
+
+def near(obs: np.ndarray) -> np.ndarray:
+    """``dt (log(1 + ρ/ρ_tol) + log(1 + |θ|/θ_tol))`` of observations ``(n, 4)``."""
+    rho, theta = np.hypot(obs[:, 0], obs[:, 1]), np.arctan2(obs[:, 3], obs[:, 2])
+    return DT * (np.log1p(rho / RHO_TOL) + np.log1p(np.abs(theta) / THETA_TOL))
 
 
 def shape(args: argparse.Namespace) -> list[tuple[int, int]]:
@@ -66,20 +78,22 @@ def policy(x: np.ndarray, shapes: list[tuple[int, int]]) -> Callable[[np.ndarray
     return linear_policy(mats[0]) if len(mats) == 1 else mlp_policy(*mats)
 
 
-def episodes(venv, policies: list, tasks: int, first: int) -> tuple[np.ndarray, np.ndarray]:
-    """Σ c[k] and the suite's verdict, ``(candidates, tasks)`` each, of every policy on
-    the tasks ``first .. first + tasks - 1``."""
+def episodes(venv, policies: list, tasks: int, first: int) -> dict[str, np.ndarray]:
+    """Σ c[k] (``cost``), Σ :func:`near` (``near``) and the suite's verdict (``reached``),
+    ``(candidates, tasks)`` each, of every policy on the tasks ``first .. first + tasks - 1``."""
     obs, _ = venv.reset(seed=[first + t for _ in policies for t in range(tasks)])
-    total = np.zeros(venv.num_envs)
+    out = {"cost": np.zeros(venv.num_envs), "near": np.zeros(venv.num_envs)}
     reached = np.zeros(venv.num_envs, dtype=bool)
     running = np.ones(venv.num_envs, dtype=bool)
     while running.any():
+        out["near"] += np.where(running, near(obs), 0.0)
         actions = [p(obs[c * tasks : (c + 1) * tasks]) for c, p in enumerate(policies)]
         obs, reward, terminated, truncated, info = venv.step(np.concatenate(actions))
-        total -= np.where(running, reward, 0.0)
+        out["cost"] -= np.where(running, reward, 0.0)
         reached |= running & info["reached"]
         running &= ~(terminated | truncated)
-    return total.reshape(len(policies), tasks), reached.reshape(len(policies), tasks)
+    out["reached"] = reached
+    return {k: v.reshape(len(policies), tasks) for k, v in out.items()}
 
 
 def main() -> None:
@@ -91,6 +105,7 @@ def main() -> None:
     ap.add_argument("--popsize", type=int, default=10)
     ap.add_argument("--sigma", type=float, default=0.5, help="CMA-ES initial step size")
     ap.add_argument("--seconds", type=float, default=30.0, help="episode length, s")
+    ap.add_argument("--near", type=float, default=0.0, help="weight of the log-distance term")
     ap.add_argument("--miss-cost", type=float, default=0.0, help="cost of a missed goal")
     args = ap.parse_args()
     shapes = shape(args)
@@ -103,9 +118,10 @@ def main() -> None:
     wall, cpu = time.perf_counter(), time.process_time()
     for g in range(args.generations):
         candidates = es.ask()
-        cost, reached = episodes(venv, [policy(x, shapes) for x in candidates],
-                                 args.tasks, g * args.tasks)  # fmt: skip
-        es.tell(candidates, list(cost.mean(axis=1) + args.miss_cost * (1 - reached.mean(axis=1))))
+        ep = episodes(venv, [policy(x, shapes) for x in candidates], args.tasks, g * args.tasks)
+        reached = ep["reached"]
+        score = ep["cost"] + args.near * ep["near"] + args.miss_cost * ~reached
+        es.tell(candidates, list(score.mean(axis=1)))
         if g % 10 == 0 or g == args.generations - 1:
             print(f"generation {g + 1}: best {es.result.fbest:.2f}, median "
                   f"{np.median(es.fit.fit):.2f}, reached {reached.sum(axis=1).max()}"
@@ -115,8 +131,8 @@ def main() -> None:
     best = es.result.xfavorite
     held = gym.make_vec("haic_mj/CodyPose-v0", num_envs=2 * args.tasks, plant="unicycle",
                         overrides=[f"seed={SEED}"])  # fmt: skip
-    cost, reached = episodes(held, [policy(best, shapes), policy(0 * best, shapes)],
-                             args.tasks, HELD_OUT)  # fmt: skip
+    ep = episodes(held, [policy(best, shapes), policy(0 * best, shapes)], args.tasks, HELD_OUT)
+    cost, reached = ep["cost"], ep["reached"]
     print(f"held out ({args.tasks} tasks no generation drew, 120 s): mean Σ c "
           f"{cost[0].mean():.1f} (stand still {cost[1].mean():.1f}), reached "
           f"{reached[0].sum()}/{args.tasks}")  # fmt: skip
