@@ -157,7 +157,7 @@ class MLPWeights(StrictModel):
             bias; the row's tanh is scaled to the limits (L2).
     """
 
-    hidden: tuple[Weights, ...]
+    hidden: tuple[tuple[Weight, ...], ...]
     out: tuple[tuple[Weight, ...], tuple[Weight, ...]]
 
     @model_validator(mode="after")
@@ -165,6 +165,11 @@ class MLPWeights(StrictModel):
         units = len(self.hidden)
         if not 1 <= units <= HIDDEN_MAX:
             raise ValueError(f"hidden: 1 to {HIDDEN_MAX} rows, got {units}")
+        short = [i for i, row in enumerate(self.hidden) if len(row) != 5]
+        if short:
+            raise ValueError(f"hidden: each row holds 5 numbers (the weights on x, y, cos θ, "
+                             f"sin θ, then the bias); row {short[0]} holds "
+                             f"{len(self.hidden[short[0]])}")  # fmt: skip
         if any(len(row) != units + 1 for row in self.out):
             raise ValueError(f"out: each row holds {units + 1} numbers ({units} hidden units "
                              f"and the bias), got {[len(row) for row in self.out]}")  # fmt: skip
