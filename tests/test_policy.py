@@ -203,12 +203,6 @@ def test_bad_mlp_shapes_are_one_line_errors():
 
     assert "each row holds 3 numbers" in error(f"{{hidden: {HIDDEN}, out: [[1, 2], [3, 4]]}}")
     assert "1 to 64 rows" in error("{hidden: [], out: [[0], [0]]}")
-    assert (
-        "hidden: each row holds 5 numbers"
-        in error(  # and which row does not
-            "{hidden: [[1, 2, 3, 4, 5], [1, 2]], out: [[0, 0, 0], [0, 0, 0]]}"
-        ).split("params.mlp: ")[1]
-    )
-    assert "row 1 holds 2" in error(
-        "{hidden: [[1, 2, 3, 4, 5], [1, 2]], out: [[0, 0, 0], [0, 0, 0]]}"
-    )
+    short_row = error("{hidden: [[1, 2, 3, 4, 5], [1, 2]], out: [[0, 0, 0], [0, 0, 0]]}")
+    assert "params.mlp: hidden: each row holds 5 numbers" in short_row  # at its key
+    assert short_row.endswith("row 1 holds 2")  # and which row does not
