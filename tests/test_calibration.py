@@ -13,10 +13,17 @@ from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.report.calibration import (
     Attempt,
     GridPoint,
+    Mechanism,
     calibration_table,
     consistent,
     draw_map,
+    feasible,
+    mechanism,
+    ranked,
+    score,
+    search_table,
     signature,
+    trajectory_g,
     verdict,
 )
 from haic_mj.scenario import ScenarioError, load_scenario
@@ -227,3 +234,98 @@ def test_report_names_the_map_a_figure_and_its_table_a_table(tmp_path):
         assert named == [f"figure: {out / 'figures' / 'calibration_map.png'}",
                          f"table: {out / 'figures' / 'calibration.md'}"], named  # fmt: skip
     assert (out / "figures" / "calibration.md").read_text().strip()
+
+
+# --- the search: scored per trajectory ------------------------------------------------------
+def _search_point(small, big=(3, 3, 3, 3, 3), n=3, name="p"):
+    """A search point from per-trajectory counts reached of ``n`` (ε = 0.005, ε = 0.05),
+    with runs.csv-like rows: lap 1, run i for the i-th attempt, failures ``settled`` false."""
+    p = GridPoint((("wheel_frictionloss", 0.1),))
+    for eps, counts in ((0.005, small), (0.05, big)):
+        p.counts[eps] = {t: [k, n] for t, k in enumerate(counts, 1)}
+        p.names[eps] = f"{name} eps={eps}"
+        p.rows[eps] = [{"variant": p.names[eps], "run": r, "lap": 1, "goal": t,
+                        "reached": r < k, "settled": r < k}
+                       for t, k in enumerate(counts, 1) for r in range(n)]  # fmt: skip
+    return p
+
+
+def test_the_thesis_own_counts_score_best():
+    thesis = _search_point((10, 10, 1, 5, 10), big=(10,) * 5, n=10)
+    assert score(thesis) == 0.0
+    near = _search_point((3, 3, 0, 2, 3))  # the thesis' shares, as near as 3 attempts get
+    swapped = _search_point((3, 3, 3, 0, 3))  # calibrated arena's: traj-3 fine, traj-4 lost
+    default = _search_point((3, 3, 3, 3, 3))  # the default model: every goal
+    wrong = _search_point((0, 3, 0, 2, 3))  # traj-1 failing too
+    assert 0 < score(near) < score(default) < score(wrong)
+    assert score(swapped) == pytest.approx(score(default))  # 5/10 is as far from 0/3 as from 3/3
+    assert trajectory_g(3, 3, 10) == 0.0 and trajectory_g(0, 3, 10) > trajectory_g(1, 3, 10) > 0
+    # the G of one trajectory is the likelihood ratio of one shared share vs one each
+    k, n, kt, nt = 1, 3, 5, 10
+    ll = lambda k, n, q: k * np.log(q) + (n - k) * np.log(1 - q)  # noqa: E731
+    own = ll(k, n, k / n) + ll(kt, nt, kt / nt)
+    shared = ll(k, n, (k + kt) / (n + nt)) + ll(kt, nt, (k + kt) / (n + nt))
+    assert trajectory_g(k, n, kt, nt) == pytest.approx(2 * (own - shared))
+
+
+def test_eps_005_must_reach_48_of_50_scaled():
+    ok = _search_point((3, 3, 0, 2, 3))
+    lost_one = _search_point((3, 3, 0, 2, 3), big=(3, 3, 3, 2, 3))  # 14/15 < 48/50
+    assert feasible(ok) and not feasible(lost_one)
+    assert feasible(_search_point((3,) * 5, big=(10, 10, 10, 9, 10), n=10))  # 49/50
+    better_but_infeasible = _search_point((10, 10, 1, 5, 10), big=(3, 3, 3, 0, 3), n=10)
+    assert ranked([better_but_infeasible, ok]) == [ok, better_but_infeasible]
+
+
+def test_mechanism_flags_read_the_chain_from_runs_csv():
+    chain = _search_point((3, 3, 1, 2, 3))  # runs 1, 2 fail traj-3; run 2 also traj-4
+    assert mechanism(chain) == Mechanism(traj3=2, traj4=1) and mechanism(chain).flag() == "chain?"
+    alone = _search_point((3, 3, 3, 0, 3))  # traj-4 fails with traj-3 reached: no chain
+    assert mechanism(alone) == Mechanism(traj3=0, traj4=0) and mechanism(alone).flag() == "no"
+    settled = _search_point((3, 3, 1, 2, 3))
+    for r in settled.rows[0.005]:
+        r["settled"] = True  # traj-3 failed, but its heading settled: not the thesis' failure
+    assert mechanism(settled).traj3 == 0 and mechanism(settled).flag() == "no"
+    assert Mechanism(2, 1, 1, 1).flag() == "yes" and Mechanism(2, 1, 0, 1).flag() == "no"
+    table = search_table([alone, chain])
+    assert table.index("| 1 |") < table.index("chain?")
+    assert "2 of 2 points feasible" in table
+
+
+#: The smallest search: both ε over a 4-point design of the unicycle, one 5 s run each.
+SMALLEST_SEARCH = """
+description: the smallest calibration search
+plant: {type: unicycle}
+controllers:
+  - type: haic
+    grid: {eps: [0.05, 0.005]}
+starts: {type: poses, poses: [[0.5, 0.5, 0.5]]}
+goals: [[0, 0, 0], [0.2, 0, 0], [0, 0.2, 0], [0.2, 0.2, 0], [0, 0, 0]]
+stop: {rule: tolerance, timeout: 1}
+record: {enabled: true, every: 2}
+report: {figures: [calibration]}
+design:
+  type: sobol
+  points: 4
+  keys: {plant.substeps: [1, 3], sensor.sigma_n: [0, 1.0e-6]}
+"""
+
+
+def test_a_search_report_ranks_draws_and_writes_its_refinement(tmp_path):
+    """`haic-mj report` of a (tiny, real) search: the ranked table with its mechanism
+    columns read from record.npz, the map, and two scenarios that run as they are."""
+    from tests.conftest import run_cli
+
+    path, out = tmp_path / "search.yaml", tmp_path / "out"
+    path.write_text(SMALLEST_SEARCH)
+    ran = run_cli("run", str(path), "--out", str(out), "--workers", "1", "--report")
+    assert ran.returncode == 0, ran.stderr
+    figures = out / "figures"
+    table = (figures / "calibration.md").read_text()
+    assert table.count("| substeps=") == 0 and table.count("\n| ") == 1 + 4  # head + 4 points
+    assert "mu_r off o_T" in table and " - | - | no |" not in table  # the record was read
+    assert (figures / "calibration_map.png").stat().st_size > 10_000
+    confirm = load_scenario(figures / "calibration_confirm.yaml")
+    assert confirm.model.laps == 10 and 0 < len(confirm.variants) <= 10
+    refine = load_scenario(figures / "calibration_refine.yaml")
+    assert len(refine.variants) == 2 * 32 and refine.model.laps == 3

@@ -30,7 +30,8 @@ from tests.conftest import REPO, run_cli
 SHIPPED = (
     "aic_limit", "arena_deadband", "compare", "numerics_arena", "policy_vs_haic", "robustness",
     "robustness_frontier",
-    "thesis_arena", "thesis_arena_calibrated", "thesis_calibration", "thesis_noise",
+    "thesis_arena", "thesis_arena_calibrated", "thesis_calibration", "thesis_calibration_search",
+    "thesis_noise",
     "thesis_sweep", "tuning_mpc_deployable", "tuning_mpc_deployable_arena", "tuning_polar",
     "tuning_robust_haic", "tuning_robust_haic_small_eps",
 )  # fmt: skip

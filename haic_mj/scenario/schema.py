@@ -260,6 +260,48 @@ def _check_grid_values(key: str, values: list[Any]) -> None:
         )
 
 
+#: Most points of a space-filling ``design`` (each is a variant per controller variant).
+MAX_DESIGN_POINTS = 4096
+#: Significant digits a design value is rounded to: a variant's name holds it exactly.
+DESIGN_DIGITS = 4
+
+
+class Design(_Strict):
+    """A space-filling design over scenario-wide keys (``scipy.stats.qmc``): ``points``
+    variants, each key's values spread over its ``[low, high]`` range.
+
+    ``sobol``: a scrambled Sobol' sequence (``points`` a power of 2, its balance
+    property); ``lhs``: a Latin hypercube (every key's range cut into ``points`` strata,
+    one value in each). ``seed`` fixes the scrambling, so a seed gives the same variants
+    bitwise. Keys are ``plant.<key>``, ``sensor.<key>``, ``stop.<key>`` (as ``grid``) and
+    ``disturbances.<j>.<key>``, a key of the scenario's j-th disturbance entry; checked
+    against each key's own bounds where the variants are resolved.
+    """
+
+    type: Literal["sobol", "lhs"]
+    points: int = Field(ge=1, le=MAX_DESIGN_POINTS)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    keys: dict[str, tuple[Num, Num]] = Field(min_length=1, max_length=32)
+
+    @field_validator("keys")
+    @classmethod
+    def _ranges(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        for key, (lo, hi) in v.items():
+            if not lo <= hi:
+                raise ValueError(f"design key {key!r}: range [{lo:g}, {hi:g}] needs low <= high")
+        return v
+
+    @model_validator(mode="after")
+    def _balanced(self) -> Design:
+        if self.type == "sobol" and self.points & (self.points - 1):
+            below = 1 << (self.points.bit_length() - 1)
+            raise ValueError(
+                f"a sobol design needs a power of 2 points (got {self.points}; "
+                f"{below} or {2 * below}), or type: lhs"
+            )
+        return self
+
+
 #: Sections a scenario-wide grid may vary (``plant``: the scenario's plant's own model).
 GRID_SECTIONS: dict[str, Any] = {"sensor": Sensor, "stop": Stop, "plant": None}
 
@@ -297,6 +339,9 @@ class ScenarioModel(_Strict):
     frontier: Frontier | None = Field(
         None, description="search, per class and controller, where success falls below levels"
     )
+    design: Design | None = Field(
+        None, description="space-filling design over scenario-wide keys; crossed with grid"
+    )
     only: list[str] | None = Field(
         None,
         min_length=1,
@@ -308,6 +353,8 @@ class ScenarioModel(_Strict):
     def _frontier_alone(self) -> ScenarioModel:
         if self.frontier is not None and (self.suite or self.only):
             raise ValueError("frontier: builds its own suite and only; leave those out")
+        if self.frontier is not None and self.design is not None:
+            raise ValueError("frontier: and design: both make the variants; use one")
         return self
 
     @model_validator(mode="after")

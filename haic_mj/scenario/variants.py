@@ -1,7 +1,8 @@
 """A validated scenario and its variants: the grid points a scenario runs.
 
-:func:`resolve_variants` expands each controller's grid × the scenario-wide grid × the
-disturbance suite into named :class:`Variant` objects, building each controller's
+:func:`resolve_variants` expands each controller's grid × the scenario-wide grid × its
+space-filling ``design`` (:func:`design_points`) × the disturbance suite into named
+:class:`Variant` objects, building each controller's
 parameters (so a bad one is reported at its key) and checking that the plant has every
 capability a disturbance needs; :func:`check_names` refuses a name that could not be
 part of a file name. :class:`Scenario` is what the runner, the recorder and
@@ -17,11 +18,14 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
+import typing
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
+from scipy.stats import qmc
 
 from haic_mj import registry
 from haic_mj.params import ParamError
@@ -35,7 +39,15 @@ from haic_mj.scenario.limits import (
     bad_char,
     name_problem,
 )
-from haic_mj.scenario.schema import ArcStarts, ControllerEntry, ScenarioModel, Sensor, Stop
+from haic_mj.scenario.schema import (
+    DESIGN_DIGITS,
+    GRID_SECTIONS,
+    ArcStarts,
+    ControllerEntry,
+    ScenarioModel,
+    Sensor,
+    Stop,
+)
 from haic_mj.scenario.tasks import DrawnEntry, RandomStarts, disturbance_entries, entry_list
 
 #: A grid point: ``((key, value), ...)`` in the grid's key order.
@@ -58,6 +70,8 @@ class Variant(BaseModel):
     plant: Any  # the plant's typed params model (``.type`` names the plant)
     sensor: Sensor
     stop: Stop
+    #: The scenario-wide grid and design values: ``((key, value), ...)``, keys as written.
+    point: Point = ()
 
 
 class Scenario(BaseModel):
@@ -111,6 +125,14 @@ class Scenario(BaseModel):
         out = self.model.model_dump(mode="json")
         for loc, entry in self.drawn.items():
             entry_list(out, loc)[loc[-1]] = entry
+        if out["design"] is None:  # summary.json as before the key existed
+            del out["design"]
+        for key in self.model.design.keys if self.model.design else ():
+            *where, field = _key_path(key)  # a design key is the design's, not its section's
+            node = out
+            for part in where:
+                node = node[part]
+            node.pop(field, None)
         return _type_first(out)
 
 
@@ -140,8 +162,9 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
             would have the same name.
     """
     _check_grid_overrides(model)
-    scenario_points = _points(model.grid)
     entries = _entries(model, drawn or {})
+    _check_design(model, entries[None])
+    scenario_points = [g + d for g in _points(model.grid) for d in design_points(model)]
     suite = [(c, lv, entries[c, lv]) for c, levels in model.suite.items() for lv in levels]
     variants: list[Variant] = []
     for ci, entry in enumerate(model.controllers):
@@ -151,6 +174,7 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
             _check_grid_name(ctrl_name, ("controllers", ci, "grid"))
             for sc_point in scenario_points:
                 sections = _sections(model, sc_point)
+                base = _design_disturbances(model, entries[None], sc_point)
                 name = _name(ctrl_name, tuple((k.rsplit(".", 1)[-1], v) for k, v in sc_point))
                 _check_grid_name(name, ("grid",))
                 for cls, level, extra in suite or [("", "", ())]:
@@ -161,9 +185,10 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
                             controller_name=ctrl_name,
                             params=params,
                             runs_every=entry.runs_every,
-                            disturbances=entries[None] + extra,
+                            disturbances=base + extra,
                             disturbance=cls,
                             level=level,
+                            point=sc_point,
                             **sections,
                         )
                     )
@@ -282,14 +307,133 @@ def _sections(model: ScenarioModel, point: Point) -> dict[str, Any]:
     sections = {"sensor": model.sensor, "stop": model.stop, "plant": model.plant}
     for key, value in point:
         sec, _, field = key.partition(".")
-        try:
-            sections[sec] = type(sections[sec]).model_validate(
-                {**sections[sec].model_dump(), field: value}
-            )
-        except (ValidationError, ValueError) as err:
-            msg = describe(err.errors()[0]) if isinstance(err, ValidationError) else err
-            raise LocatedError(("grid", key), str(msg)) from None
+        if sec in sections:
+            loc = ("grid", key) if key in model.grid else ("design", "keys", key)
+            sections[sec] = _with(sections[sec], field, value, loc)
     return sections
+
+
+def _with(section: BaseModel, field: str, value: Any, loc: tuple, what: str = "") -> Any:
+    """``section`` with ``field`` set to ``value``, validated by its own model."""
+    try:
+        return type(section).model_validate({**section.model_dump(), field: value})
+    except (ValidationError, ValueError) as err:
+        msg = describe(err.errors()[0]) if isinstance(err, ValidationError) else err
+        raise LocatedError(loc, f"{what}{msg}") from None
+
+
+# ---------------------------------------------------------------------------- the design
+
+
+def design_points(model: ScenarioModel) -> list[Point]:
+    """The points of the scenario's space-filling ``design`` (``[()]`` without one).
+
+    ``scipy.stats.qmc`` draws ``points`` samples of the unit cube (a scrambled Sobol'
+    sequence or a Latin hypercube, seeded by ``design.seed``: the same seed gives the
+    same points bitwise), scaled to each key's ``[low, high]``; a value is rounded to
+    :data:`~haic_mj.scenario.schema.DESIGN_DIGITS` significant digits, so the variant's
+    name holds exactly the value run, and a key whose field is an integer to a whole number.
+    """
+    d = model.design
+    if d is None:
+        return [()]
+    keys = list(d.keys)
+    engine = qmc.Sobol if d.type == "sobol" else qmc.LatinHypercube
+    unit = engine(len(keys), scramble=True, rng=d.seed).random(d.points)
+    whole = [_is_integer(model, k) for k in keys]
+    out = []
+    for row in unit:
+        values = (_design_value(u, d.keys[k], w) for u, k, w in zip(row, keys, whole, strict=True))
+        out.append(tuple(zip(keys, values, strict=True)))
+    return out
+
+
+def _design_value(u: float, span: tuple[float, float], whole: bool) -> float | int:
+    """``u`` in [0, 1) as a value of ``span``: rounded, and kept within it."""
+    lo, hi = span
+    x = lo + u * (hi - lo)
+    if whole:
+        return int(min(max(round(x), math.ceil(lo)), math.floor(hi)))
+    return min(max(float(f"{x:.{DESIGN_DIGITS}g}"), lo), hi)
+
+
+def _key_path(key: str) -> tuple[Any, ...]:
+    """A design key as the path of its field: ``("plant", "x")``, ``("disturbances", 0, "x")``."""
+    sec, _, rest = key.partition(".")
+    if sec == "disturbances":
+        j, _, field = rest.partition(".")
+        return (sec, int(j) if j.isascii() and j.isdigit() else j, field)
+    return (sec, rest)
+
+
+def _is_integer(model: ScenarioModel, key: str) -> bool:
+    """Whether the field a design key sets holds whole numbers only (rounded, then)."""
+    *where, field = _key_path(key)
+    section = model.disturbances[where[1]] if len(where) > 1 else getattr(model, where[0])
+    annotation = type(section).model_fields[field].annotation
+    args = typing.get_args(annotation) or (annotation,)
+    return int in args and not any(a is float or typing.get_origin(a) is typing.Annotated
+                                   for a in args)  # fmt: skip
+
+
+def _check_design(model: ScenarioModel, entries: tuple) -> None:
+    """Each design key names a field the design may set, set nowhere else, and its range's
+    ends are values that field takes (so every point between them is).
+
+    Raises:
+        LocatedError: at ``design.keys.<key>``, one line: an unknown key, a key the grid
+            or its section also sets, a drawn disturbance entry, or an end out of bounds.
+    """
+    if model.design is None:
+        return
+    for key, (lo, hi) in model.design.keys.items():
+        loc = ("design", "keys", key)
+        target = _design_target(model, entries, key, loc)
+        field = _key_path(key)[-1]
+        whole = _is_integer(model, key)
+        for end, value in (("low", lo), ("high", hi)):
+            value = round(value) if whole else value
+            _with(target, field, value, loc, f"its {end} end {value:g}: ")
+
+
+def _design_target(model: ScenarioModel, entries: tuple, key: str, loc: tuple) -> BaseModel:
+    """The section or disturbance entry a design key sets; refused where it may not."""
+    path = _key_path(key)
+    if path[0] == "disturbances":
+        j = path[1]
+        if not isinstance(j, int) or j >= len(entries):
+            have = f"it has {len(entries)}"
+            raise LocatedError(loc, f"{key!r}: disturbances has no entry {j} ({have}); "
+                               "write disturbances.<j>.<key>")  # fmt: skip
+        target = entries[j]
+        if isinstance(target, DrawnEntry):
+            raise LocatedError(loc, f"{key!r}: disturbance {j} is drawn per run; a design "
+                               "sets a fixed value")  # fmt: skip
+    else:
+        target = getattr(model, path[0]) if path[0] in GRID_SECTIONS else None
+    fields = [f for f in type(target).model_fields if f != "type"] if target is not None else []
+    if len(path) < 2 or path[-1] not in fields:
+        sections = ", ".join(f"{s}.<key>" for s in GRID_SECTIONS)
+        raise LocatedError(loc, f"unknown design key {key!r}; allowed: {sections}, "
+                           "disturbances.<j>.<key>")  # fmt: skip
+    if key in model.grid:
+        raise LocatedError(loc, f"{key!r} is also varied by the scenario's grid; vary it in one")
+    if path[-1] in target.model_fields_set:
+        where = ".".join(str(p) for p in path[:-1])
+        raise LocatedError(loc, f"also set in {where} ({path[-1]}: "
+                           f"{getattr(target, path[-1])!r}), which the design overrides; "
+                           f"set it in {where} or in design, not both")  # fmt: skip
+    return target
+
+
+def _design_disturbances(model: ScenarioModel, entries: tuple, point: Point) -> tuple:
+    """Every variant's disturbance entries with a design point's ``disturbances.<j>.<key>``."""
+    out = list(entries)
+    for key, value in point:
+        path = _key_path(key)
+        if path[0] == "disturbances":
+            out[path[1]] = _with(out[path[1]], path[2], value, ("design", "keys", key))
+    return tuple(out)
 
 
 def _check_unique(variants: list[Variant]) -> None:
