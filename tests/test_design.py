@@ -137,4 +137,7 @@ def test_the_shipped_search_and_its_pilot_cut():
             "disturbances.0.latency", "sensor.sigma_xy", "plant.wheel_servo_tau",
             "plant.wheel_speed_resolution"} == keys  # fmt: skip
     pilot = load_scenario(SEARCH, ["design.points=8"])
-    assert [v.name for v in pilot.variants[:8]] == [v.name for v in sc.variants[:8]]
+    assert [v.name for v in pilot.variants] == [v.name for v in sc.variants[:16]]
+    # a point's two ε side by side, so a run cut short leaves whole points
+    assert [v.point for v in sc.variants[::2]] == [v.point for v in sc.variants[1::2]]
+    assert [float(v.params.eps) for v in sc.variants[:4]] == [0.05, 0.005, 0.05, 0.005]

@@ -19,6 +19,7 @@ Imports :mod:`haic_mj.report.data`, :mod:`haic_mj.metrics` (the attempt index) a
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 from collections.abc import Iterable
@@ -543,7 +544,10 @@ def draw_search_map(points: list[GridPoint], out: Path, top: int = CONFIRM) -> P
     share = [p.reached(SMALL_EPS)[0] / max(p.reached(SMALL_EPS)[1], 1) for p in ok]
     image = None
     rest = [p for p in points if not feasible(p)]
+    attempts = {t: c[1] for t, c in points[0].counts.get(SMALL_EPS, {}).items()}
+    everything = sum(trajectory_g(n, n, THESIS_REACHED.get(t, 0)) for t, n in attempts.items())
     for ax, (i, key) in zip(axes.flat, enumerate(keys), strict=False):
+        ax.axhline(everything, color="k", ls=":", lw=0.8, label="G of every goal reached")
         ax.scatter(*_xy(rest, i), c="0.75", marker="x", s=14, label="eps=0.05 < 48/50")
         image = ax.scatter(*_xy(ok, i), c=share, cmap="RdYlGn", vmin=0, vmax=1, s=22,
                            edgecolors="k", linewidths=0.4)  # fmt: skip
@@ -593,15 +597,12 @@ def refine_scenarios(path: Path, points: list[GridPoint], out_dir: Path) -> list
     around = {k: _around(v, spans[k]) for k, v in zip(spans, at, strict=True)}
     design = {**raw["design"], "type": "sobol", "points": 32, "keys": around}
     refine = {**raw, "name": f"{base}_refine", "laps": 3, "repeats": 3, "design": design}
-    written = []
-    for name, scenario in (
-        ("calibration_confirm.yaml", confirm),
-        ("calibration_refine.yaml", refine),
-    ):
+    for scenario in (confirm, refine):
         scenario["description"] = f"{scenario['name']}: from the search in {path}"
-        (out_dir / name).write_text(yaml.safe_dump(scenario, sort_keys=False))
-        written.append(out_dir / name)
-    return written
+    files = (out_dir / "calibration_confirm.yaml", out_dir / "calibration_refine.yaml")
+    for file, scenario in zip(files, (confirm, refine), strict=True):
+        file.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    return list(files)
 
 
 def _around(value: float, span: list[float]) -> list[float]:
@@ -613,11 +614,9 @@ def _around(value: float, span: list[float]) -> list[float]:
 
 def search_figures(path: Path, points: list[GridPoint], out_dir: Path) -> list[Path]:
     """A search's ranked table (``calibration.md``), its map and the refine scenarios."""
-    if (Path(path) / "record.npz").exists():
-        with read_record(path) as rec:
-            text = search_table(points, rec)
-    else:
-        text = search_table(points)
+    recorded = (Path(path) / "record.npz").exists()
+    with read_record(path) if recorded else contextlib.nullcontext() as rec:
+        text = search_table(points, rec)
     table = out_dir / "calibration.md"
     table.write_text(text + "\n")
     return [draw_search_map(points, out_dir / "calibration_map.png"), table,

@@ -192,6 +192,9 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
                             **sections,
                         )
                     )
+    if model.design is not None:  # a design point's variants side by side: a run cut short
+        order = {p: i for i, p in enumerate(scenario_points)}  # leaves whole points
+        variants.sort(key=lambda v: order[v.point])
     _check_unique(variants)
     _check_primary(model, variants)
     return _only(model, variants)
