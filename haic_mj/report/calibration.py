@@ -504,7 +504,8 @@ def search_table(points: list[GridPoint], rec: Any = None, top: int = TOP) -> st
         f"calibration search: {len(points)} points ranked by G = sum over traj-1..5 of the "
         f"two-sample binomial log-likelihood ratio of eps={SMALL_EPS}'s reached/attempts "
         f"against the thesis' {thesis} of {THESIS_LAPS} (0: the thesis' shares); first the "
-        f"points where eps={LARGE_EPS} reaches >= {LARGE_EPS_MIN:.0%} (48/50), then the rest",
+        f"points where eps={LARGE_EPS} reaches >= {LARGE_EPS_MIN:.0%} (48/50), then the rest "
+        "(x)",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -613,7 +614,11 @@ def _around(value: float, span: list[float]) -> list[float]:
 
 
 def search_figures(path: Path, points: list[GridPoint], out_dir: Path) -> list[Path]:
-    """A search's ranked table (``calibration.md``), its map and the refine scenarios."""
+    """A search's ranked table (``calibration.md``), its map and the refine scenarios, over
+    the points both ε have run (a search cut short has a last point half run)."""
+    points = [p for p in points if {LARGE_EPS, SMALL_EPS} <= set(p.counts)]
+    if not points:
+        return []
     recorded = (Path(path) / "record.npz").exists()
     with read_record(path) if recorded else contextlib.nullcontext() as rec:
         text = search_table(points, rec)
