@@ -354,7 +354,7 @@ def design_points(model: ScenarioModel) -> list[Point]:
 def _design_value(u: float, span: tuple[float, float], whole: bool) -> float | int:
     """``u`` in [0, 1) as a value of ``span``: rounded, and kept within it."""
     lo, hi = span
-    x = lo + u * (hi - lo)
+    x = lo * (1.0 - u) + hi * u  # no overflow for any finite ends
     if whole:
         return int(min(max(round(x), math.ceil(lo)), math.floor(hi)))
     return min(max(float(f"{x:.{DESIGN_DIGITS}g}"), lo), hi)
