@@ -526,8 +526,8 @@ def search_table(points: list[GridPoint], rec: Any = None, top: int = TOP) -> st
     seen = sum(m.flag() == "yes" for m in flags.values())
     chain = sum(m.flag() == "chain?" for m in flags.values())
     lines += ["", f"{n_ok} of {len(points)} points feasible (eps={LARGE_EPS} >= 48/50 "
-              f"scaled); the mechanism seen at {seen} (record.npz's signals); its runs.csv "
-              f"part (traj-3 failed unsettled, then traj-4) at {chain}, no record"]  # fmt: skip
+              f"scaled); the mechanism at {seen}" + (f", runs.csv's part of it (no record.npz)"
+              f" at {chain}" if chain else "")]  # fmt: skip
     return "\n".join(lines)
 
 
