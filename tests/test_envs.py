@@ -109,3 +109,10 @@ def test_an_unknown_cell_names_the_cells():
         gym.make(ENV_ID, disturbance="floor", level="extreme")
     with pytest.raises(ScenarioError, match="no suite"):
         gym.make(ENV_ID, scenario="thesis_noise", disturbance="floor", level="hard")
+
+
+def test_a_scenario_of_many_variants_gives_one_task():
+    """The env runs one controller on one cell: a scenario's grid and design are dropped,
+    so the calibration search's 256 points x 2 eps become the one agent variant."""
+    assert len(task_scenario("thesis_calibration_search").variants) == 1
+    assert len(task_scenario("thesis_calibration").variants) == 1

@@ -97,14 +97,14 @@ def task_scenario(
 ) -> Scenario:
     """The scenario an env runs: ``source`` with the agent as its only controller, one
     cell of its robustness suite (``disturbance``, ``level``), the plant ``plant`` (its
-    own when None), no grid and no frontier, then ``overrides`` (``--set`` items).
+    own when None), no grid, design or frontier, then ``overrides`` (``--set`` items).
 
     Raises:
         ScenarioError: an unknown cell or plant, or what loading the scenario says.
     """
     raw = _raw(source)
     raw["controllers"] = [{"type": "policy", "label": "agent"}]
-    for key in ("grid", "frontier"):
+    for key in ("grid", "design", "frontier"):
         raw.pop(key, None)
     if isinstance(raw.get("report"), dict):
         raw["report"] = {**raw["report"], "primary": None}
