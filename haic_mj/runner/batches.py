@@ -47,12 +47,15 @@ def plan_batches(
 ) -> list[tuple[int, np.ndarray]]:
     """Split variants × runs into batches for ``workers`` processes.
 
-    Batched controllers on batched plants (HAIC, AIC, polar on the unicycle or on MuJoCo,
-    whose runs step in lockstep) get one batch per variant, or a few to feed the workers,
-    and no more runs a batch than the plant's ``max_batch`` (MuJoCo: 32), so an
-    interruption loses little. A controller or plant that loops over runs
-    (``batched = False``: MPC) gains nothing from big batches, so each run is a batch —
-    the pool balances them, and each finished run is written to disk at once.
+    On a batched plant (the unicycle, MuJoCo: runs step in lockstep) a variant gets one
+    batch, or a few to feed the workers, and no more runs a batch than the plant's
+    ``max_batch`` (MuJoCo: 32), so an interruption loses little. That holds for a
+    controller that loops over its runs too (``batched = False``: the MPCs, one solve per
+    run): its batch still shares the loop's per-period Python and the plant's one physics
+    call a period, which for ``mpc_deployable`` on a 20-seed suite cell halved the time
+    (64.7 s to 32.9 s on one core, the same runs.csv). A plant that is not batched steps
+    each run alone, so each run is a batch: the pool balances them, and each finished run
+    is written to disk at once.
     Runs in ``skip`` — ``(variant, run)`` pairs already on disk — are left out
     (``--resume``); a variant with ``runs_every = n`` runs only every n-th run.
     """
@@ -69,7 +72,7 @@ def plan_batches(
 def batch_count(variant: Variant, runs: int, workers: int, variants: int) -> int:
     """How many batches :func:`plan_batches` makes of ``runs`` runs of ``variant``."""
     plant = registry.get("plants", variant.plant.type)
-    if not (plant.batched and controller_class(variant.controller).batched):
+    if not plant.batched:
         return runs
     n = 1 if workers <= 1 else max(1, math.ceil(2 * workers / variants))
     limit = plant.max_batch
