@@ -13,18 +13,20 @@ from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.report.calibration import (
     Attempt,
     GridPoint,
-    Mechanism,
     calibration_table,
     consistent,
     draw_map,
+    signature,
+    verdict,
+)
+from haic_mj.report.calibration_search import (
+    Mechanism,
     feasible,
     mechanism,
     ranked,
     score,
     search_table,
-    signature,
     trajectory_g,
-    verdict,
 )
 from haic_mj.scenario import ScenarioError, load_scenario
 

@@ -21,7 +21,8 @@ what the components declare, never from the names of controllers or variants:
 * ``thesis`` — the thesis' chapter-5 numbers beside ours (arena table, where it is
   "NOT reproduced"), kept apart from the generic tables;
 * ``calibration`` — the calibration map over a plant grid and the failure signatures
-  (figure set ``calibration``, docs/calibration.md).
+  (figure set ``calibration``, docs/calibration.md); ``calibration_search`` — a
+  ``design:`` of points scored per trajectory, ranked, and the scenarios that refine it;
 
 Imports: ``haic_mj.reader`` (reading the files, checked), ``haic_mj.scenario``
 (rebuilding the variants), ``haic_mj.controllers.base`` and ``haic_mj.registry``
@@ -29,8 +30,9 @@ Imports: ``haic_mj.reader`` (reading the files, checked), ``haic_mj.scenario``
 attempt index), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
 ``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
 sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two,
-``calibration`` only ``data``, ``tables`` also ``thesis`` and ``robustness``, ``figures``
-also ``robustness``, ``tables`` and ``calibration``.
+``calibration`` only ``data``, ``calibration_search`` those two, ``tables`` also
+``thesis`` and ``robustness``, ``figures`` also ``robustness``, ``tables`` and both
+calibration modules.
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ from haic_mj.plotting import pyplot, save
 from haic_mj.reader import read_record, read_runs, read_summary
 from haic_mj.registry import controller_class
 from haic_mj.report.aggregates import TAUS, aggregates
-from haic_mj.report.calibration import calibration_figures
+from haic_mj.report.calibration import calibration_figures, design_keys
+from haic_mj.report.calibration_search import search_report
 from haic_mj.report.data import by_variant, read_timing, scenario_variants
 from haic_mj.report.numerics import numerics_figures
 from haic_mj.report.robustness import paired, robustness_matrix, suite_keys
@@ -63,8 +64,9 @@ def figures(path: Path) -> list[Path]:
         written += _robustness_figure(rows, out_dir)
         primary = summary["resolved"].get("report", {}).get("primary")
         written += _aggregates_figure(rows, primary, out_dir)
-    if "calibration" in sets:  # the thesis calibration map (report/calibration.py)
-        written += calibration_figures(path, rows, summary, out_dir)
+    if "calibration" in sets:  # a grid's map (report/calibration.py) or a design's search
+        figures = search_report if design_keys(summary) else calibration_figures
+        written += figures(path, rows, summary, out_dir)
     if "numerics" in sets:  # the numerics study's verdicts (report/numerics.py)
         written += numerics_figures(path, rows, summary, out_dir)
     if "frontier" in sets and (path / "frontier.csv").exists():
