@@ -15,6 +15,8 @@ from tests.conftest import run_cli
 QUICK_NOISE = ["--set", "repeats=3", "--set", "stop.timeout=30"]
 
 
+# 22 s: CI reached 845 s of 900 (session 9); test_mujoco_lockstep keeps workers 1/2/Dask in CI
+@pytest.mark.slow
 def test_runs_csv_is_byte_identical_for_any_worker_count(tmp_path):
     outs = []
     for i, workers in enumerate(("1", "2", "2")):
@@ -100,6 +102,7 @@ def test_report_writes_the_figures(tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow  # 14 s: CI reached 845 s of its 900 (session 9)
 def test_noise_report_draws_figures_4_14_to_4_17(tmp_path):
     out = tmp_path / "noise"
     proc = run_cli("run", "thesis_noise", *QUICK_NOISE, "--out", str(out), "--quiet", "--report")

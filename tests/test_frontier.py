@@ -494,6 +494,7 @@ def test_rerun_is_refused_for_a_frontier_before_anything_runs(write_scenario, tm
     assert not out.exists()
 
 
+@pytest.mark.slow  # 15 s (a whole search to resume): CI reached 845 s of 900 (session 9)
 def test_rerun_is_refused_when_resuming_a_frontier(write_scenario, tmp_path):
     from tests.test_results_ownership import snapshot
 
