@@ -122,7 +122,8 @@ def main() -> None:
         total["after"] += a[0] * per_suite
         print(f"{label(c):<28} {b[0]:>13.3f} {a[0]:>12.3f} {b[0] / a[0]:>6.2f} "
               f"{b[1]:>11.3f} {a[1]:>10.3f}")  # fmt: skip
-    print(f"the full suite ({per_suite} runs per controller) at these rates, workers "
+    who = "its controllers" if args.only is None else "the controllers timed"
+    print(f"{who} in the full suite ({per_suite} runs each) at these rates, workers "
           f"{args.workers}: before {total['before'] / 60:.1f} min, after "
           f"{total['after'] / 60:.1f} min (ratio {total['before'] / total['after']:.2f}); "
           "medians of rounds; the cut's cells' per-run costs, start-up taken off")  # fmt: skip
