@@ -73,8 +73,6 @@ DIVERGENCE_FLOOR_M = 1.0
 FAULT_CHARS = 240
 
 
-#: What a fault line may not hold: control characters (C0, DEL, C1), bidirectional and
-#: zero-width format characters, line and paragraph separators.
 class Observer(Protocol):
     """Watches a batch as it runs (the live Rerun stream uses it); it must not change data.
 
