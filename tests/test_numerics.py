@@ -41,3 +41,25 @@ def test_each_setting_is_judged_against_the_reference(tmp_path, write_scenario):
     (table,) = [p for p in figures(out) if p.name == "numerics.md"]
     text = table.read_text()
     assert text.count("\n") == 4 and "| haic | 2 ms implicitfast" in text
+
+
+def test_the_suite_part_runs_the_suites_medium_and_hard_cells_as_the_suite_does():
+    """numerics_suite.yaml copies robustness.yaml (extends cannot drop the mild levels):
+    a change to the suite must reach the copy, or the study compares other cells."""
+    import yaml
+
+    from tests.conftest import REPO
+
+    def raw(name):
+        return yaml.safe_load((REPO / "scenarios" / f"{name}.yaml").read_text())
+
+    suite, study = raw("robustness"), raw("numerics_suite")
+    wanted = {c: {lv: d for lv, d in levels.items() if lv != "mild"}
+              for c, levels in suite["suite"].items()}  # fmt: skip
+    assert study["suite"] == wanted
+    for key in ("plant", "dt", "starts", "repeats", "seed", "goals", "sensor", "stop"):
+        assert study[key] == suite[key], key
+    assert [c["params"] for c in study["controllers"]] == [
+        next(c["params"] for c in suite["controllers"] if c.get("label") == "haic alg2"),
+        next(c["params"] for c in suite["controllers"] if c["type"] == "robust_haic"),
+    ]

@@ -28,7 +28,8 @@ from haic_mj.scenario import load_scenario
 from tests.conftest import REPO, run_cli
 
 SHIPPED = (
-    "aic_limit", "arena_deadband", "compare", "numerics_arena", "policy_vs_haic", "robustness",
+    "aic_limit", "arena_deadband", "compare", "numerics_arena", "numerics_suite", "policy_vs_haic",
+    "robustness",
     "robustness_frontier",
     "thesis_arena", "thesis_arena_calibrated", "thesis_calibration", "thesis_calibration_search",
     "thesis_noise",
