@@ -20,4 +20,4 @@ controllers:
     grid:
       eps: [0.05, 0.005]
 report:
-  figures: [arena, calibration]
+  figures: [arena, calibration, thesis]   # thesis: Figures 5-5, 5-7 to 5-11, its counts beside

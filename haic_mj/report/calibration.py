@@ -27,10 +27,9 @@ from typing import Any
 import numpy as np
 
 from haic_mj.metrics import attempt_index
-from haic_mj.plotting import pyplot, save
+from haic_mj.plotting import pyplot
 from haic_mj.reader import read_record
 from haic_mj.report.data import fmt, param, scenario_variants
-from haic_mj.scenario.limits import safe_name
 
 #: The thesis' two ε (5-2): the large one reached every goal, the small one 36/50 (72 %).
 LARGE_EPS, SMALL_EPS = 0.05, 0.005
@@ -191,7 +190,6 @@ def calibration_figures(path: Path, rows: list[dict], summary: dict, out_dir: Pa
         variants = scenario_variants(summary, path)
         with read_record(path) as rec:
             text += "\n\n" + signature_table(rec, rows, variants)
-            written += signature_figures(rec, rows, variants, out_dir)
     table = out_dir / "calibration.md"
     table.write_text(text + "\n")
     return [*written, table]
@@ -265,7 +263,7 @@ def draw_map(points: list[GridPoint], out: Path) -> Path:
 # --- the failures' signatures (Figures 5-9 to 5-11) -----------------------------------------
 #: record.npz signals the signature figures read (HAIC's declared signals, ctrl.*).
 SIGNATURE_SIGNALS = ("attempt", "t", "pose_goal_frame", "u", "ctrl.n", "ctrl.mu_r",
-                     "ctrl.mu_r_p", "ctrl.o_T")  # fmt: skip
+                     "ctrl.mu_r_p", "ctrl.o_T", "ctrl.mu")  # fmt: skip
 #: The tail of an attempt (s) over which a failure's signature is judged.
 TAIL_S = 20.0
 
@@ -347,42 +345,3 @@ def signature_table(rec: Any, rows: list[dict], variants: dict[str, Any]) -> str
             counts = ", ".join(f"{k} {sum(s[k] for s in sigs)}" for k in flags)
             lines.append(f"  {name}: traj-{traj}: {len(failed)} failed; {counts}")
     return "\n".join(lines)
-
-
-def signature_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_dir: Path):
-    """Figure 5-9 (traj-3: θ, μ_r, n against ε) and 5-10/5-11 (traj-4: x, μ_r vs o_T, μ'_r)
-    for every ε variant with a failed attempt of that trajectory; reached attempts thick."""
-    plt = pyplot()
-    written = []
-    panels = {3: (("θ [rad]", lambda s: s["pose_goal_frame"][:, 2]),
-                  ("μ_r [rad]", lambda s: s["ctrl.mu_r"]), ("n [m/s]", lambda s: s["ctrl.n"])),
-              4: (("x [m]", lambda s: s["pose_goal_frame"][:, 0]),
-                  ("o_T − μ_r [rad]",
-                   lambda s: np.angle(np.exp(1j * (s["ctrl.o_T"] - s["ctrl.mu_r"])))),
-                  ("μ'_r [rad/s]", lambda s: s["ctrl.mu_r_p"]))}  # fmt: skip
-    for name, v in variants.items():
-        eps = param(v, "eps")
-        for traj, spec in panels.items():
-            atts = attempts_of(rec, name, rows, traj)
-            if eps is None or all(a.reached for a in atts):
-                continue
-            fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
-            for a in atts:
-                for ax, (_, f) in zip(axes, spec, strict=True):
-                    ax.plot(a.t, f(a.signals), lw=2.2 if a.reached else 0.8)
-            for ax, (label, _) in zip(axes, spec, strict=True):
-                ax.set_ylabel(label)
-            if traj == 3:
-                axes[2].set_yscale("log")
-                axes[2].axhline(float(eps), color="k", ls="--", label=f"ε = {eps}")
-                axes[2].legend()
-            axes[2].set_xlabel("t since the goal was sent [s]")
-            fig.suptitle(f"{name}: traj-{traj}, every attempt (thick: reached) — thesis "
-                         f"{'Fig. 5-9' if traj == 3 else 'Figs. 5-10, 5-11'}")  # fmt: skip
-            written.append(save(fig, out_dir / f"signature_traj{traj}_{_slug(name)}.png"))
-    return written
-
-
-def _slug(name: str) -> str:
-    """A variant's name as part of a figure's file name (within the length a name may be)."""
-    return safe_name("".join(c if c.isalnum() or c in "._-" else "_" for c in name))

@@ -17,6 +17,7 @@ from haic_mj.metrics import component_columns
 from haic_mj.reader import read_table
 from haic_mj.registry import ComponentError, controller_class
 from haic_mj.scenario import ScenarioError, from_mapping
+from haic_mj.scenario.limits import safe_name
 
 
 def fmt(v: Any, spec: str = ".3g") -> str:
@@ -87,3 +88,8 @@ def counter_columns(controller: str) -> tuple[str, ...]:
     except ComponentError:
         return ()
     return tuple(component_columns("controllers", cls))
+
+
+def slug(name: str) -> str:
+    """A variant's name as part of a figure's file name (within the length a name may be)."""
+    return safe_name("".join(c if c.isalnum() or c in "=.-" else "_" for c in name))

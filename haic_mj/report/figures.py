@@ -13,7 +13,12 @@
   HAIC signals they draw: θ with μ_θ; n with the reference lines its controller declares
   for the ``n`` panel (HAIC's ε); σ_oT⁻¹ and σ_μr⁻¹; c(t) on a log axis, from record.npz;
 * ``timeseries`` — goal-frame pose and input of the first run of each variant;
-* ``calibration`` — the thesis calibration map and its table (:mod:`.calibration`).
+* ``calibration`` — the thesis calibration map and its table (:mod:`.calibration`), or a
+  calibration search's ranked points (:mod:`.calibration_search`);
+* ``numerics`` — the numerics study's verdicts per cell (:mod:`.numerics`);
+* ``frontier`` — a frontier's success against the disturbance level (frontier/figures.py);
+* ``thesis`` — Figures 5-5, 5-7 to 5-11 in the thesis' layout, the thesis' counts beside
+  the model's, from record.npz (:mod:`.thesis_figures`).
 
 matplotlib is imported on the first figure only (with the Agg backend), so the tables
 work without it.
@@ -33,10 +38,10 @@ from haic_mj.registry import controller_class
 from haic_mj.report.aggregates import TAUS, aggregates
 from haic_mj.report.calibration import calibration_figures, design_keys
 from haic_mj.report.calibration_search import search_report
-from haic_mj.report.data import by_variant, read_timing, scenario_variants
+from haic_mj.report.data import by_variant, read_timing, scenario_variants, slug
 from haic_mj.report.numerics import numerics_figures
 from haic_mj.report.robustness import paired, robustness_matrix, suite_keys
-from haic_mj.scenario.limits import safe_name
+from haic_mj.report.thesis_figures import thesis_figures
 from haic_mj.stats import paired_rate_difference
 
 __all__ = ["figures"]
@@ -71,14 +76,16 @@ def figures(path: Path) -> list[Path]:
         written += numerics_figures(path, rows, summary, out_dir)
     if "frontier" in sets and (path / "frontier.csv").exists():
         written += frontier_figures(path, out_dir)
-    if ("noise" in sets or "timeseries" in sets) and (path / "record.npz").exists():
+    if {"noise", "timeseries", "thesis"} & set(sets) and (path / "record.npz").exists():
         rec = read_record(path)
         names = [str(n) for n in rec["variants"]]
+        variants = scenario_variants(summary, path)
         if "noise" in sets:
-            variants = scenario_variants(summary, path)
             written += _noise_figures(rec, names, variants, out_dir)
         if "timeseries" in sets:
             written += _timeseries_figures(rec, names, out_dir)
+        if "thesis" in sets:  # Figures 5-5, 5-7 to 5-11 (report/thesis_figures.py)
+            written += thesis_figures(rec, rows, variants, out_dir)
     return written
 
 
@@ -93,11 +100,6 @@ def _reference_lines(variant: Any, group: str) -> list:
         return []
     lines = controller_class(variant.controller).reference_lines(variant.params)
     return [line for line in lines if line.group == group]
-
-
-def _slug(name: str) -> str:
-    """A variant's name as part of a figure's file name (within the length a name may be)."""
-    return safe_name("".join(c if c.isalnum() or c in "=.-" else "_" for c in name))
 
 
 def _sweep_figures(rows: list[dict], out_dir: Path) -> list[Path]:
@@ -257,7 +259,7 @@ def _arena_figures(rows: list[dict], out_dir: Path) -> list[Path]:
                 "reached goals only (Fig. 5-8)" if tag == "reached" else "all attempts (5-5, 5-7)"
             )
             fig.suptitle(f"{name}: final error per trajectory, {what}")
-            written.append(save(fig, out_dir / f"arena_{_slug(name)}_{tag}.png"))
+            written.append(save(fig, out_dir / f"arena_{slug(name)}_{tag}.png"))
     return written
 
 
@@ -284,7 +286,7 @@ def _noise_figures(rec, names: list[str], variants: dict[str, Any], out_dir: Pat
         axes[3].set_ylabel("c(t)")
         axes[3].set_xlabel("t [s]")
         axes[0].set_title(f"Figures 4-14..4-17: {name} (run 0)")
-        written.append(save(fig, out_dir / f"noise_{_slug(name)}.png"))
+        written.append(save(fig, out_dir / f"noise_{slug(name)}.png"))
     return written
 
 

@@ -207,6 +207,7 @@ FigureSet = Literal[
     "calibration",
     "frontier",
     "numerics",
+    "thesis",
 ]
 
 
