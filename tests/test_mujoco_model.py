@@ -270,6 +270,13 @@ def test_a_lagged_servo_follows_its_command_late():
     # first period: 1 - (τ/T)(1 - e^(-T/τ)) = 37 % of the setpoint's way on average
     assert lagged[0] < 0.5 * prompt[0]
     assert lagged[-1] == pytest.approx(prompt[-1], rel=0.01)
+    # the stated time constant: the filtered setpoint covers 1 - e^(-t/τ) of a step by t
+    for tau in (0.02, 0.05, 0.1):
+        plant = MujocoRobot(MujocoParams(wheel_servo_tau=tau))
+        plant.reset(np.zeros((1, 3)))
+        plant.apply(np.array([[0.1, 0.0]]), 0.1)
+        setpoint, command = plant.data[0].act, plant.data[0].ctrl[plant.facts.act]
+        assert setpoint / command == pytest.approx(1 - np.exp(-0.1 / tau), rel=1e-6)
 
 
 def test_wheel_commands_of_finite_resolution():
