@@ -51,6 +51,8 @@ MAX_EVERY = 1_000_000
 MAX_SEED = 2**63 - 1
 #: Most values in one grid key.
 MAX_GRID_VALUES = 1000
+#: Most points of a space-filling ``design`` (each is a variant per controller variant).
+MAX_DESIGN_POINTS = 4096
 
 #: The most control periods (summed over every run's every goal attempt: runs × goals ×
 #: stop.timeout / dt) a scenario may ask for; ``--force`` lifts it. The largest shipped

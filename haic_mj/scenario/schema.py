@@ -45,6 +45,7 @@ from haic_mj.scenario.limits import (
     DT_MAX,
     DT_MIN,
     MAX_DEG,
+    MAX_DESIGN_POINTS,
     MAX_DISTANCE,
     MAX_EVERY,
     MAX_GRID_VALUES,
@@ -261,8 +262,6 @@ def _check_grid_values(key: str, values: list[Any]) -> None:
         )
 
 
-#: Most points of a space-filling ``design`` (each is a variant per controller variant).
-MAX_DESIGN_POINTS = 4096
 #: Significant digits a design value is rounded to: a variant's name holds it exactly.
 DESIGN_DIGITS = 4
 
