@@ -141,3 +141,15 @@ def test_the_shipped_search_and_its_pilot_cut():
     # a point's two ε side by side, so a run cut short leaves whole points
     assert [v.point for v in sc.variants[::2]] == [v.point for v in sc.variants[1::2]]
     assert [float(v.params.eps) for v in sc.variants[:4]] == [0.05, 0.005, 0.05, 0.005]
+
+
+def test_set_addresses_a_design_key_whole_new_or_existing():
+    """``--set design.keys.plant.caster_friction=[0, 0.1]``: the dotted rest is one key, as
+    after ``grid`` (it was split into plant → caster_friction and refused)."""
+    narrowed = load_scenario(
+        SEARCH, ["design.points=8", "design.keys.sensor.sigma_xy=[1e-6, 2e-6]"]
+    )
+    assert narrowed.model.design.keys["sensor.sigma_xy"] == (1e-6, 2e-6)
+    added = load_scenario(SEARCH, ["design.points=8", "design.keys.plant.tire_friction=[0.5, 1]"])
+    assert added.model.design.keys["plant.tire_friction"] == (0.5, 1)
+    assert all(0.5 <= v.plant.tire_friction <= 1 for v in added.variants)

@@ -258,7 +258,7 @@ def _split_key(raw: Any, parts: list[str]) -> list[str]:
     """Group dotted parts into keys, preferring the longest key that exists.
 
     So ``grid.plant.wheel_frictionloss`` addresses the grid key ``plant.wheel_frictionloss``
-    (everything after ``grid`` is one key, existing or new).
+    (everything after ``grid``, or after ``design.keys``, is one key, existing or new).
     """
     out: list[str] = []
     node, i = raw, 0
@@ -271,7 +271,8 @@ def _split_key(raw: Any, parts: list[str]) -> list[str]:
             j = i + 1
         key = ".".join(parts[i:j])
         out.append(key)
-        if key == "grid" and j < len(parts):  # grid keys are dotted paths themselves
+        # grid and design keys are dotted paths themselves
+        if (key == "grid" or out[-2:] == ["design", "keys"]) and j < len(parts):
             return [*out, ".".join(parts[j:])]
         node = _child(node, key) if isinstance(node, dict | list) else None
         i = j
