@@ -40,7 +40,14 @@ def test_each_setting_is_judged_against_the_reference(tmp_path, write_scenario):
     assert today.margins["y_N"] == max(1e-3, 2 * abs(today.shifts["y_N"]))
     (table,) = [p for p in figures(out) if p.name == "numerics.md"]
     text = table.read_text()
-    assert text.count("\n") == 4 and "| haic | 2 ms implicitfast" in text
+    summary, table = text.split("\n\n")
+    assert table.count("\n") == 4 and "| haic | 2 ms implicitfast" in table
+    assert summary.count("\n") == 3  # a header, its rule and one row per setting
+    for v, line in zip(found, summary.splitlines()[2:], strict=True):
+        broken = ", ".join(f"{b} 1" for b in v.breaks) or "—"
+        assert line == (f"| {v.setting} | {int(v.equivalent)} of 1 cells | "
+                        f"{v.reached}/2 ({v.reached_ref}) | {broken} |")  # fmt: skip
+        assert v.equivalent == (not v.breaks)
 
 
 def test_the_suite_part_runs_the_suites_medium_and_hard_cells_as_the_suite_does():

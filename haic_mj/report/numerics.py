@@ -63,12 +63,23 @@ class Verdict:
     unhealthy: int
 
     @property
-    def equivalent(self) -> bool:
+    def breaks(self) -> list[str]:
+        """What keeps the setting from equivalence here: ``success``, the columns whose
+        median moved beyond its margin, ``health``; empty where it is equivalent."""
         limit = SUCCESS_PER_20 * max(1, round(self.n / 20))
         same_rate = abs(self.reached - self.reached_ref) <= limit and self.p >= ALPHA
-        within = all(s is None or abs(s) <= self.margins[c] + SLACK
-                     for c, s in self.shifts.items())  # fmt: skip
-        return same_rate and within and self.unhealthy == 0
+        moved = [
+            c for c, s in self.shifts.items() if s is not None and abs(s) > self.margins[c] + SLACK
+        ]
+        return [
+            *([] if same_rate else ["success"]),
+            *moved,
+            *(["health"] if self.unhealthy else []),
+        ]
+
+    @property
+    def equivalent(self) -> bool:
+        return not self.breaks
 
 
 def setting_of(variant: Any) -> dict[str, Any]:
@@ -173,6 +184,28 @@ def numerics_table(found: list[Verdict]) -> str:
     return "\n".join(lines)
 
 
+def setting_summary(found: list[Verdict]) -> str:
+    """Per setting over every cell: the cells where it is equivalent, its goals reached
+    against the reference's, and how many cells each criterion breaks (the table a verdict
+    is read from when there are dozens of cells)."""
+    lines = [
+        "| setting | equivalent in | reached (reference) | cells broken by |",
+        "|---|---|---|---|",
+    ]
+    for setting in dict.fromkeys(v.setting for v in found):
+        mine = [v for v in found if v.setting == setting]
+        counts: dict[str, int] = {}
+        for v in mine:
+            for b in v.breaks:
+                counts[b] = counts.get(b, 0) + 1
+        broken = ", ".join(f"{b} {k}" for b, k in counts.items()) or "—"
+        reached = f"{sum(v.reached for v in mine)}/{sum(v.n for v in mine)} "
+        reached += f"({sum(v.reached_ref for v in mine)})"
+        equivalent = f"{sum(v.equivalent for v in mine)} of {len(mine)} cells"
+        lines.append(f"| {setting} | {equivalent} | {reached} | {broken} |")
+    return "\n".join(lines)
+
+
 def _shift_cell(v: Verdict, column: str) -> str:
     """``Δ [lo, hi] ≤ margin, p`` for one column of one verdict."""
     s, ci, p = v.shifts[column], v.intervals[column], v.two_sample_p[column]
@@ -189,5 +222,5 @@ def numerics_figures(path: Path, rows: list[dict], summary: dict, out_dir: Path)
     if not found:
         return []
     out = out_dir / "numerics.md"
-    out.write_text(numerics_table(found) + "\n")
+    out.write_text(setting_summary(found) + "\n\n" + numerics_table(found) + "\n")
     return [out]
