@@ -54,3 +54,19 @@ def test_a_count_label_puts_the_thesis_count_beside_the_models():
     assert count_label(rows, 0.05, 3) == "model 2/3, thesis 10/10"
     assert count_label(rows, 0.01, 1) == "model 1/1, thesis –"
     assert THESIS_COUNTS[0.005] == {1: 10, 2: 10, 3: 1, 4: 5, 5: 10}
+
+
+def test_figure_5_11_shows_a_traj4_failure_after_a_failed_traj3_where_there_is_one():
+    import numpy as np
+
+    from haic_mj.report.calibration import Attempt
+    from haic_mj.report.thesis_figures import failed_traj4
+
+    t = np.arange(3.0)
+    atts = [Attempt(run, 4, reached, t, {}, lap)
+            for run, lap, reached in ((0, 1, False), (0, 2, True), (0, 3, False))]  # fmt: skip
+    rows = [{"goal": 3, "run": 0, "lap": lap, "reached": lap != 3} for lap in (1, 2, 3)]
+    assert failed_traj4(rows, atts) is atts[2]  # lap 3: traj-3 failed before it
+    rows[2]["reached"] = True
+    assert failed_traj4(rows, atts) is atts[0]  # no such lap: the first failure
+    assert failed_traj4(rows, [atts[1]]) is None

@@ -71,10 +71,18 @@ def thesis_figures(rec: Any, rows: list[dict], variants: dict[str, Any], out_dir
             written.append(traj3_figure(name, eps, mine, traj3, out_dir))
         if traj4:
             written.append(traj4_figure(name, eps, mine, traj4, out_dir))
-        failed = next((a for a in traj4 if not a.reached), None)
+        failed = failed_traj4(mine, traj4)
         if failed is not None:
             written.append(traj4_failure_figure(name, failed, out_dir))
     return written
+
+
+def failed_traj4(rows: list[dict], traj4: list[Attempt]) -> Attempt | None:
+    """The failed traj-4 attempt Figure 5-11 shows: the first one right after a failed
+    traj-3 of its lap (the thesis' case, 5-2), else the first failed one."""
+    lost3 = {(r["run"], r["lap"]) for r in rows if r["goal"] == 3 and not r["reached"]}
+    failed = [a for a in traj4 if not a.reached]
+    return next((a for a in failed if (a.run, a.lap) in lost3), failed[0] if failed else None)
 
 
 def final_error_figures(name: str, eps: float, rows: list[dict], out_dir: Path) -> list[Path]:
