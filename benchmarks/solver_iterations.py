@@ -7,7 +7,7 @@ random wheel-speed command every 0.1 s (uniform in +-3 rad/s) for 40 s, then hol
 still for 20 s, and prints the mean and the largest count of each part and the share of
 steps at or above a cap of 5 and of 20.
 
-Usage: ``python benchmarks/solver_iterations.py [--seed 0]``
+Usage: ``python benchmarks/solver_iterations.py [--seed 0] [--tolerance 1e-6] [--timestep 0.004]``
 """
 
 from __future__ import annotations
@@ -23,8 +23,12 @@ from haic_mj import constants as C
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tolerance", type=float, help="the solver's tolerance (MJCF: 1e-8)")
+    ap.add_argument("--timestep", type=float, help="s (MJCF: 0.002); must divide 0.1")
     args = ap.parse_args()
     m = mujoco.MjModel.from_xml_path(str(C.CODY_SCENE_XML))
+    m.opt.tolerance = args.tolerance or m.opt.tolerance
+    m.opt.timestep = args.timestep or m.opt.timestep
     d = mujoco.MjData(m)
     per_period = round(0.1 / m.opt.timestep)
     rng = np.random.default_rng(args.seed)
