@@ -187,20 +187,25 @@ def test_shipped_calibration_scenarios_validate():
     assert not sc.model.record.enabled
     cal = load_scenario(CALIBRATED)
     assert cal.model.laps == 10
+    # held out: the search chose its point on seed 0's runs, so the report runs seed 1
+    assert (
+        cal.model.seed != load_scenario(SCENARIO_DIR / "thesis_calibration_search.yaml").model.seed
+    )
     assert {float(v.params.eps) for v in cal.variants} == {0.05, 0.005}
 
 
 @pytest.mark.slow
-def test_calibrated_model_fails_only_traj_4_with_the_small_eps():
+def test_calibrated_model_fails_traj_3_then_traj_4_with_the_small_eps():
     """One lap of thesis_arena_calibrated: ε = 0.05 reaches all five goals with a larger
-    |y_N| than ε = 0.005, whose only failure is traj-4 (docs/calibration.md)."""
+    |y_N| than ε = 0.005, which fails traj-3 and then traj-4, the robot's pair, and
+    reaches the others (docs/calibration.md)."""
     from haic_mj.runner.executors import run_scenario
 
     res = run_scenario(load_scenario(CALIBRATED, ["laps=1", "record.enabled=false"]), workers=2)
     big = [r for r in res.rows if r["variant"] == "haic alg2 eps=0.05"]
     small = [r for r in res.rows if r["variant"] == "haic alg2 eps=0.005"]
     assert all(r["reached"] for r in big)
-    assert [r["goal"] for r in small if not r["reached"]] == [4]
+    assert [r["goal"] for r in small if not r["reached"]] == [3, 4]
     reached = [abs(r["y_N"]) for r in small if r["reached"]]
     assert np.median([abs(r["y_N"]) for r in big]) > 3 * np.median(reached)
 
@@ -256,7 +261,7 @@ def test_the_thesis_own_counts_score_best():
     thesis = _search_point((10, 10, 1, 5, 10), big=(10,) * 5, n=10)
     assert score(thesis) == 0.0
     near = _search_point((3, 3, 0, 2, 3))  # the thesis' shares, as near as 3 attempts get
-    swapped = _search_point((3, 3, 3, 0, 3))  # calibrated arena's: traj-3 fine, traj-4 lost
+    swapped = _search_point((3, 3, 3, 0, 3))  # the grid's partial fit: traj-3 fine, traj-4 lost
     default = _search_point((3, 3, 3, 3, 3))  # the default model: every goal
     wrong = _search_point((0, 3, 0, 2, 3))  # traj-1 failing too
     assert 0 < score(near) < score(default) < score(wrong)

@@ -129,8 +129,9 @@ TRAJ4_PANELS: tuple[Panel, ...] = (
 )
 
 
-def _every_attempt(name, eps, rows, atts, traj, panels, fig_no, out_dir) -> Path:
-    """Every attempt of ``traj`` in ``panels`` (reached thick), with the counts in the title."""
+def _every_attempt(name, eps, rows, atts, traj, panels, fig_no, out_dir, n_panel=False) -> Path:
+    """Every attempt of ``traj`` in ``panels`` (reached thick), with the counts in the title;
+    ``n_panel``: the last panel is n, drawn on a log axis against ε."""
     plt = pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 7.5), sharex=True)
     for a in atts:
@@ -138,6 +139,10 @@ def _every_attempt(name, eps, rows, atts, traj, panels, fig_no, out_dir) -> Path
             ax.plot(a.t, f(a.signals), lw=2.4 if a.reached else 0.8)
     for ax, (label, _) in zip(axes, panels, strict=True):
         ax.set_ylabel(label)
+    if n_panel:
+        axes[-1].set_yscale("log")
+        axes[-1].axhline(eps, color="k", ls="--", label=f"ε = {eps:g}")
+        axes[-1].legend(fontsize=8)
     axes[-1].set_xlabel("t since the goal was sent [s]")
     fig.suptitle(f"{name}: traj-{traj}, every attempt, thick: reached; "
                  f"{count_label(rows, eps, traj)} (thesis Fig. {fig_no})", fontsize=10)  # fmt: skip
@@ -147,7 +152,7 @@ def _every_attempt(name, eps, rows, atts, traj, panels, fig_no, out_dir) -> Path
 def traj3_figure(name: str, eps: float, rows, atts: list[Attempt], out_dir: Path) -> Path:
     """Figure 5-9: traj-3's θ, μ_r,θ and n with ε: on the robot n stayed above ε in the nine
     failed laps, so μ_r,θ kept following o_T and θ never settled."""
-    return _every_attempt(name, eps, rows, atts, 3, TRAJ3_PANELS, "5-9", out_dir)
+    return _every_attempt(name, eps, rows, atts, 3, TRAJ3_PANELS, "5-9", out_dir, n_panel=True)
 
 
 def traj4_figure(name: str, eps: float, rows, atts: list[Attempt], out_dir: Path) -> Path:
