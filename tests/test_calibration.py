@@ -334,5 +334,6 @@ def test_a_search_report_ranks_draws_and_writes_its_refinement(tmp_path):
     assert (figures / "calibration_map.png").stat().st_size > 10_000
     confirm = load_scenario(figures / "calibration_confirm.yaml")
     assert confirm.model.laps == 10 and 0 < len(confirm.variants) <= 10
+    assert confirm.model.report.figures == ["calibration", "thesis"]
     refine = load_scenario(figures / "calibration_refine.yaml")
     assert len(refine.variants) == 2 * 32 and refine.model.laps == 3

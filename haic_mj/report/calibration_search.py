@@ -231,12 +231,17 @@ def _xy(points: list[GridPoint], i: int) -> tuple[list[Any], list[float]]:
     return [p.values[i][1] for p in points], [min(score(p), G_CAP) for p in points]
 
 
+#: What a confirm run's report draws: its ranked table and the thesis' figures 5-5, 5-7..5-11.
+CONFIRM_FIGURES = ["calibration", "thesis"]
+
+
 def refine_scenarios(path: Path, points: list[GridPoint], out_dir: Path) -> list[Path]:
     """The two runs that follow a search, as scenarios of their own (``haic-mj run FILE``).
 
     * ``calibration_confirm.yaml``: the :data:`CONFIRM` best points (:func:`ranked`) over the
       thesis' 10 laps, one run each, both ε, recorded every period (``only:`` names their
-      variants, so the design and its names are the search's own);
+      variants, so the design and its names are the search's own), its report drawing
+      the thesis' figures too (``thesis``);
     * ``calibration_refine.yaml``: a 32-point Sobol design over each key's range cut to an
       eighth of it around the best point (within the search's range), 3 laps × 3 seeds.
     """
@@ -245,7 +250,8 @@ def refine_scenarios(path: Path, points: list[GridPoint], out_dir: Path) -> list
     base = raw.get("name") or Path(path).name
     names = [p.names[e] for p in best for e in (LARGE_EPS, SMALL_EPS) if e in p.names]
     confirm = {**raw, "name": f"{base}_confirm", "laps": 10, "repeats": 1,
-               "record": {"enabled": True, "every": 1}, "only": names}  # fmt: skip
+               "record": {"enabled": True, "every": 1}, "only": names,
+               "report": {**raw.get("report", {}), "figures": CONFIRM_FIGURES}}  # fmt: skip
     spans = raw["design"]["keys"]
     at = [v for _, v in best[0].values[-len(spans) :]]  # the design's keys come last
     around = {k: _around(v, spans[k]) for k, v in zip(spans, at, strict=True)}
