@@ -386,7 +386,7 @@ class MPC(Controller):
                    doc="optimal value V_N(z(t)) of (M1), nan after a failed solve"),
     )  # fmt: skip
     panels: ClassVar[tuple[Panel, ...]] = (
-        Panel("solver", "IPOPT solver status per step"),
+        Panel("solver", "NLP solver status per step (IPOPT or fatrop: params.solver)"),
         Panel("cost_mpc", "MPC optimal value V_N — (M1)"),
     )
 
