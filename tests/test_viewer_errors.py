@@ -320,21 +320,31 @@ def test_screenshot_without_vulkan_names_the_package(tmp_path):
     assert "transport error" not in proc.stderr and "stack backtrace" not in proc.stderr
 
 
-def test_spawned_viewers_listen_on_localhost_only(tmp_path, monkeypatch):
-    """The viewer haic-mj starts (spawn, screenshot) is given ``--bind 127.0.0.1``."""
+def test_spawned_viewers_listen_on_localhost_only(tmp_path):
+    """The viewer haic-mj starts (spawn, screenshot) is given ``--bind 127.0.0.1``.
+
+    Checked on a headless viewer: it binds and stays up without a display. A windowed one
+    started here without a display raced its own exit: under load it could fail to open
+    the window before binding and never print where it listens (seen once in CI). Both
+    are started by the same :func:`spawn_local`, with the same ``--bind``."""
     import shutil
+
+    from rerun.experimental import ViewerClient
 
     from haic_mj.viz.viewer import LOCAL_BIND, spawn_local
 
     if shutil.which("rerun") is None:
         pytest.skip("no rerun executable")
-    _no_display(monkeypatch)  # it binds its port, then fails to open a window and exits
     port, log = _free_port(), tmp_path / "viewer.log"
-    spawn_local(port, log=str(log))
-    deadline = time.monotonic() + 20
-    while "Listening" not in (log.read_text(errors="replace") if log.exists() else ""):
-        assert time.monotonic() < deadline, log.read_text(errors="replace")
-        time.sleep(0.2)
+    pid = spawn_local(port, headless=True, log=str(log))
+    try:
+        deadline = time.monotonic() + 20
+        while "Listening" not in (log.read_text(errors="replace") if log.exists() else ""):
+            assert time.monotonic() < deadline, log.read_text(errors="replace")
+            time.sleep(0.2)
+    finally:  # through its client, as the screenshot ends it: the pid is the wrapper's
+        url = f"rerun+http://{LOCAL_BIND}:{port}/proxy"
+        ViewerClient(url, _pid=pid, _kill_on_exit=True).quit(timeout=5.0)
     text = log.read_text(errors="replace")
     assert f"{LOCAL_BIND}:{port}" in text and "0.0.0.0" not in text
 
