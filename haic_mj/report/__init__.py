@@ -23,6 +23,8 @@ what the components declare, never from the names of controllers or variants:
 * ``calibration`` — the calibration map over a plant grid and the failure signatures
   (figure set ``calibration``, docs/calibration.md); ``calibration_search`` — a
   ``design:`` of points scored per trajectory, ranked, and the scenarios that refine it;
+* ``thesis_figures`` — Figures 5-5, 5-7 to 5-11 in the thesis' panels (figure set
+  ``thesis``), each with the model's count beside the thesis';
 
 Imports: ``haic_mj.reader`` (reading the files, checked), ``haic_mj.scenario``
 (rebuilding the variants), ``haic_mj.controllers.base`` and ``haic_mj.registry``
@@ -30,9 +32,9 @@ Imports: ``haic_mj.reader`` (reading the files, checked), ``haic_mj.scenario``
 attempt index), ``haic_mj.stats`` (intervals and tests). Never the runner, a plant or
 ``haic_mj.viz``: a report re-simulates nothing. Within the package, ``data`` imports no
 sibling, ``cells`` only ``data``, ``thesis`` and ``robustness`` those two,
-``calibration`` only ``data``, ``calibration_search`` those two, ``tables`` also
-``thesis`` and ``robustness``, ``figures`` also ``robustness``, ``tables`` and both
-calibration modules.
+``calibration`` only ``data``, ``calibration_search`` and ``thesis_figures`` those two,
+``tables`` also ``thesis`` and ``robustness``, ``figures`` also ``robustness``,
+``tables``, both calibration modules and ``thesis_figures``.
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ Imports :mod:`haic_mj.report.data` and :mod:`haic_mj.stats`.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -194,10 +195,7 @@ def setting_summary(found: list[Verdict]) -> str:
     ]
     for setting in dict.fromkeys(v.setting for v in found):
         mine = [v for v in found if v.setting == setting]
-        counts: dict[str, int] = {}
-        for v in mine:
-            for b in v.breaks:
-                counts[b] = counts.get(b, 0) + 1
+        counts = Counter(b for v in mine for b in v.breaks)
         broken = ", ".join(f"{b} {k}" for b, k in counts.items()) or "—"
         reached = f"{sum(v.reached for v in mine)}/{sum(v.n for v in mine)} "
         reached += f"({sum(v.reached_ref for v in mine)})"

@@ -254,6 +254,10 @@ def _index(part: str) -> int | None:
     return int(part) if part.isascii() and part.isdigit() else None
 
 
+#: Mappings whose keys are dotted paths themselves (``grid: {plant.timestep: ...}``).
+DOTTED_KEYS = (["grid"], ["design", "keys"])
+
+
 def _split_key(raw: Any, parts: list[str]) -> list[str]:
     """Group dotted parts into keys, preferring the longest key that exists.
 
@@ -271,8 +275,7 @@ def _split_key(raw: Any, parts: list[str]) -> list[str]:
             j = i + 1
         key = ".".join(parts[i:j])
         out.append(key)
-        # grid and design keys are dotted paths themselves
-        if (key == "grid" or out[-2:] == ["design", "keys"]) and j < len(parts):
+        if any(out[-len(m) :] == m for m in DOTTED_KEYS) and j < len(parts):
             return [*out, ".".join(parts[j:])]
         node = _child(node, key) if isinstance(node, dict | list) else None
         i = j
