@@ -22,10 +22,14 @@ the 2-core development machine), so two figures taken minutes apart do not make 
   share of the per-run path that is physics (1 / share bounds the ratio at fixed physics);
 * the wall time of ``haic-mj run thesis_arena --workers 2`` (the whole 10-lap scenario).
 
-``--threads-only`` measures just what two threads gain on one batch, in under two
-minutes: the plant's period alone (``apply`` on B runs driving on the floor) and the
-closed loop of B arena runs of 4 s a goal, each with 1 and 2 threads back to back,
-alternating, beside the two-core ceiling of the moment; it prints the load average.
+``--threads-only`` measures just what two threads gain on one batch, in under three
+minutes: the plant's period alone (``apply`` on B runs driving on the floor, its physics
+shared by the threads of one batch call) and the closed loop of B arena runs of 4 s a
+goal, each with 1 and 2 threads back to back, alternating; the closed loop with 2 threads
+both as ``plant.threads`` runs it (the batch in two parts on two threads, each part's
+Python overlapping the other's physics) and with the batch not cut (its physics alone
+shared, the path with a live viewer, which the CPU share bounds); beside the two-core
+ceiling of the moment; it prints the load average.
 
 Usage: ``python benchmarks/mujoco_loop.py [--batch 16] [--rounds 3] [--suite-seeds 20]
 [--suite-stride 16] [--no-arena] [--no-suite] [--threads-only]``
@@ -49,6 +53,7 @@ from mujoco import batch as mjbatch
 from haic_mj import SCENARIO_DIR, constants
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.runner.batches import plan_batches
+from haic_mj.runner.loop import _simulate as run_whole
 from haic_mj.runner.loop import make_plant, simulate_batch
 from haic_mj.scenario import load_scenario
 
@@ -175,9 +180,12 @@ def threads_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
             for t in order:
                 with l_share if t == 1 else contextlib.nullcontext():
                     closed[t] = rate(lambda t=t: [simulate_batch(loop[t], 0, runs)])
+            # the batch not cut: its physics alone shared (the path with a live viewer)
+            shared = rate(lambda: [run_whole(loop[2], 0, runs)])
             bare = bare_steps_per_s(1.0)
             two = sum(pool.map(bare_steps_per_s, [1.0, 1.0]))
             for key, val in (("period", period[2] / period[1]), ("loop", closed[2] / closed[1]),
+                             ("loop shared", shared / closed[1]),
                              ("period bound", 1 / (1 - p_share.share / 2)),
                              ("loop bound", 1 / (1 - l_share.share / 2)),
                              ("ceiling", two / bare), ("period1", period[1])):  # fmt: skip
@@ -296,14 +304,15 @@ def main() -> None:
               f"rounds [min, max]; load average {load:.2f} before, {os.getloadavg()[0]:.2f} "
               f"after, on {os.cpu_count()} cores")  # fmt: skip
         for key, what in (
-            ("period", "the plant's period alone (apply), 2 threads / 1"),
-            ("loop", "closed loop, arena lap at 4 s a goal, 2 threads / 1 (goal >= 1.7)"),
+            ("period", "the plant's period alone (apply), physics on 2 threads / 1"),
+            ("loop", "closed loop, arena lap, 4 s a goal: 2 parts on 2 threads / 1 (goal >= 1.7)"),
+            ("loop shared", "same, the batch not cut, its physics on 2 threads / 1"),
             ("period bound", "the period: most two free cores can give (1-thread CPU share)"),
-            ("loop bound", "the closed loop: most two free cores can give (same)"),
+            ("loop bound", "the closed loop, physics alone shared: most two cores give (same)"),
             ("ceiling", "2 bare mj_step processes at once / one: this machine's ceiling"),
         ):  # fmt: skip
-            print(f"  {what:66} {_median(t[key])}")
-        print(f"  {'the period alone, 1 thread: k steps/s':66} "
+            print(f"  {what:72} {_median(t[key])}")
+        print(f"  {'the period alone, 1 thread: k steps/s':72} "
               f"{_median([x / 1e3 for x in t['period1']])}")  # fmt: skip
         return
     r = loop_ratios(args.batch, args.rounds)

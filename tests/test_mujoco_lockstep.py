@@ -20,6 +20,7 @@ from haic_mj import constants as C
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.plants.mujoco.stepping import Lockstep, derive
 from haic_mj.runner.loop import simulate_batch
+from haic_mj.runner.parts import THREAD_PREFIX
 from haic_mj.scenario import from_mapping
 
 N_STEP = 50  # physics steps per 0.1 s control period
@@ -132,7 +133,11 @@ def test_two_threads_step_a_batch_in_one_call_as_each_runs_plain_loop():
 
 
 def _scenario(repeats: int, threads: int = 1):
-    return from_mapping(
+    return from_mapping(_scenario_mapping(repeats, threads))
+
+
+def _scenario_mapping(repeats: int, threads: int = 1) -> dict:
+    return (
         {
             "description": "lockstep test",
             "plant": {"type": "mujoco", "threads": threads},
@@ -175,11 +180,87 @@ def test_a_run_is_bitwise_the_same_alone_and_in_a_batch_of_32(batch32):
             assert np.array_equal(series[0], batch32.series[name][run], equal_nan=True), name
 
 
-def test_threads_do_not_change_a_run(batch32):
-    two = simulate_batch(_scenario(32, threads=2), 0, np.arange(32))
+@pytest.mark.parametrize("threads", [2, 3])
+def test_threads_do_not_change_a_run(batch32, threads):
+    """The batch in parts on threads (16 + 16, 11 + 11 + 10) joins to the whole batch's
+    rows, series, events and per-period timing slots."""
+    two = simulate_batch(_scenario(32, threads=threads), 0, np.arange(32))
     assert _drop_timing(two.rows) == _drop_timing(batch32.rows)
+    assert set(two.series) == set(batch32.series)
     for name, series in two.series.items():
         assert np.array_equal(series, batch32.series[name], equal_nan=True), name
+    assert np.array_equal(two.runs, batch32.runs) and np.array_equal(two.lengths, batch32.lengths)
+    key = lambda e: (e.run, e.k, e.text)  # noqa: E731
+    assert sorted(two.events, key=key) == sorted(batch32.events, key=key) != []
+    assert len(two.step_s) == len(batch32.step_s) and two.error is None
+
+
+def test_threads_run_the_batch_in_parts_each_on_its_own_thread(monkeypatch):
+    """What the speed-up rests on: each part is a batch of its own, on its own thread,
+    its plant stepping on that thread alone (docs/performance.md)."""
+    import threading
+
+    from haic_mj.runner import loop
+
+    seen = []
+    built = loop.ClosedLoop.__init__
+
+    def spy(self, scenario, vi, runs, *args, **kwargs):
+        built(self, scenario, vi, runs, *args, **kwargs)
+        seen.append((tuple(runs), threading.current_thread().name, self.plant.params.threads))
+
+    monkeypatch.setattr(loop.ClosedLoop, "__init__", spy)
+    simulate_batch(_scenario(5, threads=2), 0, np.arange(5))
+    assert sorted(r for r, _, _ in seen) == [(0, 1, 2), (3, 4)]
+    assert len({name for _, name, _ in seen}) == 2
+    assert all(name != threading.main_thread().name for _, name, _ in seen)
+    assert [t for _, _, t in seen] == [1, 1]
+
+
+def _raising_polar():
+    """A controller (a polar one) whose third step raises: a plugin's fault."""
+    from haic_mj.controllers.polar import Polar
+
+    def step(self, obs):
+        self._steps = getattr(self, "_steps", 0) + 1
+        if self._steps == 3:
+            raise RuntimeError("broke at step 3")
+        return Polar.step(self, obs)
+
+    return type("RaisesAtThirdStep", (Polar,), {"step": step})
+
+
+def test_a_fault_in_threaded_parts_ends_the_same_runs_as_in_one_batch():
+    from haic_mj import registry
+
+    registry.register("controllers", "t_raises", _raising_polar())
+    try:
+        results = {}
+        for threads in (1, 2):
+            mapping = {**_scenario_mapping(4, threads), "controllers": [{"type": "t_raises"}]}
+            sc = from_mapping(mapping)
+            results[threads] = simulate_batch(sc, 0, np.arange(4))
+    finally:
+        registry._REGISTERED["controllers"].pop("t_raises")
+        registry._RESOLVED.pop(("controllers", "t_raises"), None)
+    one, two = results[1], results[2]
+    assert one.error is not None and two.error == one.error
+    assert "broke at step 3" in one.error
+    assert _drop_timing(two.rows) == _drop_timing(one.rows)
+    assert {r["status"] for r in two.rows} == {f"error: {one.error}"}
+
+
+def test_an_interrupt_in_one_part_stops_every_part():
+    """Ctrl-C (here raised in a part's progress report) ends the threaded batch as it
+    ends one on a single thread, and leaves no part's thread running."""
+    import threading
+
+    def interrupted(_n):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        simulate_batch(_scenario(4, threads=2), 0, np.arange(4), progress=interrupted)
+    assert not [t for t in threading.enumerate() if t.name.startswith(THREAD_PREFIX)]
 
 
 def test_one_worker_two_workers_and_a_dask_cluster_give_the_same_runs_csv(tmp_path):

@@ -73,7 +73,8 @@ class MujocoParams(StrictModel):
         1,
         ge=1,
         le=THREADS_MAX,
-        description="threads stepping a batch's runs at once (results do not depend on it)",
+        description="threads stepping a batch: its runs in that many parts, each on its own "
+        "thread (with a live viewer: its physics shared); results do not depend on it",
     )
     wheel_damping: Num | tuple[Num, Num] | None = Field(
         None,

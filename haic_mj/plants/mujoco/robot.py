@@ -215,9 +215,10 @@ class MujocoRobot(Plant):
         summarise(diag, rows, qpos[..., qa + 3 : qa + 7], qvel[..., da : da + 3],
                   qvel[..., da + 3 : da + 6], qvel[..., f.wheel_dofs], f.wheel_radius,
                   f.wheel_offsets)  # fmt: skip
-        self._warn_seen[rows] = 0  # each rollout starts its run's counters from zero
-        for i in rows.tolist():
-            self._update_warnings(i)
+        # Each period starts its runs' counters from zero, so this period's are new.
+        now = self._lockstep.counts[:, : len(_WARNING_NAMES)]
+        self._warn_total[rows] += now
+        self._warn_seen[rows] = now
         diag["warnings"] = self._warn_total.sum(axis=1).astype(float)
         self._diag = diag
 

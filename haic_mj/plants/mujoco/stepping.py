@@ -28,8 +28,11 @@ loop goes on, so a run with a warning goes on bitwise as it always did and still
 with its reason.
 
 With ``threads`` > 1 the batch's threads (the caller's among them) share the runs, all in
-C; only the copies in and out of the rows run on the calling thread
-(``benchmarks/mujoco_loop.py --threads-only`` measures what two threads gain).
+C; only the copies in and out of the rows run on the calling thread. The runner uses this
+only with a live viewer: otherwise it cuts a batch into parts on threads, each part's
+plant on one thread, which also overlaps the loop's Python with physics
+(:func:`haic_mj.runner.loop.simulate_batch`; ``benchmarks/mujoco_loop.py --threads-only``
+measures both).
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ class Lockstep:
         self._solved = mujoco.MjData(model)  # a simulation's whole data, for solved()
         self._held: list[mujoco.MjData] = []  # the data each simulation last stepped
         self._rows: list[np.ndarray] = []
+        self.counts = np.zeros((0, mujoco.mjtWarning.mjNWARNING.value), dtype=np.int64)
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """The ``qpos`` part of ``states`` (``(..., nstate)``)."""
@@ -84,11 +88,14 @@ class Lockstep:
         Returns:
             ``(len(datas), nstep, nstate)``: the full physics state after every substep
             (time, qpos, qvel, ...). Each data is left after its last substep, with its
-            positions and position and velocity sensors brought up to date (:func:`derive`).
+            positions and position and velocity sensors brought up to date (:func:`derive`),
+            and its warning counters those of this period, also in :attr:`counts`
+            (``(len(datas), mjNWARNING)``), so the plant reads them in one array.
         """
         n = len(datas)
         states = np.empty((n, nstep, self.nstate))
         if n == 0:
+            self.counts = self.counts[:0]
             return states
         sims = np.arange(n, dtype=np.int32) if sims is None else np.asarray(sims, np.int32)
         b = self._sized(int(sims[-1]) + 1)
@@ -110,6 +117,7 @@ class Lockstep:
         after = b.warning[sims]
         for j in np.flatnonzero(after[:, :, 1].any(axis=1) | before.any(axis=1)):
             warnings[j].lastinfo[:], warnings[j].number[:] = after[j, :, 0], after[j, :, 1]
+        self.counts = after[:, :, 1].astype(np.int64)
         return states
 
     def solved(self, sim: int, d: mujoco.MjData) -> mujoco.MjData:
