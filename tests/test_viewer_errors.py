@@ -10,6 +10,7 @@ unchanged. Every viewer haic-mj starts listens on 127.0.0.1.
 from __future__ import annotations
 
 import http.server
+import os
 import socket
 import threading
 import time
@@ -388,16 +389,63 @@ def test_view_opens_at_the_first_disturbance(tmp_path):
 
 
 def test_the_viewer_beside_this_python_comes_first(tmp_path, monkeypatch):
-    """A venv's ``rerun`` is found though its bin is not on PATH (issue 24)."""
+    """A venv's ``rerun`` is found though its bin is not on PATH (issue 24): its package's
+    binary, else the script beside this Python."""
     import sys
 
-    from haic_mj.viz.viewer import rerun_command
+    from haic_mj.viz import viewer
 
     monkeypatch.setenv("PATH", str(tmp_path))
     beside = Path(sys.executable).with_name("rerun")
     if not beside.is_file():
         pytest.skip("no rerun beside this Python")
-    assert rerun_command() == [str(beside)]
+    binary = viewer.viewer_binary()
+    assert binary is not None and Path(binary).parent.name == "rerun_cli"
+    assert viewer.rerun_command() == [binary]
+    monkeypatch.setattr(viewer, "viewer_binary", lambda: None)
+    assert viewer.rerun_command() == [str(beside)]
+
+
+def test_a_killed_headless_viewer_leaves_no_process(tmp_path):
+    """The pid haic-mj holds is the viewer itself, so the screenshot's fallback kill ends
+    it (the venv's script would have left its child binary running)."""
+    import signal
+    import time
+
+    from haic_mj.viz.viewer import free_port, spawn_local, viewer_binary
+
+    binary = viewer_binary()
+    if binary is None or not Path("/proc").is_dir():
+        pytest.skip("no rerun_cli binary, or no /proc to look at processes with")
+    pid = spawn_local(free_port(), headless=True, log=str(tmp_path / "viewer.log"))
+    assert pid is not None
+    try:
+        assert Path(f"/proc/{pid}/exe").resolve() == Path(binary).resolve()
+    finally:
+        os.kill(pid, signal.SIGKILL)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _running(binary, pid):
+        time.sleep(0.1)
+    assert not _running(binary, pid)
+
+
+def _running(binary: str, pid: int) -> bool:
+    """``pid`` still a live process, or any process now running ``binary`` that it
+    started (its children)."""
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            stat = (proc / "stat").read_text()
+            exe = (proc / "exe").resolve()
+        except OSError:
+            continue
+        state, ppid = stat.rsplit(")", 1)[1].split()[:2]
+        if state == "Z":
+            continue  # a zombie is dead, waiting to be reaped
+        if int(proc.name) == pid or (int(ppid) == pid and exe == Path(binary).resolve()):
+            return True
+    return False
 
 
 def test_view_with_a_dead_display_is_one_line(tmp_path, monkeypatch):

@@ -2,7 +2,7 @@
 
 The live stream (:mod:`haic_mj.viz.live`), the headless screenshot
 (:mod:`haic_mj.viz.screenshot`) and ``haic-mj view`` all start the ``rerun`` viewer
-installed beside this Python (:func:`rerun_command`), listening on this machine only
+installed with this Python, its binary itself (:func:`rerun_command`), listening on this machine only
 (:data:`LOCAL_BIND`), with its output in a log of its own (:func:`quiet`), so its Rust
 log never reaches the terminal and a viewer left running holds none of the run's output
 pipes; every wait for it is bounded.
@@ -109,14 +109,36 @@ def has_display() -> bool:
 
 
 def rerun_command() -> list[str]:
-    """How to start the viewer: the ``rerun`` beside ``sys.executable`` (a venv's, found
+    """How to start the viewer: the viewer binary of the installed ``rerun_cli`` package
+    (:func:`viewer_binary`), else the ``rerun`` beside ``sys.executable`` (a venv's, found
     whether or not its ``bin`` is on PATH), else the one on PATH, else ``python -m
     rerun_cli``."""
+    binary = viewer_binary()
+    if binary is not None:
+        return [binary]
     beside = Path(sys.executable).with_name("rerun")
     if beside.is_file() and os.access(beside, os.X_OK):
         return [str(beside)]
     exe = shutil.which("rerun")
     return [exe] if exe else [sys.executable, "-m", "rerun_cli"]
+
+
+def viewer_binary() -> str | None:
+    """The viewer binary that the ``rerun`` script of the ``rerun_cli`` package starts
+    (``RERUN_CLI_PATH`` if set, as the script reads it), or None.
+
+    Started directly, the pid haic-mj holds is the viewer's own: the script only runs the
+    binary as its child and waits, so ending the script's pid (the fallback when a
+    headless viewer cannot be reached to be told to quit) left the viewer running."""
+    try:
+        import rerun_cli
+    except ImportError:
+        return None
+    here = Path(rerun_cli.__file__).parent
+    found = [Path(os.environ["RERUN_CLI_PATH"])] if "RERUN_CLI_PATH" in os.environ else []
+    found += [here / "Rerun.app" / "Contents" / "MacOS" / "Rerun", here / "rerun",
+              here / "rerun.exe"]  # fmt: skip
+    return next((str(b) for b in found if b.is_file() and os.access(b, os.X_OK)), None)
 
 
 @contextmanager
