@@ -2,8 +2,8 @@
 
 The live stream (:mod:`haic_mj.viz.live`), the headless screenshot
 (:mod:`haic_mj.viz.screenshot`) and ``haic-mj view`` all start the ``rerun`` viewer
-installed with this Python, its binary itself (:func:`rerun_command`), listening on this machine only
-(:data:`LOCAL_BIND`), with its output in a log of its own (:func:`quiet`), so its Rust
+installed with this Python, its binary itself (:func:`rerun_command`), listening on this
+machine only (:data:`LOCAL_BIND`), with its output in a log of its own (:func:`quiet`), so its Rust
 log never reaches the terminal and a viewer left running holds none of the run's output
 pipes; every wait for it is bounded.
 """
