@@ -131,7 +131,7 @@ def viewer_binary() -> str | None:
     binary as its child and waits, so ending the script's pid (the fallback when a
     headless viewer cannot be reached to be told to quit) left the viewer running."""
     try:
-        import rerun_cli
+        import rerun_cli  # type: ignore[import-untyped]
     except ImportError:
         return None
     here = Path(rerun_cli.__file__).parent
