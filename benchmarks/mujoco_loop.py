@@ -53,8 +53,8 @@ from mujoco import batch as mjbatch
 from haic_mj import SCENARIO_DIR, constants
 from haic_mj.plants.mujoco import MujocoParams, MujocoRobot
 from haic_mj.runner.batches import plan_batches
-from haic_mj.runner.loop import _simulate as run_whole
 from haic_mj.runner.loop import make_plant, simulate_batch
+from haic_mj.runner.parts import Part
 from haic_mj.scenario import load_scenario
 
 SUBSTEPS = 50  # physics steps per control period (0.1 s / 0.002 s)
@@ -181,7 +181,7 @@ def threads_ratios(batch: int, rounds: int) -> dict[str, list[float]]:
                 with l_share if t == 1 else contextlib.nullcontext():
                     closed[t] = rate(lambda t=t: [simulate_batch(loop[t], 0, runs)])
             # the batch not cut: its physics alone shared (the path with a live viewer)
-            shared = rate(lambda: [run_whole(loop[2], 0, runs)])
+            shared = rate(lambda: [simulate_batch(loop[2], 0, runs, part=Part())])
             bare = bare_steps_per_s(1.0)
             two = sum(pool.map(bare_steps_per_s, [1.0, 1.0]))
             for key, val in (("period", period[2] / period[1]), ("loop", closed[2] / closed[1]),

@@ -32,7 +32,6 @@ anything a controller that drives to its goals reaches.
 from __future__ import annotations
 
 import contextlib
-import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -55,7 +54,7 @@ from haic_mj.metrics import (
 )
 from haic_mj.plants.base import Plant
 from haic_mj.registry import controller_class, make_controller
-from haic_mj.runner.parts import in_parts, joined, with_plant_threads
+from haic_mj.runner.parts import Part, in_parts, joined, with_plant_threads
 from haic_mj.runner.results import BatchResult
 from haic_mj.runner.rng import SENSOR_FAULTS, SENSOR_NOISE, WORLD, run_rngs
 from haic_mj.scenario.errors import ScenarioError
@@ -158,14 +157,14 @@ class ClosedLoop:
         runs: np.ndarray,
         progress: Callable[[int], None] | None = None,
         observer: Observer | None = None,
-        stop: threading.Event | None = None,
-        turns: threading.Lock | None = None,
+        part: Part | None = None,
     ):
         m = scenario.model
         self.variant = v = scenario.variants[vi]
         self.vi, self.runs, self.dt = vi, runs, m.dt
-        self.progress, self.observer, self.stop = progress, observer, stop
-        self.turns = turns or contextlib.nullcontext()  # the parts' controllers take turns
+        self.progress, self.observer, self.part = progress, observer, part
+        # the parts' controllers take turns (runner/parts.py)
+        self.turns = part.turns if part is not None else contextlib.nullcontext()
         self.goals = scenario.goal_sequence()
         self.rule = StopRule.of(v.stop, m.metrics.settle_window, m.dt)
         self.k_max = len(self.goals) * self.rule.timeout
@@ -224,7 +223,7 @@ class ClosedLoop:
         component's fault ends the runs still going (:meth:`fail`)."""
         try:
             while self.k < self.k_max and not self.done.all():
-                if self.stop is not None and self.stop.is_set():
+                if self.part is not None and self.part.stop.is_set():
                     raise KeyboardInterrupt  # the batch's other part was interrupted
                 self.period(self.k)
                 self.k += 1
@@ -437,34 +436,22 @@ def simulate_batch(
     runs: np.ndarray,
     progress: Callable[[int], None] | None = None,
     observer: Observer | None = None,
+    part: Part | None = None,
 ) -> BatchResult:
     """Run variant ``vi`` for the given run indices as one numpy batch: with a plant's
     ``threads`` > 1 and no ``observer``, in that many parts on threads
-    (:mod:`~haic_mj.runner.parts`), with the same results."""
+    (:mod:`~haic_mj.runner.parts`), with the same results; with ``part``, as one of them
+    (on this thread, not cut again)."""
     threads = int(getattr(scenario.variants[vi].plant, "threads", 1))
-    if threads <= 1 or observer is not None or len(runs) < 2:
-        return _simulate(scenario, vi, runs, progress, observer)
-    one_thread = with_plant_threads(scenario, vi, 1)
-    parts = np.array_split(runs, min(threads, len(runs)))
-    return joined(vi, in_parts(partial(_simulate, one_thread, vi), parts, progress))
-
-
-def _simulate(
-    scenario: Scenario,
-    vi: int,
-    runs: np.ndarray,
-    progress: Callable[[int], None] | None = None,
-    observer: Observer | None = None,
-    stop: threading.Event | None = None,
-    turns: threading.Lock | None = None,
-) -> BatchResult:
-    """One batch on this thread; ``stop`` and ``turns``: as a part
-    (:func:`~haic_mj.runner.parts.in_parts`)."""
+    if part is None and observer is None and threads > 1 and len(runs) > 1:
+        one_thread = with_plant_threads(scenario, vi, 1)
+        parts = np.array_split(runs, min(threads, len(runs)))
+        return joined(vi, in_parts(partial(simulate_batch, one_thread, vi), parts, progress))
     # A diverging controller ends its run with status 'diverged'; numpy's overflow
     # warnings on the way there would only repeat that on stderr.
     with np.errstate(over="ignore", invalid="ignore"):
         try:
-            loop = ClosedLoop(scenario, vi, runs, progress, observer, stop, turns)
+            loop = ClosedLoop(scenario, vi, runs, progress, observer, part)
         except (Exception, SystemExit) as err:  # a component that cannot be built
             return _unbuilt(scenario, vi, runs, err)
         return loop.run()

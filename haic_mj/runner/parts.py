@@ -23,6 +23,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -44,18 +45,27 @@ def with_plant_threads(scenario: Scenario, vi: int, threads: int) -> Scenario:
     return scenario.model_copy(update={"variants": variants})
 
 
+@dataclass(frozen=True)
+class Part:
+    """What the parts of one batch share: a flag that stops them all (checked before each
+    period) and the lock on which their controllers take turns."""
+
+    stop: threading.Event = field(default_factory=threading.Event)
+    turns: threading.Lock = field(default_factory=threading.Lock)
+
+
 def in_parts(
     simulate: Callable[..., BatchResult],
     parts: list[np.ndarray],
     progress: Callable[[int], None] | None,
 ) -> list[BatchResult]:
-    """``simulate(runs, progress, None, stop, turns)`` of each part, each on its own
-    thread, their controllers taking turns on ``turns``.
+    """``simulate(runs, progress, None, part)`` of each part, each on its own thread,
+    with one :class:`Part` shared.
 
-    An interrupt (Ctrl-C reaches the calling thread, or a part raises one) sets ``stop``,
-    which every part checks before each period; it is raised again here once every
-    part's thread has ended, as from a batch on one thread."""
-    lock, turns, stop = threading.Lock(), threading.Lock(), threading.Event()
+    An interrupt (Ctrl-C reaches the calling thread, or a part raises one) sets its
+    ``stop``; it is raised again here once every part's thread has ended, as from a batch
+    on one thread."""
+    lock, shared = threading.Lock(), Part()
 
     def counted(n: int) -> None:  # the parts report attempts from their own threads
         with lock:
@@ -63,11 +73,11 @@ def in_parts(
 
     said = counted if progress is not None else None
     with ThreadPoolExecutor(len(parts), thread_name_prefix=THREAD_PREFIX) as pool:
-        futures = [pool.submit(simulate, p, said, None, stop, turns) for p in parts]
+        futures = [pool.submit(simulate, p, said, None, shared) for p in parts]
         try:
             return [f.result() for f in futures]
         except BaseException:
-            stop.set()
+            shared.stop.set()
             raise
 
 
