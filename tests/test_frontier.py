@@ -326,7 +326,11 @@ def test_work_limit_counts_every_probe_a_search_may_run(write_scenario):
 
     sc = load_scenario(write_scenario(UNICYCLE))
     work, _ = estimate(sc)
-    assert work == 2 * 2 * 3 * 2 * 600  # variants x classes x max_probes x seeds x periods
+    # variants x classes x max_probes x seeds x (periods of a run + of the time-limit
+    # check's 1.5 times longer rerun)
+    assert work == 2 * 2 * 3 * 2 * (600 + 900)
+    topped = load_scenario(write_scenario(UNICYCLE.replace("max_seeds: 2", "max_seeds: 16")))
+    assert estimate(topped)[0] == 2 * 2 * 3 * 16 * (600 + 900)  # every probe topped up
     big = (
         UNICYCLE.replace("seeds_per_probe: 2", "seeds_per_probe: 1000")
         .replace("max_seeds: 2", "max_seeds: 1000")
