@@ -41,7 +41,9 @@ controllers:
 repeats: 6                    # seeds per cell (sized by a timing cut: docs/tuning.md)
 report:
   figures: []
-suite:                        # robustness.yaml's definitions of these cells
+suite:                        # robustness.yaml's definitions of these cells, copied, not
+                              # picked with cells: (that runs them in the suite's order,
+                              # which would reorder runs.csv); a test keeps them equal
   nominal:
     none: []
   outliers:

@@ -51,22 +51,21 @@ def test_each_setting_is_judged_against_the_reference(tmp_path, write_scenario):
 
 
 def test_the_suite_part_runs_the_suites_medium_and_hard_cells_as_the_suite_does():
-    """numerics_suite.yaml copies robustness.yaml (extends cannot drop the mild levels):
-    a change to the suite must reach the copy, or the study compares other cells."""
-    import yaml
-
+    """numerics_suite.yaml extends robustness.yaml and picks its cells: every cell but the
+    mild ones, with the suite's own disturbances, tasks, sensor and stop rule, so a
+    change to the suite reaches the study."""
+    from haic_mj.scenario import load_scenario
     from tests.conftest import REPO
 
-    def raw(name):
-        return yaml.safe_load((REPO / "scenarios" / f"{name}.yaml").read_text())
-
-    suite, study = raw("robustness"), raw("numerics_suite")
-    wanted = {c: {lv: d for lv, d in levels.items() if lv != "mild"}
-              for c, levels in suite["suite"].items()}  # fmt: skip
-    assert study["suite"] == wanted
-    for key in ("plant", "dt", "starts", "repeats", "seed", "goals", "sensor", "stop"):
-        assert study[key] == suite[key], key
-    assert [c["params"] for c in study["controllers"]] == [
-        next(c["params"] for c in suite["controllers"] if c.get("label") == "haic alg2"),
-        next(c["params"] for c in suite["controllers"] if c["type"] == "robust_haic"),
+    suite = load_scenario(REPO / "scenarios" / "robustness.yaml")
+    study = load_scenario(REPO / "scenarios" / "numerics_suite.yaml")
+    cells = lambda sc: {(v.disturbance, v.level): v.disturbances for v in sc.variants}  # noqa: E731
+    wanted = {cell: d for cell, d in cells(suite).items() if cell[1] != "mild"}
+    assert cells(study) == wanted and len(wanted) == 25
+    for key in ("dt", "starts", "repeats", "seed", "goals", "sensor", "stop"):
+        assert getattr(study.model, key) == getattr(suite.model, key), key
+    assert (study.start_poses() == suite.start_poses()).all()
+    assert [c.params for c in study.model.controllers] == [
+        next(c.params for c in suite.model.controllers if c.label == "haic alg2"),
+        next(c.params for c in suite.model.controllers if c.type == "robust_haic"),
     ]

@@ -165,6 +165,12 @@ CASES = {
         ":9: suite.c:",
         "valid dictionary",
     ),
+    "cells_matching_nothing": (
+        OK + 'suite:\n  kid:\n    low: []\n    high: []\ncells: ["kid:*", "kidd:*"]\n',
+        ":10: cells[1]: 'kidd:*' matches no suite cell",
+        "they are kid:low, kid:high",
+    ),
+    "cells_without_a_suite": (OK + 'cells: ["a:b"]\n', ":6: cells:", "has no suite"),
     "primary_not_a_controller": (
         OK + "report: {primary: [haic, polar]}\n",
         ":6: report.primary[1]: 'polar' is not a controller",

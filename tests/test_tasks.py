@@ -254,3 +254,35 @@ def test_a_malformed_distribution_in_a_suite_entry_is_one_located_error():
         entry = {"type": "push", "at": bad, "impulse": [0, 1]}
         with pytest.raises(ScenarioError, match=r"suite\.push\.x\[0\]"):
             haic_mj.load({**DRAWN, "suite": {"push": {"x": [entry]}}})
+
+
+def test_cells_pick_suite_cells_in_the_suites_order_with_the_same_draws():
+    """``cells:`` runs part of a suite (a scenario that extends robustness.yaml, or
+    ``--set cells=[...]``): the cells its patterns match, in the suite's order, each the
+    very variant it is in the whole suite, drawn entries included, so its runs are the
+    same runs."""
+    import haic_mj
+
+    whole = haic_mj.load("robustness")
+    part = haic_mj.load("robustness", ['cells=["push:hard", "*:medium", "nominal:none"]'])
+    cell = lambda v: f"{v.disturbance}:{v.level}"  # noqa: E731
+    picked = [v for v in whole.variants
+              if v.level == "medium" or cell(v) in ("push:hard", "nominal:none")]  # fmt: skip
+    assert [v.model_dump() for v in part.variants] == [v.model_dump() for v in picked]
+    assert [cell(v) for v in part.variants[:4]] == [
+        "nominal:none", "kidnap:medium", "push:medium", "push:hard"]  # fmt: skip
+    assert (part.start_poses() == whole.start_poses()).all()
+
+
+def test_the_copied_tuning_cells_are_the_suites():
+    """tuning_mpc_deployable.yaml copies five of robustness.yaml's cells (in its own order,
+    which ``cells:`` would not keep): each must stay the suite's definition."""
+    import haic_mj
+
+    whole = {(v.disturbance, v.level): v.disturbances for v in haic_mj.load("robustness").variants}
+    copy = haic_mj.load("tuning_mpc_deployable").variants
+    assert {(v.disturbance, v.level) for v in copy} == {
+        ("nominal", "none"), ("outliers", "hard"), ("sensor_noise", "hard"),
+        ("latency", "medium"), ("push", "medium")}  # fmt: skip
+    for v in copy:
+        assert v.disturbances == whole[v.disturbance, v.level], (v.disturbance, v.level)

@@ -74,6 +74,8 @@ MAX_FRONTIER_SETTLE = 1e4
 MAX_FRONTIER_LEVELS = 8
 #: Most names in ``only:`` (the variants a frontier round runs).
 MAX_ONLY = 100_000
+#: Most patterns in ``cells:`` (the suite cells a scenario runs).
+MAX_CELLS = 1000
 
 #: Longest name that becomes part of a file or directory name (a scenario's ``name``, a
 #: controller's ``label``, a suite class or level, a frontier class), in UTF-8 bytes. A

@@ -44,12 +44,14 @@ from haic_mj.scenario.frontier import Frontier, run_length
 from haic_mj.scenario.limits import (
     DT_MAX,
     DT_MIN,
+    MAX_CELLS,
     MAX_DEG,
     MAX_DESIGN_POINTS,
     MAX_DISTANCE,
     MAX_EVERY,
     MAX_GRID_VALUES,
     MAX_LAPS,
+    MAX_NAME_BYTES,
     MAX_ONLY,
     MAX_POSES,
     MAX_REPEATS,
@@ -336,6 +338,13 @@ class ScenarioModel(_Strict):
     suite: dict[str, dict[str, list[Any]]] = Field(
         default_factory=dict, description="disturbance class -> level -> disturbances"
     )
+    cells: list[Annotated[str, Field(max_length=2 * MAX_NAME_BYTES + 1)]] | None = Field(
+        None,
+        min_length=1,
+        max_length=MAX_CELLS,
+        description='run only the suite cells these "class:level" patterns match '
+        "(* and ? as in file names), in the suite's order",
+    )
     frontier: Frontier | None = Field(
         None, description="search, per class and controller, where success falls below levels"
     )
@@ -351,8 +360,8 @@ class ScenarioModel(_Strict):
 
     @model_validator(mode="after")
     def _frontier_alone(self) -> ScenarioModel:
-        if self.frontier is not None and (self.suite or self.only):
-            raise ValueError("frontier: builds its own suite and only; leave those out")
+        if self.frontier is not None and (self.suite or self.only or self.cells):
+            raise ValueError("frontier: builds its own suite and only; leave those and cells out")
         if self.frontier is not None and self.design is not None:
             raise ValueError("frontier: and design: both make the variants; use one")
         return self

@@ -16,6 +16,7 @@ The loader is imported only when a scenario is unpickled (it imports this module
 
 from __future__ import annotations
 
+import fnmatch
 import functools
 import itertools
 import math
@@ -165,7 +166,7 @@ def resolve_variants(model: ScenarioModel, drawn: dict | None = None) -> list[Va
     entries = _entries(model, drawn or {})
     _check_design(model, entries[None])
     scenario_points = [g + d for g in _points(model.grid) for d in design_points(model)]
-    suite = [(c, lv, entries[c, lv]) for c, levels in model.suite.items() for lv in levels]
+    suite = [(c, lv, entries[c, lv]) for c, lv in _cells(model)]
     variants: list[Variant] = []
     for ci, entry in enumerate(model.controllers):
         for point in _points(entry.grid):
@@ -242,6 +243,35 @@ def _check_primary(model: ScenarioModel, variants: list[Variant]) -> None:
             )
     if model.report.primary[0] == model.report.primary[1]:
         raise LocatedError(("report", "primary"), "needs two different controllers")
+
+
+def _cells(model: ScenarioModel) -> list[tuple[str, str]]:
+    """The suite's ``(class, level)`` cells in its order, those ``cells:`` matches if given
+    (so a scenario that extends a suite runs part of it); a pattern that matches no cell
+    is an error, as a misspelt one would silently run nothing of what it meant."""
+    every = [(c, lv) for c, levels in model.suite.items() for lv in levels]
+    if model.cells is None:
+        return every
+    if not every:
+        raise LocatedError(("cells",), "picks suite cells, and this scenario has no suite")
+    names = [f"{c}:{lv}" for c, lv in every]
+    for j, pattern in enumerate(model.cells):
+        if not any(_matches(name, pattern) for name in names):
+            raise LocatedError(("cells", j), f"{pattern!r} matches no suite cell (they are "
+                                             f"{_listed(names)})")  # fmt: skip
+    return [cell for cell, name in zip(every, names, strict=True)
+            if any(_matches(name, p) for p in model.cells)]  # fmt: skip
+
+
+def _matches(name: str, pattern: str) -> bool:
+    """``name`` is ``pattern``, or matches it as a file-name pattern (case counts)."""
+    return name == pattern or fnmatch.fnmatchcase(name, pattern)
+
+
+def _listed(names: list[str], most: int = 6) -> str:
+    """The first ``most`` of ``names``, comma-separated, and how many more."""
+    more = f", ... ({len(names) - most} more)" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
 
 
 def _only(model: ScenarioModel, variants: list[Variant]) -> list[Variant]:
