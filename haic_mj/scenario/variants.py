@@ -126,8 +126,9 @@ class Scenario(BaseModel):
         out = self.model.model_dump(mode="json")
         for loc, entry in self.drawn.items():
             entry_list(out, loc)[loc[-1]] = entry
-        if out["design"] is None:  # summary.json as before the key existed
-            del out["design"]
+        for key in ("design", "cells"):  # summary.json as before these keys existed
+            if out[key] is None:
+                del out[key]
         for key in self.model.design.keys if self.model.design else ():
             *where, field = _key_path(key)  # a design key is the design's, not its section's
             node = out
