@@ -343,7 +343,7 @@ def test_spawned_viewers_listen_on_localhost_only(tmp_path):
         while "Listening" not in (log.read_text(errors="replace") if log.exists() else ""):
             assert time.monotonic() < deadline, log.read_text(errors="replace")
             time.sleep(0.2)
-    finally:  # through its client, as the screenshot ends it: the pid is the wrapper's
+    finally:  # through its client, as the screenshot ends it
         url = f"rerun+http://{LOCAL_BIND}:{port}/proxy"
         ViewerClient(url, _pid=pid, _kill_on_exit=True).quit(timeout=5.0)
     text = log.read_text(errors="replace")
@@ -421,31 +421,33 @@ def test_a_killed_headless_viewer_leaves_no_process(tmp_path):
     assert pid is not None
     try:
         assert Path(f"/proc/{pid}/exe").resolve() == Path(binary).resolve()
+        family = {pid, *_children(pid)}  # read before the kill, which orphans them
     finally:
         os.kill(pid, signal.SIGKILL)
     deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and _running(binary, pid):
+    while time.monotonic() < deadline and _running(family):
         time.sleep(0.1)
-    assert not _running(binary, pid)
+    assert not _running(family)
 
 
-def _running(binary: str, pid: int) -> bool:
-    """``pid`` still a live process, or any process now running ``binary`` that it
-    started (its children)."""
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            stat = (proc / "stat").read_text()
-            exe = (proc / "exe").resolve()
-        except OSError:
-            continue
-        state, ppid = stat.rsplit(")", 1)[1].split()[:2]
-        if state == "Z":
-            continue  # a zombie is dead, waiting to be reaped
-        if int(proc.name) == pid or (int(ppid) == pid and exe == Path(binary).resolve()):
-            return True
-    return False
+def _stat(proc: Path) -> tuple[str, int] | None:
+    """A process's state letter and parent pid, None when it is gone."""
+    try:
+        state, ppid = (proc / "stat").read_text().rsplit(")", 1)[1].split()[:2]
+    except OSError:
+        return None
+    return state, int(ppid)
+
+
+def _children(pid: int) -> list[int]:
+    procs = [p for p in Path("/proc").iterdir() if p.name.isdigit()]
+    return [int(p.name) for p in procs if (_stat(p) or ("", -1))[1] == pid]
+
+
+def _running(pids: set[int]) -> bool:
+    """Any of ``pids`` (the viewer and the processes it had started) still alive, not a
+    zombie waiting to be reaped."""
+    return any((_stat(Path(f"/proc/{p}")) or ("Z", 0))[0] != "Z" for p in pids)
 
 
 def test_view_with_a_dead_display_is_one_line(tmp_path, monkeypatch):

@@ -17,7 +17,7 @@ from haic_mj import registry
 from haic_mj.metrics import periods
 from haic_mj.registry import controller_class
 from haic_mj.scenario.errors import ScenarioError
-from haic_mj.scenario.frontier import run_length
+from haic_mj.scenario.frontier import Frontier, run_length
 from haic_mj.scenario.limits import MAX_MEMORY_BYTES, MAX_RUN_PERIODS
 
 if TYPE_CHECKING:
@@ -96,8 +96,7 @@ def estimate(scenario: Scenario, workers: int = 1) -> tuple[int, dict[str, int]]
     repeats = m.repeats if fr is None else fr.seeds_per_probe * fr.max_probes * len(fr.classes)
     for v in scenario.variants:
         runs = -(-starts * repeats // v.runs_every)
-        per = v.stop.timeout / m.dt
-        k_max = goals * (periods(v.stop.timeout, m.dt) if per < 1e30 else 10**30)
+        k_max = goals * _periods_at_most(v.stop.timeout, m.dt)
         work += runs * k_max if fr is None else _search_periods(fr, v, m.dt, starts, goals)
         rows += runs * goals * _ROW_BYTES
         timing += batch_count(v, runs, workers, len(scenario.variants)) * k_max * 8
@@ -112,17 +111,19 @@ def estimate(scenario: Scenario, workers: int = 1) -> tuple[int, dict[str, int]]
     return work, memory
 
 
-def _search_periods(fr, v, dt: float, starts: int, goals: int) -> int:
+def _search_periods(fr: Frontier, v: Variant, dt: float, starts: int, goals: int) -> int:
     """The most control periods a frontier search may run of variant ``v``: per class,
     every probe (``max_probes``) with every seed it may reach (the top-ups' ``max_seeds``,
     or ``seeds_per_probe`` if more), each at the class's run length and again at the
     time-limit check's longer one."""
     runs = -(-fr.max_probes * max(fr.seeds_per_probe, fr.max_seeds) * starts // v.runs_every)
-    total = 0
-    for cls in fr.classes:
-        for length in run_length(fr, cls, v.stop.timeout):
-            total += runs * goals * (periods(length, dt) if length / dt < 1e30 else 10**30)
-    return total
+    lengths = [t for cls in fr.classes for t in run_length(fr, cls, v.stop.timeout)]
+    return sum(runs * goals * _periods_at_most(t, dt) for t in lengths)
+
+
+def _periods_at_most(seconds: float, dt: float) -> int:
+    """Control periods in ``seconds``, an unbounded timeout counted as 10**30."""
+    return periods(seconds, dt) if seconds / dt < 1e30 else 10**30
 
 
 def check_budget(

@@ -31,7 +31,6 @@ anything a controller that drives to its goals reaches.
 
 from __future__ import annotations
 
-import contextlib
 import time
 import traceback
 from collections.abc import Callable
@@ -162,9 +161,8 @@ class ClosedLoop:
         m = scenario.model
         self.variant = v = scenario.variants[vi]
         self.vi, self.runs, self.dt = vi, runs, m.dt
-        self.progress, self.observer, self.part = progress, observer, part
-        # the parts' controllers take turns (runner/parts.py)
-        self.turns = part.turns if part is not None else contextlib.nullcontext()
+        self.progress, self.observer = progress, observer
+        self.part = part or Part()  # alone, a batch is a part of one: its lock uncontended
         self.goals = scenario.goal_sequence()
         self.rule = StopRule.of(v.stop, m.metrics.settle_window, m.dt)
         self.k_max = len(self.goals) * self.rule.timeout
@@ -223,7 +221,7 @@ class ClosedLoop:
         component's fault ends the runs still going (:meth:`fail`)."""
         try:
             while self.k < self.k_max and not self.done.all():
-                if self.part is not None and self.part.stop.is_set():
+                if self.part.stop.is_set():
                     raise KeyboardInterrupt  # the batch's other part was interrupted
                 self.period(self.k)
                 self.k += 1
@@ -289,7 +287,7 @@ class ClosedLoop:
 
     def act(self, k: int, o: np.ndarray, active: np.ndarray) -> np.ndarray:
         """The controller's input for this period (zero for runs that are done)."""
-        with self.turns:
+        with self.part.turns:  # the parts' controllers take turns (runner/parts.py)
             if k == 0:
                 self.ctrl.reset(Observation.first(o))
             t0 = time.perf_counter()

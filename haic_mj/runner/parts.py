@@ -6,8 +6,9 @@ thread alone, and joins the parts' results into the batch's (:func:`joined`). Wh
 and not only threads inside the physics: a part's period is one ``mujoco.batch.Batch``
 call, in C with Python's lock released, so while one part's runs step, another part's
 controller, frames, metrics and plant bookkeeping run in Python. Threads that share only
-the physics of one batch call leave all of that serial, which bounded them below the
-1.7× of two cores (docs/performance.md, threads on one batch, has both measured).
+the physics of one batch call leave all of that serial: its CPU share bounded two of them
+at 1.66–1.73×, and they measured 1.47–1.65× (docs/performance.md, threads on one batch,
+has both paths measured).
 
 Why it changes no result: a part is a batch of fewer runs, and a run's results are
 bitwise the same in any batch. The parts' controllers take turns (one lock), so a
@@ -84,17 +85,17 @@ def in_parts(
 def joined(vi: int, parts: list[BatchResult]) -> BatchResult:
     """One batch's result from its parts' (contiguous runs, in order): rows, events and
     series side by side, each period's controller time summed over the parts (the
-    whole batch's, as one thread would time it), the first fault of any part."""
-    series = {}
-    for name in dict.fromkeys(name for p in parts for name in p.series):
-        shape = next(p.series[name].shape[1:] for p in parts if name in p.series)
-        series[name] = np.concatenate(
-            [p.series.get(name, np.full((len(p.runs), *shape), np.nan)) for p in parts]
-        )
+    whole batch's, as one thread would time it), the first fault of any part.
+
+    Healthy parts record the same names (every name is in every period's frame); a
+    faulty batch's series go nowhere (:class:`~haic_mj.runner.results.BatchResult`), so
+    it keeps none."""
+    faulty = [p for p in parts if p.error is not None]
+    names = [] if faulty else list(parts[0].series)
+    series = {name: np.concatenate([p.series[name] for p in parts]) for name in names}
     step_s = np.zeros(max(len(p.step_s) for p in parts))
     for p in parts:
         step_s[: len(p.step_s)] += p.step_s
-    faulty = [p for p in parts if p.error is not None]
     return BatchResult(
         vi,
         np.concatenate([p.runs for p in parts]),
